@@ -1,0 +1,5 @@
+import sys
+
+from orni_aero.cli import main
+
+sys.exit(main())

@@ -1,0 +1,60 @@
+"""From a configuration (edge units, degrees) to the model (SI, radians)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orni_aero.config import Config
+from orni_aero.model import AeroParameters, CycleKinematics, CycleResult, StripModel
+from orni_aero.wing import Wing, make_wing
+
+
+def wing_from_config(cfg: Config) -> Wing:
+    w = cfg.wing
+    return make_wing(w.span_m, w.root_chord_m, w.planform, w.n_strips,
+                     w.taper_ratio, w.chord_table_m)
+
+
+def parameters_from_config(cfg: Config) -> AeroParameters:
+    a = cfg.airfoil
+    return AeroParameters(
+        alpha0=np.radians(a.alpha0_deg),
+        eta_s=a.eta_s,
+        cmac=a.cmac,
+        alpha_stall_max=np.radians(a.alpha_stall_max_deg),
+        alpha_stall_min=np.radians(a.alpha_stall_min_deg),
+        xi=a.xi,
+        cd_cf=a.cd_cf,
+        skin_friction=a.skin_friction,
+        density=cfg.air.density_kg_m3,
+        viscosity=cfg.air.viscosity_pa_s,
+        wing_pitch=np.radians(cfg.kinematics.wing_pitch_deg),
+        wing_areal_density=cfg.mass.wing_areal_density_kg_m2,
+        alpha_e=cfg.power.alpha_e,
+        beta_e=cfg.power.beta_e,
+        variant=cfg.model.variant,
+    )
+
+
+def model_from_config(cfg: Config) -> StripModel:
+    return StripModel(wing_from_config(cfg), parameters_from_config(cfg),
+                      cfg.mass.weight_kg)
+
+
+def kinematics_from_config(cfg: Config) -> CycleKinematics:
+    k = cfg.kinematics
+    return CycleKinematics(
+        frequency_hz=k.frequency_hz,
+        airspeed=k.airspeed_m_s,
+        flap_amplitude=np.radians(k.flap_amplitude_deg),
+        twist_amplitude=np.radians(k.twist_rate_deg_per_m),
+        body_pitch=np.radians(k.body_pitch_deg),
+        twist_phase=np.radians(k.twist_phase_deg),
+    )
+
+
+def evaluate_config(cfg: Config) -> CycleResult:
+    """The cycle results of a configuration: the Python form of
+    ``orni-aero evaluate``."""
+    return model_from_config(cfg).cycle(kinematics_from_config(cfg),
+                                        cfg.model.n_time_steps)

@@ -1,0 +1,349 @@
+"""One configuration schema for the YAML file, the CLI and the ROS parameters.
+
+Keys are nested ``section.key`` names with the unit in the name (``_m``,
+``_deg``, ``_hz``...). Degrees appear only here, at the edge; the model takes
+SI radians (see :mod:`orni_aero.aircraft`).
+
+Every key is declared once in :data:`SCHEMA` with its type, default, range and
+meaning. Loading a YAML file, applying ``--set section.key=value`` overrides
+and setting a ROS parameter all go through :func:`validate_value` and
+:func:`check_consistency`, so the same bad value gets the same message
+everywhere: the key, what it got and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration key is unknown, of the wrong type or out of range."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """Declaration of one configuration key.
+
+    ``low``/``high`` bound numeric values; ``low_open``/``high_open`` make the
+    bound exclusive. ``choices`` lists the valid strings.
+    """
+
+    default: Any
+    help: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def kind(self) -> type:
+        return type(self.default)
+
+    def allowed(self) -> str:
+        """Human-readable statement of the valid values."""
+        if self.choices is not None:
+            return "one of " + ", ".join(self.choices)
+        if self.kind is bool:
+            return "true or false"
+        if self.kind is list:
+            return "a list of numbers > 0"
+        noun = "an integer" if self.kind is int else "a finite number"
+        if self.low is None and self.high is None:
+            return noun
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        left = "(" if self.low_open or self.low is None else "["
+        right = ")" if self.high_open or self.high is None else "]"
+        return f"{noun} in {left}{lo}, {hi}{right}"
+
+
+def _num(default, help, **bounds) -> Key:
+    return Key(float(default), help, **bounds)
+
+
+PLANFORMS = ("semi_elliptical", "rectangular", "tapered", "table")
+VARIANTS = ("seed", "delaurier1993")
+OBJECTIVES = ("max_thrust", "min_power", "max_efficiency")
+
+#: The schema: section -> key -> declaration. Defaults are the paper's
+#: Tables 1-3 (see ../shared/spec/interface.md).
+SCHEMA: dict[str, dict[str, Key]] = {
+    "wing": {
+        "span_m": _num(0.4, "tip-to-tip span b", low=0, low_open=True),
+        "root_chord_m": _num(0.08, "root chord c0", low=0, low_open=True),
+        "planform": Key("semi_elliptical", "chord distribution", choices=PLANFORMS),
+        "taper_ratio": _num(0.5, "tip/root chord ratio (planform: tapered)", low=0, high=1),
+        "chord_table_m": Key(
+            [0.08, 0.08],
+            "chords at equally spaced stations from root to tip, linearly "
+            "interpolated (planform: table)",
+        ),
+        "n_strips": Key(20, "strips per half-wing", low=1),
+    },
+    "airfoil": {
+        "alpha0_deg": _num(0.5, "angle of the zero-lift line", low=-90, high=90,
+                           low_open=True, high_open=True),
+        "eta_s": _num(0.98, "leading-edge suction efficiency (Eq. 33)", low=0, high=1),
+        "cmac": _num(0.025, "moment coefficient about the aerodynamic centre"),
+        "alpha_stall_max_deg": _num(13.0, "static stall angle, positive side (Eq. 24)",
+                                    low=-90, high=90, low_open=True, high_open=True),
+        "alpha_stall_min_deg": _num(-13.0, "static stall angle, negative side (Eq. 24)",
+                                    low=-90, high=90, low_open=True, high_open=True),
+        "xi": _num(0.0, "Prouty's dynamic-stall delay factor (Eq. 23); 0 = static stall",
+                   low=0),
+        "cd_cf": _num(1.98, "cross-flow drag coefficient of separated flow (Eq. 30)", low=0),
+        "skin_friction": Key(True, "include skin-friction drag (Eqs. 35-36)"),
+    },
+    "mass": {
+        "weight_kg": _num(0.040, "all-up mass whose weight lift must carry", low=0,
+                          low_open=True),
+        "wing_areal_density_kg_m2": _num(0.0, "wing mass per area rho_w*t_w (Eqs. 46-47)",
+                                         low=0),
+    },
+    "kinematics": {
+        "frequency_hz": _num(4.0, "flap frequency f", low=0),
+        "airspeed_m_s": _num(7.0, "true airspeed U", low=0, low_open=True),
+        "flap_amplitude_deg": _num(30.0, "flap amplitude beta0, tip up positive", low=0,
+                                   high=90, high_open=True),
+        "twist_rate_deg_per_m": _num(33.0, "dynamic twist amplitude per metre of span "
+                                     "theta0 (Eq. 3)", low=-1000, high=1000),
+        "body_pitch_deg": _num(4.0, "body pitch of the flapping axis theta_a", low=-90,
+                               high=90, low_open=True, high_open=True),
+        "wing_pitch_deg": _num(0.0, "fixed wing incidence theta_w", low=-90, high=90,
+                               low_open=True, high_open=True),
+        "twist_phase_deg": _num(90.0, "twist phase phi; +90 = feathering (Eq. 3)",
+                                low=-360, high=360),
+    },
+    "air": {
+        "density_kg_m3": _num(1.225, "air density rho", low=0, low_open=True),
+        "viscosity_pa_s": _num(1.81e-5, "dynamic viscosity mu", low=0, low_open=True),
+    },
+    "model": {
+        "variant": Key("seed", "seed: the paper as written; delaurier1993: DeLaurier's "
+                       "original suction and stall criterion", choices=VARIANTS),
+        "n_time_steps": Key(100, "uniform time steps per flap cycle", low=8),
+    },
+    "power": {
+        "alpha_e": _num(0.0, "Kurdi: share of negative power stored elastically", low=0,
+                        high=1),
+        "beta_e": _num(0.0, "Kurdi: share of the rest that costs dissipation", low=0,
+                       high=1),
+    },
+}
+
+
+def _check_number(name: str, key: Key, value: Any) -> Any:
+    if key.kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+    else:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+    too_low = key.low is not None and (
+        value <= key.low if key.low_open else value < key.low
+    )
+    too_high = key.high is not None and (
+        value >= key.high if key.high_open else value > key.high
+    )
+    if too_low or too_high:
+        raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+    return value
+
+
+def validate_value(name: str, value: Any) -> Any:
+    """Check one dotted key and its value; return the value in its schema type."""
+    section, _, leaf = name.partition(".")
+    if section not in SCHEMA:
+        raise ConfigError(f"{name}: unknown section {section!r}; sections are "
+                          + ", ".join(SCHEMA))
+    keys = SCHEMA[section]
+    if leaf not in keys:
+        raise ConfigError(f"{name}: unknown key; {section} has " + ", ".join(keys))
+    key = keys[leaf]
+    if key.choices is not None:
+        if value not in key.choices:
+            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+        return value
+    if key.kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+        return value
+    if key.kind is list:
+        if not isinstance(value, (list, tuple)) or len(value) < 2:
+            raise ConfigError(f"{name}: got {value!r}, expected at least two numbers > 0")
+        out = []
+        for item in value:
+            if isinstance(item, bool) or not isinstance(item, (int, float)) \
+                    or not math.isfinite(item) or item <= 0:
+                raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+            out.append(float(item))
+        return out
+    return _check_number(name, key, value)
+
+
+def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
+    """Rules that involve more than one key."""
+    airfoil = values["airfoil"]
+    if airfoil["alpha_stall_min_deg"] >= airfoil["alpha_stall_max_deg"]:
+        raise ConfigError(
+            "airfoil.alpha_stall_min_deg: got "
+            f"{airfoil['alpha_stall_min_deg']!r}, expected less than "
+            f"airfoil.alpha_stall_max_deg ({airfoil['alpha_stall_max_deg']!r})"
+        )
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split ``section.key=value``; the value is read as YAML (``5``, ``0.4``,
+    ``seed``, ``[0.08, 0.05]``)."""
+    name, sep, raw = text.partition("=")
+    if not sep or "." not in name:
+        raise ConfigError(f"{text!r}: expected section.key=value")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{name.strip()}: cannot read value {raw!r}: {exc}") from None
+    return name.strip(), value
+
+
+class Section(Mapping[str, Any]):
+    """Read-only view of one section: ``cfg.wing.span_m`` or ``cfg['wing']['span_m']``."""
+
+    def __init__(self, name: str, values: dict[str, Any]):
+        self._name = name
+        self._values = values
+
+    def __getattr__(self, leaf: str) -> Any:
+        try:
+            return self._values[leaf]
+        except KeyError:
+            raise AttributeError(f"{self._name}.{leaf}") from None
+
+    def __getitem__(self, leaf: str) -> Any:
+        return self._values[leaf]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f"Section({self._name}, {self._values!r})"
+
+
+class Config(Mapping[str, Section]):
+    """A complete, validated configuration. Immutable: :meth:`with_values`
+    returns a new one."""
+
+    def __init__(self, values: Mapping[str, Mapping[str, Any]] | None = None):
+        merged = {sec: {leaf: copy.copy(k.default) for leaf, k in keys.items()}
+                  for sec, keys in SCHEMA.items()}
+        for section, leaves in (values or {}).items():
+            if not isinstance(leaves, Mapping):
+                raise ConfigError(f"{section}: expected a mapping of keys, got {leaves!r}")
+            for leaf, value in leaves.items():
+                name = f"{section}.{leaf}"
+                merged[section][leaf] = validate_value(name, value)
+        check_consistency(merged)
+        self._values = merged
+
+    # Mapping protocol over sections
+    def __getitem__(self, section: str) -> Section:
+        return Section(section, self._values[section])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __getattr__(self, section: str) -> Section:
+        if section.startswith("_"):
+            raise AttributeError(section)
+        try:
+            return Section(section, self._values[section])
+        except KeyError:
+            raise AttributeError(section) from None
+
+    def get(self, name: str, default: Any = None) -> Any:  # type: ignore[override]
+        section, _, leaf = name.partition(".")
+        return self._values.get(section, {}).get(leaf, default)
+
+    def with_values(self, updates: Mapping[str, Any]) -> Config:
+        """A new Config with dotted keys replaced, validated as a whole."""
+        nested = self.to_dict()
+        for name, value in updates.items():
+            validate_value(name, value)
+            section, _, leaf = name.partition(".")
+            nested[section][leaf] = value
+        return Config(nested)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return copy.deepcopy(self._values)
+
+    def flat(self) -> dict[str, Any]:
+        """Dotted names to values, as ROS parameters see them."""
+        return {f"{s}.{k}": copy.copy(v) for s, leaves in self._values.items()
+                for k, v in leaves.items()}
+
+    def __repr__(self) -> str:
+        return f"Config({self._values!r})"
+
+
+def load_config(path: str | Path | None = None,
+                overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """Read a YAML file (or the defaults when ``path`` is None), then apply
+    ``section.key=value`` overrides in order."""
+    values: dict[str, Any] = {}
+    if path is not None:
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+        try:
+            loaded = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        if loaded is None:
+            loaded = {}
+        if not isinstance(loaded, dict):
+            raise ConfigError(f"{path}: expected a mapping of sections at the top level")
+        values = _strip_ros_wrapper(loaded)
+    cfg = Config(values)
+    if overrides:
+        cfg = cfg.with_values(dict(parse_override(o) for o in overrides))
+    return cfg
+
+
+def _strip_ros_wrapper(loaded: dict) -> dict:
+    """Accept a ROS params file (``node: {ros__parameters: {...}}``) too, so that
+    one file serves ``--params-file`` and ``-c``. The ``/**`` wildcard node or
+    the first node found is used."""
+    for node_values in loaded.values():
+        if isinstance(node_values, dict) and "ros__parameters" in node_values:
+            nested: dict = {}
+            params = node_values["ros__parameters"]
+            for name, value in params.items():
+                if isinstance(value, dict):  # nested YAML form
+                    nested.setdefault(name, {}).update(value)
+                elif "." in name:  # flat dotted form
+                    section, _, leaf = name.partition(".")
+                    nested.setdefault(section, {})[leaf] = value
+                elif name != "use_sim_time":
+                    raise ConfigError(f"{name}: unknown parameter")
+            return nested
+    return loaded
