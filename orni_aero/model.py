@@ -25,6 +25,7 @@ References:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,7 +72,7 @@ class AeroParameters:
     variant: str = "seed"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class KinematicState:
     """The wing's motion at one instant, as a sensor sees it.
 
@@ -145,12 +146,12 @@ def jones_scherer_coefficients(aspect_ratio: float) -> tuple[float, float]:
     return c1, c2
 
 
-def theodorsen_jones_scherer(k, aspect_ratio: float):
-    """F'(k) and G'(k)/k (Eqs. 7-8). G'/k is regular as k -> 0 (gliding)."""
-    c1, c2 = jones_scherer_coefficients(aspect_ratio)
-    denominator = k * k + c2 * c2
-    f_prime = 1.0 - c1 * k * k / denominator
-    g_prime_over_k = -c1 * c2 / denominator
+def theodorsen_jones_scherer(k_squared, c1: float, c2: float):
+    """F'(k) and G'(k)/k (Eqs. 7-8) from k^2, with the coefficients of
+    :func:`jones_scherer_coefficients`. G'/k is regular as k -> 0 (gliding)."""
+    inverse_denominator = 1.0 / (k_squared + c2 * c2)
+    f_prime = 1.0 - c1 * k_squared * inverse_denominator
+    g_prime_over_k = -c1 * c2 * inverse_denominator
     return f_prime, g_prime_over_k
 
 
@@ -159,9 +160,9 @@ def downwash_ratio(alpha0: float, mean_pitch: float, aspect_ratio: float) -> flo
     return 2.0 * (alpha0 + mean_pitch) / (2.0 + aspect_ratio)
 
 
-def skin_friction_coefficient(reynolds):
-    """Hoerner's Cdf = 0.89/(log10 Re)^2.58 (Eq. 36)."""
-    return 0.89 / np.log10(reynolds) ** 2.58
+def skin_friction_coefficient(log10_reynolds):
+    """Hoerner's Cdf = 0.89/(log10 Re)^2.58 (Eq. 36), from log10 Re."""
+    return 0.89 * log10_reynolds ** -2.58
 
 
 def kurdi_power(power, alpha_e: float, beta_e: float):
@@ -172,7 +173,7 @@ def kurdi_power(power, alpha_e: float, beta_e: float):
     return np.where(power >= 0.0, power, negative_factor * np.abs(power))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class StripLoads:
     """Per-strip flow state and loads of one half-wing, arrays of shape
     (..., n_strips). Forces in N, powers in W, angles in rad.
@@ -196,7 +197,7 @@ class StripLoads:
     power: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class InstantResult:
     """Both wings at one instant. Forces in N (lift +z, thrust +x), powers in W.
 
@@ -219,7 +220,7 @@ class CycleResult:
     Time histories (shape (n_time_steps,)): ``time``, ``flap_angle``,
     ``lift_t``, ``thrust_t``, ``power_aero_t``, ``power_mech_t``,
     ``stall_fraction_t``. ``strips`` holds (n_time_steps, n_strips) arrays of
-    one half-wing.
+    one half-wing when asked for (``StripModel.cycle(..., with_strips=True)``).
     """
 
     lift: float
@@ -238,7 +239,7 @@ class CycleResult:
     power_aero_t: np.ndarray
     power_mech_t: np.ndarray
     stall_fraction_t: np.ndarray
-    strips: StripLoads
+    strips: StripLoads | None
 
     def summary(self) -> dict[str, float]:
         """The cycle results under their outward names (``--json`` keys)."""
@@ -259,7 +260,8 @@ class StripModel:
     """The MST model of one aircraft: its wing, airfoil, air and mass.
 
     Everything that depends on the geometry alone is computed once here, so
-    that an evaluation does only the work that depends on the motion.
+    that an evaluation does only the work that depends on the motion: the
+    onboard estimator calls :meth:`instant` at every sensor sample.
     """
 
     def __init__(self, wing: Wing, params: AeroParameters, weight_kg: float = 0.040):
@@ -270,24 +272,39 @@ class StripModel:
         self.params = params
         self.weight_n = weight_kg * 9.80665
         y, c, dy = wing.y, wing.chord, wing.width
-        ar = wing.aspect_ratio
+        rho = params.density
+        self._seed = params.variant == "seed"
         self._y = y
         self._neg_y = -y
         self._c = c
-        self._c_dy = c * dy
-        self._jones_factor = ar / (2.0 + ar)  # AR/(2+AR) of Eqs. 6 and 14
-        # Apparent mass rho*pi*c^2/4*dy (Eq. 28) and the apparent-mass moment
-        # coefficients of Eq. 40, per unit of thetadot*U and of thetaddot.
-        rho = params.density
+        # The twist is linear in y, so c*thetadot = twist_rate_dot*(c*y).
+        self._c_y = c * y
+        self._jones_factor = wing.aspect_ratio / (2.0 + wing.aspect_ratio)  # Eqs. 6, 14
+        self._jones_c1, self._jones_c2 = jones_scherer_coefficients(wing.aspect_ratio)
+        self._jones_c = self._jones_factor * c
+        self._c_squared = c * c
+        # log10(Re) = log10(rho*U/mu) + log10(c): one scalar log per call (Eq. 36).
+        self._log10_chord = np.log10(c)
+        self._half_rho_c_dy = 0.5 * rho * c * dy
+        self._separated_factor = params.cd_cf * 0.5 * rho * c * dy  # Eq. 30
+        # Apparent mass rho*pi*c^2/4*dy (Eq. 28).
         self._apparent_mass = rho * np.pi * c**2 / 4.0 * dy
-        self._moment_rate = rho * np.pi * c**3 / 16.0 * dy
-        self._moment_accel = rho * np.pi * c**4 / 128.0 * dy
-        # Inertia (Eqs. 46-47) of both wings: Ix, and the P_theta integral
-        # 2*sum(m_a*c^3/12*y^2*dy), y^2 because thetadot = twdot*y.
+        # The power of the moments (Eqs. 39-40), strip parts: see strip_loads.
+        self._cmac_c_y = params.cmac * c * y
+        self._moment_rate_y2 = rho * np.pi * c**3 / 16.0 * dy * y**2
+        self._moment_accel_y2 = rho * np.pi * c**4 / 128.0 * dy * y**2
+        # Inertia of both wings (Eqs. 46-47): Ix, and 2*sum(m_a*c^3/12*y^2*dy)
+        # for P_theta (y^2 because thetadot = twist_rate_dot*y).
         m_a = params.wing_areal_density
-        self._inertia_flap = 2.0 * m_a * np.sum(c * y**2) * dy
-        self._inertia_twist = 2.0 * m_a * np.sum(c**3 / 12.0 * y**2) * dy
-        self._seed = params.variant == "seed"
+        self._inertia_flap = 2.0 * m_a * float(np.sum(c * y**2)) * dy
+        self._inertia_twist = 2.0 * m_a * float(np.sum(c**3 / 12.0 * y**2)) * dy
+
+    def _friction_factor(self, airspeed: float) -> np.ndarray:
+        """0.5*rho*Cdf*c*dy per strip, so that dDf = factor*Vx^2 (Eqs. 35-36),
+        with Re on the local chord and the airspeed."""
+        p = self.params
+        log10_re = np.log10(p.density * airspeed / p.viscosity) + self._log10_chord
+        return self._half_rho_c_dy * skin_friction_coefficient(log10_re)
 
     # -- the strips at any set of instants ----------------------------------
 
@@ -302,109 +319,120 @@ class StripModel:
         """
         p = self.params
         U = airspeed
+        inv_u = 1.0 / U
         y, c = self._y, self._c
         theta_bar = body_pitch + p.wing_pitch  # mean pitch (Eq. 2)
 
         # Kinematics of each strip (Eqs. 1-3), exact for a rigid wing rotating
         # about its root: hdot is the downward velocity normal to the wing.
-        hdot = self._neg_y * flap_rate
-        hddot = self._neg_y * flap_accel
+        hdot = flap_rate * self._neg_y
         dtheta = twist_rate * y
         thetadot = twist_rate_dot * y
-        thetaddot = twist_rate_ddot * y
-        # theta - theta_a = theta_w + dtheta; theta itself by the sum formula,
-        # so only one sin/cos pair is taken over the (time, strip) grid.
-        pitch_rel = p.wing_pitch + dtheta
+        c_thetadot = twist_rate_dot * self._c_y
+        c_thetaddot = twist_rate_ddot * self._c_y
+        pitch_rel = dtheta + p.wing_pitch  # theta - theta_a
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
-        cos_a, sin_a = np.cos(body_pitch), np.sin(body_pitch)
-        cos_theta = cos_a * cos_rel - sin_a * sin_rel
-        sin_theta = sin_a * cos_rel + cos_a * sin_rel
+        if np.ndim(twist_rate) == 0:  # one instant: two calls beat four products
+            theta = pitch_rel + body_pitch
+            cos_theta, sin_theta = np.cos(theta), np.sin(theta)
+        else:  # a grid: the sum formula beats two more transcendental passes
+            cos_a, sin_a = math.cos(body_pitch), math.sin(body_pitch)
+            cos_theta = cos_a * cos_rel - sin_a * sin_rel
+            sin_theta = sin_a * cos_rel + cos_a * sin_rel
         plunge_normal = hdot * cos_rel      # hdot*cos(theta - theta_a)
         plunge_chordwise = hdot * sin_rel   # hdot*sin(theta - theta_a)
 
         # Relative angle of attack at 3/4 chord and its rate (Eq. 4).
-        alpha = (plunge_normal + 0.75 * c * thetadot) / U + dtheta
-        alphadot = ((hddot * cos_rel - plunge_chordwise * thetadot
-                     + 0.75 * c * thetaddot) / U + thetadot)
+        alpha = (plunge_normal + 0.75 * c_thetadot) * inv_u + dtheta
+        alphadot = ((flap_accel * self._neg_y) * cos_rel - plunge_chordwise * thetadot
+                    + 0.75 * c_thetaddot) * inv_u + thetadot
 
-        # Finite-wing unsteady correction (Eqs. 6-15).
-        k = TWO_PI * frequency_hz * c / (2.0 * U)  # Eq. 9, local chord
-        f_prime, g_over_k = theodorsen_jones_scherer(k, self.wing.aspect_ratio)
+        # Finite-wing unsteady correction (Eqs. 6-15); k = w*c/(2U) on the
+        # local chord (Eq. 9).
+        k_squared = (np.pi * frequency_hz * inv_u) ** 2 * self._c_squared
+        f_prime, g_over_k = theodorsen_jones_scherer(k_squared, self._jones_c1,
+                                                     self._jones_c2)
         w0_over_u = downwash_ratio(p.alpha0, theta_bar, self.wing.aspect_ratio)
-        alpha_eff = (self._jones_factor
-                     * (f_prime * alpha + (c / (2.0 * U)) * g_over_k * alphadot)
-                     - w0_over_u)  # alpha' (Eq. 14)
+        alpha_eff = (self._jones_factor * f_prime * alpha
+                     + (0.5 * inv_u) * self._jones_c * g_over_k * alphadot
+                     - w0_over_u)                                            # Eq. 14
+        alpha_total = alpha_eff + theta_bar
 
         # Velocities at mid and quarter chord (Eqs. 17-22) and the flow angle
         # tau at the quarter chord (Eq. 16, with w0 a velocity: U*w0/U).
-        half_c_thetadot = 0.5 * c * thetadot
+        half_c_thetadot = 0.5 * c_thetadot
+        quarter_c_thetadot = 0.25 * c_thetadot
         vel_x = U * cos_theta - plunge_chordwise
         vel_n = U * sin_theta + plunge_normal + half_c_thetadot
-        vel_n_quarter = vel_n - 0.5 * half_c_thetadot - U * w0_over_u
-        v_mid = np.hypot(vel_x, vel_n)                                # V-hat
-        v_quarter = np.hypot(vel_x, U * (alpha_eff + theta_bar) - half_c_thetadot)
-        flow_angle = np.arctan2(vel_n_quarter, vel_x)                 # tau
-        r = np.hypot(vel_n_quarter, vel_x)
-        cos_tau, sin_tau = vel_x / r, vel_n_quarter / r
+        vel_n_quarter = vel_n - (quarter_c_thetadot + U * w0_over_u)
+        vel_n_circulation = U * alpha_total - half_c_thetadot               # Eq. 21
+        vel_x2 = vel_x * vel_x
+        # sqrt of the sum, not np.hypot: a quarter of the cost on a cycle grid
+        # and no over- or underflow risk at these magnitudes.
+        v_mid = np.sqrt(vel_x2 + vel_n * vel_n)                              # V-hat
+        v_quarter = np.sqrt(vel_x2 + vel_n_circulation * vel_n_circulation)  # V
+        flow_angle = np.arctan2(vel_n_quarter, vel_x)                       # tau
 
         # Attached or separated (Eqs. 23-24); the DeLaurier 1993 variant tests
         # alpha' + theta_bar instead of tau.
-        pitch_rate_term = 0.75 * c * thetadot / U
-        if self._seed:
-            stall_test = flow_angle - pitch_rate_term
-        else:
-            stall_test = alpha_eff + theta_bar - pitch_rate_term
+        stall_test = ((flow_angle if self._seed else alpha_total)
+                      - (0.75 * inv_u) * c_thetadot)
         if p.xi > 0.0:
-            delay = p.xi * np.sqrt(np.abs(c * alphadot / (2.0 * U)))
+            delay = p.xi * np.sqrt(np.abs((0.5 * inv_u) * c * alphadot))
             attached = ((stall_test >= p.alpha_stall_min - delay)
                         & (stall_test <= p.alpha_stall_max + delay))
         else:
             attached = ((stall_test >= p.alpha_stall_min)
                         & (stall_test <= p.alpha_stall_max))
 
-        # Attached-flow forces (Eqs. 26-29, 33-36).
-        q = 0.5 * p.density * U * v_quarter * self._c_dy  # rho*U*V/2*c*dy
-        alpha_total = alpha_eff + theta_bar
-        normal_coefficient = TWO_PI * (alpha_total + p.alpha0)  # Cn (Eq. 27)
-        normal_acceleration = U * alphadot - 0.25 * c * thetaddot  # Vn-dot (Eq. 29)
-        normal_apparent_mass = self._apparent_mass * normal_acceleration  # Eq. 28
-        suction_angle = alpha_total - 0.25 * c * thetadot / U
+        # Attached-flow forces (Eqs. 26-29, 33-36), q = rho*U*V/2*c*dy.
+        q = v_quarter * (U * self._half_rho_c_dy)
+        normal_coefficient = TWO_PI * (alpha_total + p.alpha0)       # Cn, Eq. 27
+        normal_apparent_mass = self._apparent_mass * (
+            U * alphadot - 0.25 * c_thetaddot)                       # Eqs. 28-29
+        suction_angle = alpha_total - inv_u * quarter_c_thetadot
         if self._seed:
-            normal_circulatory = q * normal_coefficient * cos_tau  # Eq. 26
-            leading_edge_suction = p.eta_s * TWO_PI * suction_angle * sin_tau * q  # Eq. 33
-            camber_drag = -TWO_PI * p.alpha0 * alpha_total * cos_tau * q  # Eq. 34
+            # q*cos(tau) and q*sin(tau) without more trigonometry.
+            q_over_r = q / np.sqrt(vel_x2 + vel_n_quarter * vel_n_quarter)
+            q_cos_tau, q_sin_tau = vel_x * q_over_r, vel_n_quarter * q_over_r
+            normal_circulatory = normal_coefficient * q_cos_tau                # Eq. 26
+            leading_edge_suction = (p.eta_s * TWO_PI) * suction_angle * q_sin_tau  # Eq. 33
+            camber_drag = (-TWO_PI * p.alpha0) * alpha_total * q_cos_tau       # Eq. 34
         else:
-            normal_circulatory = q * normal_coefficient
-            leading_edge_suction = p.eta_s * TWO_PI * suction_angle**2 * q
-            camber_drag = -TWO_PI * p.alpha0 * alpha_total * q
-        chordwise = leading_edge_suction - camber_drag  # Eq. 32, before friction
+            normal_circulatory = normal_coefficient * q
+            leading_edge_suction = (p.eta_s * TWO_PI) * suction_angle**2 * q
+            camber_drag = (-TWO_PI * p.alpha0) * alpha_total * q
+        chordwise = leading_edge_suction - camber_drag                        # Eq. 32
         if p.skin_friction:
-            cdf = skin_friction_coefficient(p.density * U * c / p.viscosity)
-            chordwise = chordwise - 0.5 * p.density * vel_x**2 * cdf * self._c_dy  # Eq. 35
+            chordwise -= self._friction_factor(U) * vel_x2                     # Eq. 35
 
         # Separated flow: a bluff plate (Eqs. 30-31; the paper's rho*Vndot/2 is
         # a misprint of rho*Vhat*Vn/2), no chordwise force.
-        normal_separated = (p.cd_cf * 0.5 * p.density * v_mid * vel_n * self._c_dy
+        normal_separated = (v_mid * vel_n * self._separated_factor
                             + 0.5 * normal_apparent_mass)
-        normal_attached = normal_circulatory + normal_apparent_mass
-        normal = np.where(attached, normal_attached, normal_separated)  # Eq. 25
+        normal = np.where(attached, normal_circulatory + normal_apparent_mass,
+                          normal_separated)                                    # Eq. 25
         chordwise = np.where(attached, chordwise, 0.0)
 
         # Lift and thrust (Eqs. 37-38); the dihedral gamma is the flap angle.
         lift = (normal * cos_theta + chordwise * sin_theta) * np.cos(flap_angle)
         thrust = chordwise * cos_theta - normal * sin_theta
 
-        # Aerodynamic input power (Eqs. 39-41).
-        quarter_c_thetadot = 0.25 * c * thetadot
-        moment_ac = p.cmac * q * c
-        moment_apparent = -(self._moment_rate * thetadot * U
-                            + self._moment_accel * thetaddot)  # Eq. 40
-        power_attached = (chordwise * plunge_chordwise
-                          + normal * (plunge_normal + quarter_c_thetadot)
-                          + normal_apparent_mass * quarter_c_thetadot
-                          - (moment_ac + moment_apparent) * thetadot)
-        power_separated = normal * (plunge_normal + half_c_thetadot)
-        power = np.where(attached, power_attached, power_separated)
+        # Aerodynamic input power (Eqs. 39-41). Both flow states share
+        # dN*(hdot*cos + c*thetadot/4) and dFx*hdot*sin (zero when separated);
+        # separated flow adds dN*c*thetadot/4 to reach the mid chord of Eq. 41,
+        # attached flow the apparent-mass and moment terms of Eq. 39. With
+        # thetadot = twist_rate_dot*y, the moment powers are
+        #   dMac*thetadot = q * cmac*c*y * twist_rate_dot
+        #   dMa*thetadot = -(rho*pi*c^3*U/16*thetadot^2 + rho*pi*c^4/128*thetaddot*thetadot)*dy
+        moment_power = (q * (twist_rate_dot * self._cmac_c_y)
+                        - (twist_rate_dot * twist_rate_dot * U) * self._moment_rate_y2
+                        - (twist_rate_dot * twist_rate_ddot) * self._moment_accel_y2)
+        power = (normal * (plunge_normal + quarter_c_thetadot)
+                 + chordwise * plunge_chordwise
+                 + np.where(attached,
+                            normal_apparent_mass * quarter_c_thetadot - moment_power,
+                            normal * quarter_c_thetadot))
 
         return StripLoads(alpha=alpha, alpha_eff=alpha_eff, flow_angle=flow_angle,
                           attached=attached, normal_coefficient=normal_coefficient,
@@ -427,40 +455,64 @@ class StripModel:
                                   state.twist_rate, state.twist_rate_dot,
                                   state.twist_rate_ddot, state.airspeed,
                                   state.body_pitch, state.frequency_hz)
-        power_aero = 2.0 * float(np.sum(strips.power))
+        power_aero = 2.0 * float(strips.power.sum())
         power_inertial = float(self.inertial_power(state.flap_rate, state.flap_accel,
                                                    state.twist_rate_dot,
                                                    state.twist_rate_ddot))
         p = self.params
-        power_mech = float(kurdi_power(power_aero + power_inertial, p.alpha_e, p.beta_e))
+        power_mech = power_aero + power_inertial
+        if power_mech < 0.0:  # Kurdi, on a scalar
+            power_mech = (-p.alpha_e + p.beta_e * (1.0 - p.alpha_e)) * -power_mech
+        n_strips = strips.attached.size
         return InstantResult(
-            lift=2.0 * float(np.sum(strips.lift)),
-            thrust=2.0 * float(np.sum(strips.thrust)),
+            lift=2.0 * float(strips.lift.sum()),
+            thrust=2.0 * float(strips.thrust.sum()),
             power_aero=power_aero,
             power_inertial=power_inertial,
             power_mech=power_mech,
-            stall_fraction=1.0 - float(np.count_nonzero(strips.attached)) / strips.attached.size,
+            stall_fraction=(n_strips - int(np.count_nonzero(strips.attached))) / n_strips,
             strips=strips,
         )
 
-    def cycle(self, kinematics: CycleKinematics, n_time_steps: int = 100) -> CycleResult:
+    #: Cells (time steps x strips) per block of a cycle evaluation: large
+    #: enough that numpy's per-call overhead stays small, small enough that the
+    #: few dozen temporaries of one block stay in a core's L2 cache (measured:
+    #: 40 x 200 in one block is 1.5 times slower than in blocks of 50 steps).
+    BLOCK_CELLS = 2048
+
+    def cycle(self, kinematics: CycleKinematics, n_time_steps: int = 100,
+              with_strips: bool = False) -> CycleResult:
         """Means over one flap period of the prescribed kinematics, from
-        ``n_time_steps`` uniform steps (end point excluded)."""
+        ``n_time_steps`` uniform steps (end point excluded).
+
+        With ``with_strips`` the result also holds the per-strip arrays of all
+        time steps (``result.strips``); without, it is ``None``.
+        """
         U = kinematics.airspeed
         if not U > 0.0:
             raise ValueError(f"airspeed must be > 0 m/s, got {U!r}")
-        t, beta, betadot, betaddot, tw, twdot, twddot = kinematics.states(n_time_steps)
-        col = (slice(None), None)
-        strips = self.strip_loads(beta[col], betadot[col], betaddot[col], tw[col],
-                                  twdot[col], twddot[col], U, kinematics.body_pitch,
-                                  kinematics.frequency_hz)
-        lift_t = 2.0 * strips.lift.sum(axis=1)
-        thrust_t = 2.0 * strips.thrust.sum(axis=1)
-        power_aero_t = 2.0 * strips.power.sum(axis=1)
+        n = n_time_steps
+        t, beta, betadot, betaddot, tw, twdot, twddot = kinematics.states(n)
+        lift_t, thrust_t = np.empty(n), np.empty(n)
+        power_aero_t, attached_t = np.empty(n), np.empty(n)
+        steps = n if with_strips else max(1, self.BLOCK_CELLS // self.wing.n_strips)
+        for start in range(0, n, steps):  # blocks of time steps, each vectorized
+            block = slice(start, start + steps)
+            strips = self.strip_loads(
+                beta[block, None], betadot[block, None], betaddot[block, None],
+                tw[block, None], twdot[block, None], twddot[block, None], U,
+                kinematics.body_pitch, kinematics.frequency_hz)
+            lift_t[block] = strips.lift.sum(axis=1)
+            thrust_t[block] = strips.thrust.sum(axis=1)
+            power_aero_t[block] = strips.power.sum(axis=1)
+            attached_t[block] = np.count_nonzero(strips.attached, axis=1)
+        lift_t *= 2.0  # both half-wings
+        thrust_t *= 2.0
+        power_aero_t *= 2.0
+        stall_t = 1.0 - attached_t / self.wing.n_strips
         power_inertial_t = self.inertial_power(betadot, betaddot, twdot, twddot)
         p = self.params
         power_mech_t = kurdi_power(power_aero_t + power_inertial_t, p.alpha_e, p.beta_e)
-        stall_t = 1.0 - strips.attached.mean(axis=1)
 
         lift, thrust = float(lift_t.mean()), float(thrust_t.mean())
         power_aero = float(power_aero_t.mean())
@@ -484,5 +536,5 @@ class StripModel:
             power_aero_t=power_aero_t,
             power_mech_t=power_mech_t,
             stall_fraction_t=stall_t,
-            strips=strips,
+            strips=strips if with_strips else None,
         )

@@ -30,7 +30,7 @@ def test_steady_wing_closed_form(variant, body_pitch_deg):
         "kinematics.flap_amplitude_deg=0", "kinematics.twist_rate_deg_per_m=0",
         f"kinematics.body_pitch_deg={body_pitch_deg}", f"model.variant={variant}",
         "kinematics.wing_pitch_deg=1.5"])
-    result = evaluate_config(cfg)
+    result = model_from_config(cfg).cycle(kinematics_from_config(cfg), 100, with_strips=True)
     wing = make_wing(0.4, 0.08, "semi_elliptical", 20)
 
     rho, mu, U = 1.225, 1.81e-5, 7.0
@@ -121,7 +121,7 @@ def garrick_check(variant, k, transfer):
     """Per-strip mean thrust and circulatory/apparent-mass normal forces of the
     model, and the same from potential theory with C(k) = transfer."""
     model, kin, omega = plunging_2d_model(variant, k)
-    result = model.cycle(kin, n_time_steps=64)
+    result = model.cycle(kin, n_time_steps=64, with_strips=True)
     wing, U, rho = model.wing, kin.airspeed, model.params.density
     h0 = wing.y * kin.flap_amplitude  # plunge amplitude of each strip
     q0 = 0.5 * rho * U**2 * wing.chord * wing.width
@@ -255,7 +255,7 @@ def test_instant_equals_cycle_at_each_step(variant):
     cfg = load_config(overrides=[f"model.variant={variant}",
                                  "mass.wing_areal_density_kg_m2=0.2"])
     model, kin = model_from_config(cfg), kinematics_from_config(cfg)
-    cycle = model.cycle(kin, 40)
+    cycle = model.cycle(kin, 40, with_strips=True)
     t, beta, betadot, betaddot, tw, twdot, twddot = kin.states(40)
     for i in (0, 7, 23, 39):
         state = KinematicState(beta[i], betadot[i], betaddot[i], tw[i], twdot[i],
@@ -267,6 +267,18 @@ def test_instant_equals_cycle_at_each_step(variant):
         assert now.power_mech == pytest.approx(cycle.power_mech_t[i], rel=1e-12, abs=1e-15)
         assert now.stall_fraction == pytest.approx(cycle.stall_fraction_t[i])
         np.testing.assert_array_equal(now.strips.attached, cycle.strips.attached[i])
+
+
+@pytest.mark.parametrize("strips, steps", [(20, 100), (40, 200), (7, 333)])
+def test_blocked_cycle_equals_one_block(strips, steps):
+    cfg = load_config(overrides=[f"wing.n_strips={strips}", "mass.wing_areal_density_kg_m2=0.1"])
+    model, kin = model_from_config(cfg), kinematics_from_config(cfg)
+    blocked, whole = model.cycle(kin, steps), model.cycle(kin, steps, with_strips=True)
+    assert blocked.strips is None
+    for name, value in blocked.summary().items():
+        assert value == pytest.approx(whole.summary()[name], rel=1e-13, abs=1e-16), name
+    np.testing.assert_allclose(blocked.lift_t, whole.lift_t, rtol=1e-13)
+    np.testing.assert_array_equal(blocked.stall_fraction_t, whole.stall_fraction_t)
 
 
 def test_instant_rejects_nonpositive_airspeed():
@@ -304,7 +316,7 @@ def test_2d_pitch_about_leading_edge_matches_theodorsen(k):
     kin = CycleKinematics(frequency_hz=omega / (2 * np.pi), airspeed=U, flap_amplitude=0.0,
                           twist_amplitude=tip_pitch / (span / 2), body_pitch=0.0,
                           twist_phase=0.0)
-    result = model.cycle(kin, n_time_steps=64)
+    result = model.cycle(kin, n_time_steps=64, with_strips=True)
     # dtheta = y*theta0*sin(wt) = Re(-i*y*theta0*e^{iwt}) on each strip
     theta_amplitude = -1j * wing.y * kin.twist_amplitude
     q0 = 0.5 * params.density * U**2 * chord * wing.width
