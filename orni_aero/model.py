@@ -303,7 +303,7 @@ class StripModel:
         """0.5*rho*Cdf*c*dy per strip, so that dDf = factor*Vx^2 (Eqs. 35-36),
         with Re on the local chord and the airspeed."""
         p = self.params
-        log10_re = np.log10(p.density * airspeed / p.viscosity) + self._log10_chord
+        log10_re = math.log10(p.density * airspeed / p.viscosity) + self._log10_chord
         return self._half_rho_c_dy * skin_friction_coefficient(log10_re)
 
     # -- the strips at any set of instants ----------------------------------
@@ -332,7 +332,8 @@ class StripModel:
         c_thetaddot = twist_rate_ddot * self._c_y
         pitch_rel = dtheta + p.wing_pitch  # theta - theta_a
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
-        if np.ndim(twist_rate) == 0:  # one instant: two calls beat four products
+        one_instant = isinstance(twist_rate, (float, int))  # np.float64 is a float
+        if one_instant:  # two calls beat four products on a single row
             theta = pitch_rel + body_pitch
             cos_theta, sin_theta = np.cos(theta), np.sin(theta)
         else:  # a grid: the sum formula beats two more transcendental passes
@@ -369,7 +370,6 @@ class StripModel:
         vel_x2 = vel_x * vel_x
         # sqrt of the sum, not np.hypot: a quarter of the cost on a cycle grid
         # and no over- or underflow risk at these magnitudes.
-        v_mid = np.sqrt(vel_x2 + vel_n * vel_n)                              # V-hat
         v_quarter = np.sqrt(vel_x2 + vel_n_circulation * vel_n_circulation)  # V
         flow_angle = np.arctan2(vel_n_quarter, vel_x)                       # tau
 
@@ -407,15 +407,20 @@ class StripModel:
             chordwise -= self._friction_factor(U) * vel_x2                     # Eq. 35
 
         # Separated flow: a bluff plate (Eqs. 30-31; the paper's rho*Vndot/2 is
-        # a misprint of rho*Vhat*Vn/2), no chordwise force.
-        normal_separated = (v_mid * vel_n * self._separated_factor
-                            + 0.5 * normal_apparent_mass)
-        normal = np.where(attached, normal_circulatory + normal_apparent_mass,
-                          normal_separated)                                    # Eq. 25
-        chordwise = np.where(attached, chordwise, 0.0)
+        # a misprint of rho*Vhat*Vn/2), no chordwise force. Most instants have
+        # no separated strip, and then this branch is skipped.
+        all_attached = bool(attached.all())
+        normal = normal_circulatory + normal_apparent_mass                   # Eq. 25
+        if not all_attached:
+            v_mid = np.sqrt(vel_x2 + vel_n * vel_n)                          # V-hat
+            normal_separated = (v_mid * vel_n * self._separated_factor
+                                + 0.5 * normal_apparent_mass)
+            normal = np.where(attached, normal, normal_separated)
+            chordwise = chordwise * attached  # zero where separated
 
         # Lift and thrust (Eqs. 37-38); the dihedral gamma is the flap angle.
-        lift = (normal * cos_theta + chordwise * sin_theta) * np.cos(flap_angle)
+        cos_dihedral = math.cos(flap_angle) if one_instant else np.cos(flap_angle)
+        lift = (normal * cos_theta + chordwise * sin_theta) * cos_dihedral
         thrust = chordwise * cos_theta - normal * sin_theta
 
         # Aerodynamic input power (Eqs. 39-41). Both flow states share
@@ -429,10 +434,12 @@ class StripModel:
                         - (twist_rate_dot * twist_rate_dot * U) * self._moment_rate_y2
                         - (twist_rate_dot * twist_rate_ddot) * self._moment_accel_y2)
         power = (normal * (plunge_normal + quarter_c_thetadot)
-                 + chordwise * plunge_chordwise
-                 + np.where(attached,
-                            normal_apparent_mass * quarter_c_thetadot - moment_power,
-                            normal * quarter_c_thetadot))
+                 + chordwise * plunge_chordwise)
+        attached_extra = normal_apparent_mass * quarter_c_thetadot - moment_power
+        if all_attached:
+            power += attached_extra
+        else:
+            power += np.where(attached, attached_extra, normal * quarter_c_thetadot)
 
         return StripLoads(alpha=alpha, alpha_eff=alpha_eff, flow_angle=flow_angle,
                           attached=attached, normal_coefficient=normal_coefficient,
@@ -453,8 +460,8 @@ class StripModel:
             raise ValueError(f"airspeed must be > 0 m/s, got {state.airspeed!r}")
         strips = self.strip_loads(state.flap_angle, state.flap_rate, state.flap_accel,
                                   state.twist_rate, state.twist_rate_dot,
-                                  state.twist_rate_ddot, state.airspeed,
-                                  state.body_pitch, state.frequency_hz)
+                                  state.twist_rate_ddot, state.airspeed, state.body_pitch,
+                                  state.frequency_hz)
         power_aero = 2.0 * float(strips.power.sum())
         power_inertial = float(self.inertial_power(state.flap_rate, state.flap_accel,
                                                    state.twist_rate_dot,
