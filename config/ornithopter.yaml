@@ -40,3 +40,28 @@
     power:                          # Kurdi's treatment of negative power
       alpha_e: 0.0
       beta_e: 0.0
+    body:
+      drag_area_m2: 5.0e-4          # Cd*A of the body without wings (assumed)
+    optimizer:                      # the paper's Section 4 and Table 3
+      objective: max_thrust         # max_thrust | min_power | max_efficiency
+      free_variables: [frequency_hz, airspeed_m_s, flap_amplitude_deg,
+                       twist_rate_deg_per_m, body_pitch_deg, twist_phase_deg]
+      frequency_hz_bounds: [0.5, 10.0]
+      frequency_hz_initial: 2.5
+      airspeed_m_s_bounds: [2.0, 15.0]
+      airspeed_m_s_initial: 5.0
+      flap_amplitude_deg_bounds: [10.0, 50.0]
+      flap_amplitude_deg_initial: 20.0
+      twist_rate_deg_per_m_bounds: [10.0, 50.0]
+      twist_rate_deg_per_m_initial: 20.0
+      body_pitch_deg_bounds: [2.0, 15.0]
+      body_pitch_deg_initial: 2.0
+      twist_phase_deg_bounds: [-90.0, 90.0]
+      twist_phase_deg_initial: 0.0
+      min_lift_to_weight: 1.0       # L >= W
+      efficiency_constraint: true   # 0 < eta < 1
+      efficiency_margin: 0.001
+      tolerance: 1.0e-6
+      max_iterations: 100
+      multistart: 4                 # extra Latin-hypercube starts
+      seed: 0

@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -122,6 +123,164 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+# --- optimize ----------------------------------------------------------------
+
+
+KINEMATICS_UNITS = {"frequency_hz": "Hz", "airspeed_m_s": "m/s", "flap_amplitude_deg": "deg",
+                    "twist_rate_deg_per_m": "deg/m", "body_pitch_deg": "deg",
+                    "twist_phase_deg": "deg"}
+
+
+def print_optimization(result) -> None:
+    print(f"{result.objective}: {result.message}")
+    print(f"  {result.evaluations} model evaluations, {result.iterations} SLSQP iterations, "
+          f"{result.starts} start(s)")
+    print("kinematics:")
+    for name, value in result.kinematics.items():
+        if name not in KINEMATICS_UNITS:
+            continue
+        note = "" if name in result.free_variables else "  (fixed)"
+        if name in result.active_bounds:
+            note = f"  (at {result.active_bounds[name]} bound)"
+        print(f"  {name:<24s} {value:12.4g} {KINEMATICS_UNITS[name]}{note}")
+    print_table({k: result.results[k] for k in RESULT_LABELS if k in result.results},
+                "results:")
+    print(f"  {'thrust / body drag':<24s} {result.results['thrust_to_drag']:12.5g}")
+    if result.active_constraints:
+        print("active constraints: " + ", ".join(result.active_constraints))
+
+
+def cmd_optimize(args) -> int:
+    from orni_aero.optimizer import optimize
+
+    cfg = _config(args)
+    try:
+        result = optimize(cfg)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    if args.json:
+        print_json(result.to_json())
+    else:
+        print_optimization(result)
+    return 0 if result.success else 1
+
+
+# --- sweeps, the paper's figures, the power curve --------------------------------
+
+
+def write_csv(path: str, header: list[str], rows) -> None:
+    try:
+        with open(path, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(header)
+            writer.writerows(rows)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
+
+
+def _fmt(value) -> str:
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        return "1" if value else "0"
+    return "" if not math.isfinite(value) else f"{value:.9g}"
+
+
+def cmd_sweep(args) -> int:
+    from orni_aero.plots import plot_sweep
+    from orni_aero.sweep import COLUMNS, design_point, sweep, sweep_values
+
+    cfg = _config(args)
+    values = sweep_values(args.key, args.start, args.stop, args.n)
+    result = sweep(cfg, args.key, values)
+    header = [args.key, *COLUMNS]
+    rows = [[_fmt(v), *(_fmt(result.columns[c][i]) for c in COLUMNS)]
+            for i, v in enumerate(result.values)]
+    if args.csv:
+        write_csv(args.csv, header, rows)
+    if args.plot:
+        current = cfg.get(args.key)
+        low, high = min(args.start, args.stop), max(args.start, args.stop)
+        inside = isinstance(current, (int, float)) and low <= current <= high
+        plot_sweep(result, args.key, args.plot, current if inside else None,
+                   design_point(cfg) if inside else None)
+    shown = ("lift_to_weight", "thrust_to_drag", "power_coefficient", "efficiency",
+             "power_mech_w", "stall_fraction")
+    print(f"{args.key:>28s} " + " ".join(f"{c:>17s}" for c in shown))
+    for i, v in enumerate(result.values):
+        print(f"{v:28.6g} " + " ".join(f"{result.columns[c][i]:17.5g}" for c in shown))
+    for path in (args.csv, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_figures(args) -> int:
+    from orni_aero.plots import plot_sweep
+    from orni_aero.sweep import design_point, paper_figure_sweeps
+
+    cfg = _config(args)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot create: {exc.strerror}") from None
+    design = design_point(cfg)
+    for name, label, result in paper_figure_sweeps(cfg, args.points):
+        path = out / f"{name}.png"
+        plot_sweep(result, label, str(path), cfg.get(result.key), design,
+                   title=f"{label}: the other kinematics at the design point "
+                   f"(red: f = {cfg.kinematics.frequency_hz:g} Hz, "
+                   f"U = {cfg.kinematics.airspeed_m_s:g} m/s)")
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_power_curve(args) -> int:
+    from orni_aero.optimizer import power_required
+    from orni_aero.plots import plot_power_curve
+
+    cfg = _config(args)
+    if not 0 < args.from_speed < args.to_speed:
+        raise InputError(f"--from/--to: got {args.from_speed:g}..{args.to_speed:g}, "
+                         "expected 0 < from < to")
+    if args.points < 2:
+        raise InputError(f"--points: got {args.points}, expected at least 2")
+    speeds = np.linspace(args.from_speed, args.to_speed, args.points)
+    trims = power_required(cfg, speeds)
+    names = list(KINEMATICS_UNITS)
+    rows = []
+    for speed, trim in zip(speeds, trims, strict=True):
+        row = {"airspeed_m_s": float(speed), "trimmed": trim.success}
+        row.update({n: trim.kinematics[n] for n in names if n != "airspeed_m_s"})
+        row.update({k: trim.results[k] for k in ("power_mech_w", "power_aero_w",
+                                                 "lift_to_weight", "thrust_to_drag")})
+        row["message"] = trim.message
+        rows.append(row)
+    header = ["airspeed_m_s", "trimmed", "power_mech_w", "power_aero_w", "lift_to_weight",
+              "thrust_to_drag"] + [n for n in names if n != "airspeed_m_s"] + ["message"]
+    if args.csv:
+        # Where there is no trim the numeric columns stay empty: no made-up number.
+        write_csv(args.csv, header, [[_fmt(r[h]) if (r["trimmed"] or h in
+                                     ("airspeed_m_s", "trimmed", "message")) else ""
+                                     for h in header] for r in rows])
+    if args.plot:
+        plot_power_curve(rows, args.plot, f"Power required, minimum-power trim "
+                         f"(W = {cfg.mass.weight_kg * 1000:g} g, "
+                         f"CdA = {cfg.body.drag_area_m2 * 1e4:g} cm^2)")
+    print(f"{'U [m/s]':>8s} {'P_mech [W]':>11s} {'f [Hz]':>8s} {'beta0 [deg]':>12s}")
+    for r in rows:
+        if r["trimmed"]:
+            print(f"{r['airspeed_m_s']:8.3g} {r['power_mech_w']:11.4g} "
+                  f"{r['frequency_hz']:8.3g} {r['flap_amplitude_deg']:12.3g}")
+        else:
+            print(f"{r['airspeed_m_s']:8.3g}  no trim: {r['message']}")
+    for path in (args.csv, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
 # --- entry point ---------------------------------------------------------------
 
 
@@ -137,6 +296,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeseries", metavar="FILE.csv",
                    help="write one row per time step of the cycle")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("optimize", help="the kinematic optimization (SLSQP)")
+    _add_config_arguments(p)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=cmd_optimize)
+
+    p = sub.add_parser("sweep", help="cycle results as one numeric key varies")
+    p.add_argument("key", metavar="KEY", help="a numeric key, e.g. kinematics.frequency_hz")
+    p.add_argument("start", metavar="START", type=float)
+    p.add_argument("stop", metavar="STOP", type=float)
+    p.add_argument("n", metavar="N", type=int, help="number of points")
+    _add_config_arguments(p)
+    p.add_argument("--csv", metavar="FILE", help="write every result column")
+    p.add_argument("--plot", metavar="FILE.png", help="L/W, T/D, C_P and eta against KEY")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("figures", help="the paper's Figures 4-7 as PNG files")
+    _add_config_arguments(p)
+    p.add_argument("--out", metavar="DIR", default="figures", help="default: figures/")
+    p.add_argument("--points", type=int, default=50, help="points per sweep (50)")
+    p.set_defaults(func=cmd_figures)
+
+    p = sub.add_parser("power-curve", help="minimum-power trim against airspeed")
+    _add_config_arguments(p)
+    p.add_argument("--from", dest="from_speed", type=float, default=4.0,
+                   metavar="U0", help="first airspeed, m/s (4)")
+    p.add_argument("--to", dest="to_speed", type=float, default=15.0,
+                   metavar="U1", help="last airspeed, m/s (15)")
+    p.add_argument("--points", type=int, default=12, help="number of airspeeds (12)")
+    p.add_argument("--csv", metavar="FILE")
+    p.add_argument("--plot", metavar="FILE.png")
+    p.set_defaults(func=cmd_power_curve)
     return parser
 
 

@@ -42,6 +42,7 @@ class Key:
     low_open: bool = False
     high_open: bool = False
     choices: tuple[str, ...] | None = None
+    length: int | None = None  # lists: exact number of items
 
     @property
     def kind(self) -> type:
@@ -49,20 +50,34 @@ class Key:
 
     def allowed(self) -> str:
         """Human-readable statement of the valid values."""
+        if self.kind is list:
+            count = str(self.length) if self.length else "two or more"
+            if self.choices is not None:
+                return "a list of names from " + ", ".join(self.choices)
+            return f"a list of {count} numbers" + (
+                f", each {self._range()}" if self._range() else "")
         if self.choices is not None:
             return "one of " + ", ".join(self.choices)
         if self.kind is bool:
             return "true or false"
-        if self.kind is list:
-            return "a list of numbers > 0"
         noun = "an integer" if self.kind is int else "a finite number"
+        return f"{noun} in {self._range()}" if self._range() else noun
+
+    def _range(self) -> str:
         if self.low is None and self.high is None:
-            return noun
+            return ""
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         left = "(" if self.low_open or self.low is None else "["
         right = ")" if self.high_open or self.high is None else "]"
-        return f"{noun} in {left}{lo}, {hi}{right}"
+        return f"{left}{lo}, {hi}{right}"
+
+    def in_range(self, value: float) -> bool:
+        too_low = self.low is not None and (
+            value <= self.low if self.low_open else value < self.low)
+        too_high = self.high is not None and (
+            value >= self.high if self.high_open else value > self.high)
+        return not (too_low or too_high)
 
 
 def _num(default, help, **bounds) -> Key:
@@ -72,6 +87,42 @@ def _num(default, help, **bounds) -> Key:
 PLANFORMS = ("semi_elliptical", "rectangular", "tapered", "table")
 VARIANTS = ("seed", "delaurier1993")
 OBJECTIVES = ("max_thrust", "min_power", "max_efficiency")
+#: The six design variables of the paper's Table 3, named as in `kinematics`.
+DESIGN_VARIABLES = ("frequency_hz", "airspeed_m_s", "flap_amplitude_deg",
+                    "twist_rate_deg_per_m", "body_pitch_deg", "twist_phase_deg")
+#: Table 3: lower bound, upper bound, initial guess.
+TABLE3 = {"frequency_hz": (0.5, 10.0, 2.5), "airspeed_m_s": (2.0, 15.0, 5.0),
+          "flap_amplitude_deg": (10.0, 50.0, 20.0), "twist_rate_deg_per_m": (10.0, 50.0, 20.0),
+          "body_pitch_deg": (2.0, 15.0, 2.0), "twist_phase_deg": (-90.0, 90.0, 0.0)}
+
+
+def _optimizer_section() -> dict[str, Key]:
+    keys = {
+        "objective": Key("max_thrust", "max_thrust (the paper's), min_power (trim for "
+                         "level flight) or max_efficiency", choices=OBJECTIVES),
+        "free_variables": Key(list(DESIGN_VARIABLES), "kinematics the optimizer may "
+                              "change; the others stay at their kinematics.* values",
+                              choices=DESIGN_VARIABLES),
+    }
+    for name, (low, high, initial) in TABLE3.items():
+        keys[f"{name}_bounds"] = Key([low, high], f"lower and upper bound of "
+                                     f"kinematics.{name} (Table 3)", length=2)
+        keys[f"{name}_initial"] = _num(initial, f"initial guess of kinematics.{name} "
+                                       "(Table 3)")
+    keys.update({
+        "min_lift_to_weight": _num(1.0, "constraint L/W >= this (the paper's L >= W)",
+                                   low=0),
+        "efficiency_constraint": Key(True, "constrain 0 < eta < 1 (the paper's)"),
+        "efficiency_margin": _num(1e-3, "eta is kept in [margin, 1 - margin]", low=0,
+                                  high=0.5, high_open=True),
+        "tolerance": _num(1e-6, "SLSQP convergence tolerance on the scaled problem",
+                          low=0, low_open=True),
+        "max_iterations": Key(100, "SLSQP iterations per start", low=1),
+        "multistart": Key(4, "extra starts from a Latin hypercube over the bounds, "
+                          "against local optima (0: the initial guess only)", low=0),
+        "seed": Key(0, "seed of the Latin hypercube (results are deterministic)", low=0),
+    })
+    return keys
 
 #: The schema: section -> key -> declaration. Defaults are the paper's
 #: Tables 1-3 (see ../shared/spec/interface.md).
@@ -84,7 +135,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "chord_table_m": Key(
             [0.08, 0.08],
             "chords at equally spaced stations from root to tip, linearly "
-            "interpolated (planform: table)",
+            "interpolated (planform: table)", low=0, low_open=True,
         ),
         "n_strips": Key(20, "strips per half-wing", low=1),
     },
@@ -137,10 +188,28 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "beta_e": _num(0.0, "Kurdi: share of the rest that costs dissipation", low=0,
                        high=1),
     },
+    "body": {
+        "drag_area_m2": _num(5e-4, "drag area Cd*A of the body without wings: body "
+                             "drag D = 0.5*rho*U^2*CdA, for trim and thrust-to-drag",
+                             low=0),
+    },
+    "optimizer": _optimizer_section(),
 }
 
 
+def _yaml11_number(value: Any) -> Any:
+    """PyYAML follows YAML 1.1, which reads ``1e-6`` (no dot) as a string; ROS's
+    parser and people read it as a number, and so do we."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
+
+
 def _check_number(name: str, key: Key, value: Any) -> Any:
+    value = _yaml11_number(value)
     if key.kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
@@ -153,15 +222,29 @@ def _check_number(name: str, key: Key, value: Any) -> Any:
         value = float(value)
         if not math.isfinite(value):
             raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
-    too_low = key.low is not None and (
-        value <= key.low if key.low_open else value < key.low
-    )
-    too_high = key.high is not None and (
-        value >= key.high if key.high_open else value > key.high
-    )
-    if too_low or too_high:
+    if not key.in_range(value):
         raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
     return value
+
+
+def _check_list(name: str, key: Key, value: Any) -> list:
+    wrong = ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+    if not isinstance(value, (list, tuple)):
+        raise wrong
+    if key.length is not None and len(value) != key.length:
+        raise wrong
+    if key.choices is not None:
+        if any(item not in key.choices for item in value) or len(set(value)) != len(value):
+            raise wrong
+        return list(value)
+    if key.length is None and len(value) < 2:
+        raise wrong
+    value = [_yaml11_number(item) for item in value]
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, (int, float)) \
+                or not math.isfinite(item) or not key.in_range(item):
+            raise wrong
+    return [float(item) for item in value]
 
 
 def validate_value(name: str, value: Any) -> Any:
@@ -174,6 +257,8 @@ def validate_value(name: str, value: Any) -> Any:
     if leaf not in keys:
         raise ConfigError(f"{name}: unknown key; {section} has " + ", ".join(keys))
     key = keys[leaf]
+    if key.kind is list:
+        return _check_list(name, key, value)
     if key.choices is not None:
         if value not in key.choices:
             raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
@@ -182,21 +267,28 @@ def validate_value(name: str, value: Any) -> Any:
         if not isinstance(value, bool):
             raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
         return value
-    if key.kind is list:
-        if not isinstance(value, (list, tuple)) or len(value) < 2:
-            raise ConfigError(f"{name}: got {value!r}, expected at least two numbers > 0")
-        out = []
-        for item in value:
-            if isinstance(item, bool) or not isinstance(item, (int, float)) \
-                    or not math.isfinite(item) or item <= 0:
-                raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
-            out.append(float(item))
-        return out
     return _check_number(name, key, value)
 
 
 def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
     """Rules that involve more than one key."""
+    opt = values["optimizer"]
+    for name in DESIGN_VARIABLES:
+        low, high = opt[f"{name}_bounds"]
+        kinematics_key = SCHEMA["kinematics"][name]
+        for bound in (low, high):
+            if not kinematics_key.in_range(bound):
+                raise ConfigError(f"optimizer.{name}_bounds: got {[low, high]!r}, expected "
+                                  f"bounds within kinematics.{name}'s "
+                                  f"{kinematics_key.allowed()}")
+        if not low < high:
+            raise ConfigError(f"optimizer.{name}_bounds: got {[low, high]!r}, expected "
+                              "lower < upper")
+        initial = opt[f"{name}_initial"]
+        if not low <= initial <= high:
+            raise ConfigError(f"optimizer.{name}_initial: got {initial!r}, expected a value "
+                              f"within optimizer.{name}_bounds [{low:g}, {high:g}]")
+
     airfoil = values["airfoil"]
     if airfoil["alpha_stall_min_deg"] >= airfoil["alpha_stall_max_deg"]:
         raise ConfigError(

@@ -1,0 +1,79 @@
+"""Report-quality PNG plots (matplotlib, no display needed)."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: The four metrics of the paper's Figures 4-7: column, axis label.
+METRICS = (
+    ("lift_to_weight", "lift / weight  L/W [-]"),
+    ("thrust_to_drag", "thrust / body drag  T/D [-]"),
+    ("power_coefficient", "power coefficient  C_P [-]"),
+    ("efficiency", "propulsive efficiency  eta [-]"),
+)
+
+plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
+                     "figure.dpi": 100, "savefig.dpi": 120})
+
+
+def plot_sweep(result, label: str, path: str, design_value: float | None = None,
+               design_row: dict | None = None, title: str | None = None) -> None:
+    """The four metrics against the swept key, with the design point as a
+    red dot; reference lines at L/W = 1 and T/D = 1 (level flight)."""
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    # eta = T*U/P is a propulsive efficiency only where the wing makes thrust
+    # on positive power; near P = 0 it diverges, so it is not drawn there.
+    propulsive = (result.columns["thrust_n"] > 0) & (result.columns["power_aero_w"] > 0)
+    for ax, (column, ylabel) in zip(axes.flat, METRICS, strict=True):
+        y = result.columns[column]
+        line_label = "model"
+        if column == "efficiency":
+            y = np.where(propulsive, y, np.nan)
+            line_label = "model (where T > 0 and P > 0)"
+        ax.plot(result.values, y, color="tab:blue", lw=2, label=line_label)
+        if column in ("lift_to_weight", "thrust_to_drag"):
+            ax.axhline(1.0, color="0.4", lw=1, ls="--", label="= 1 (level flight)")
+        if design_value is not None and design_row is not None:
+            ax.plot([design_value], [design_row[column]], "o", color="red", ms=8,
+                    label="design point", zorder=5)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="best", fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel(label)
+    fig.suptitle(title or f"Cycle results against {label}")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_power_curve(rows: list[dict], path: str, title: str) -> None:
+    """Mechanical power of the minimum-power trim against airspeed; speeds
+    with no trim are marked on the axis, not plotted as a number."""
+    speeds = np.array([r["airspeed_m_s"] for r in rows])
+    trimmed = np.array([r["trimmed"] for r in rows], dtype=bool)
+    power = np.array([r["power_mech_w"] if r["trimmed"] else math.nan for r in rows])
+    fig, (ax_p, ax_f) = plt.subplots(2, 1, figsize=(8, 7), sharex=True,
+                                     gridspec_kw={"height_ratios": [2, 1]})
+    ax_p.plot(speeds[trimmed], power[trimmed], "o-", color="tab:blue", lw=2,
+              label="minimum-power trim")
+    if np.any(~trimmed):
+        ax_p.plot(speeds[~trimmed], np.zeros(np.count_nonzero(~trimmed)), "x",
+                  color="red", ms=9, mew=2, label="no trim found", clip_on=False)
+    ax_p.set_ylabel("mechanical power P [W]")
+    ax_p.set_ylim(bottom=0)
+    ax_p.legend(loc="best")
+    freq = np.array([r["frequency_hz"] if r["trimmed"] else math.nan for r in rows])
+    ax_f.plot(speeds, freq, "s-", color="tab:green", label="flap frequency")
+    ax_f.set_ylabel("flap frequency f [Hz]")
+    ax_f.set_xlabel("airspeed U [m/s]")
+    ax_f.legend(loc="best")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
