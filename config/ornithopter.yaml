@@ -65,3 +65,28 @@
       max_iterations: 100
       multistart: 4                 # extra Latin-hypercube starts
       seed: 0
+    tracker:                        # the onboard flap tracker (aero_node, replay)
+      angle_noise_deg: 0.5
+      min_amplitude_deg: 3.0
+      min_frequency_hz: 0.5
+      max_frequency_hz: 20.0
+      frequency_rate_hz_per_s: 0.1   # filter: how fast a frequency ramp may change
+      max_gap_s: 0.25
+      cycle_tolerance: 0.01
+    inputs:
+      flap_joint: flap
+      frame_id: base_link
+      flap_warn_timeout_s: 0.05
+      flap_error_timeout_s: 0.2
+      airspeed_warn_timeout_s: 0.5
+      airspeed_error_timeout_s: 2.0
+      imu_timeout_s: 1.0
+      air_data_timeout_s: 5.0
+    diagnostics:
+      min_airspeed_m_s: 2.0
+      max_reduced_frequency: 1.5
+      max_flap_amplitude_deg: 60.0
+      stall_warn_fraction: 0.3
+      lift_margin_warn: 0.0
+      rate_hz: 1.0
+      mean_rate_hz: 10.0

@@ -60,6 +60,8 @@ class Key:
             return "one of " + ", ".join(self.choices)
         if self.kind is bool:
             return "true or false"
+        if self.kind is str:
+            return "a non-empty name"
         noun = "an integer" if self.kind is int else "a finite number"
         return f"{noun} in {self._range()}" if self._range() else noun
 
@@ -194,6 +196,52 @@ SCHEMA: dict[str, dict[str, Key]] = {
                              low=0),
     },
     "optimizer": _optimizer_section(),
+    "tracker": {
+        "angle_noise_deg": _num(0.5, "flap-angle sensor noise (1 sigma)", low=0,
+                                low_open=True),
+        "min_amplitude_deg": _num(3.0, "flap amplitude below which the wing glides",
+                                  low=0, low_open=True),
+        "min_frequency_hz": _num(0.5, "slowest flapping tracked; no turn for 1.5 of "
+                                 "its periods means gliding", low=0, low_open=True),
+        "max_frequency_hz": _num(20.0, "fastest flapping tracked", low=0, low_open=True),
+        "frequency_rate_hz_per_s": _num(0.1, "filter tuning: how fast the rate of "
+                                        "frequency change may itself change, Hz/s per "
+                                        "sqrt(s) (steady ramps are followed at any rate)",
+                                        low=0, low_open=True),
+        "max_gap_s": _num(0.25, "a longer gap between flap samples restarts the "
+                          "tracker", low=0, low_open=True),
+        "cycle_tolerance": _num(0.01, "relative change of the tracked kinematics that "
+                                "triggers a new cycle evaluation", low=0, low_open=True),
+    },
+    "inputs": {
+        "flap_joint": Key("flap", "JointState joint whose position is the flap angle"),
+        "frame_id": Key("base_link", "frame of the published wrenches"),
+        "flap_warn_timeout_s": _num(0.05, "flap input age that warns", low=0, low_open=True),
+        "flap_error_timeout_s": _num(0.2, "flap input age that stops estimates", low=0,
+                                     low_open=True),
+        "airspeed_warn_timeout_s": _num(0.5, "airspeed age that warns", low=0,
+                                        low_open=True),
+        "airspeed_error_timeout_s": _num(2.0, "airspeed age that stops estimates", low=0,
+                                         low_open=True),
+        "imu_timeout_s": _num(1.0, "imu age after which body pitch falls back to "
+                              "kinematics.body_pitch_deg", low=0, low_open=True),
+        "air_data_timeout_s": _num(5.0, "pressure/temperature age after which density "
+                                   "falls back to air.density_kg_m3", low=0, low_open=True),
+    },
+    "diagnostics": {
+        "min_airspeed_m_s": _num(2.0, "airspeed below which the envelope is an error",
+                                 low=0),
+        "max_reduced_frequency": _num(1.5, "largest root-chord k = w*c0/(2U) the model is "
+                                      "trusted at", low=0, low_open=True),
+        "max_flap_amplitude_deg": _num(60.0, "largest flap amplitude the model is trusted at",
+                                       low=0, low_open=True),
+        "stall_warn_fraction": _num(0.3, "stalled share of the span that warns", low=0,
+                                    high=1),
+        "lift_margin_warn": _num(0.0, "warn when L/W - 1 is below this", low=-1, high=10),
+        "rate_hz": _num(1.0, "diagnostics publishing rate", low=0, low_open=True),
+        "mean_rate_hz": _num(10.0, "publishing rate of the cycle means and strip markers",
+                                low=0, low_open=True),
+    },
 }
 
 
@@ -267,6 +315,10 @@ def validate_value(name: str, value: Any) -> Any:
         if not isinstance(value, bool):
             raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
         return value
+    if key.kind is str:
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+        return value
     return _check_number(name, key, value)
 
 
@@ -289,6 +341,16 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             raise ConfigError(f"optimizer.{name}_initial: got {initial!r}, expected a value "
                               f"within optimizer.{name}_bounds [{low:g}, {high:g}]")
 
+    tracker, inputs = values["tracker"], values["inputs"]
+    if tracker["min_frequency_hz"] >= tracker["max_frequency_hz"]:
+        raise ConfigError(f"tracker.min_frequency_hz: got {tracker['min_frequency_hz']!r}, "
+                          "expected less than tracker.max_frequency_hz "
+                          f"({tracker['max_frequency_hz']!r})")
+    for name in ("flap", "airspeed"):
+        warn, error = inputs[f"{name}_warn_timeout_s"], inputs[f"{name}_error_timeout_s"]
+        if warn >= error:
+            raise ConfigError(f"inputs.{name}_warn_timeout_s: got {warn!r}, expected less "
+                              f"than inputs.{name}_error_timeout_s ({error!r})")
     airfoil = values["airfoil"]
     if airfoil["alpha_stall_min_deg"] >= airfoil["alpha_stall_max_deg"]:
         raise ConfigError(

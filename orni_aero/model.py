@@ -108,6 +108,8 @@ class CycleKinematics:
         twist_amplitude: theta0 [rad/m] (a twist rate per metre of span).
         body_pitch: theta_a [rad].
         twist_phase: phi [rad]; +pi/2 is feathering.
+        flap_mean: a mean flap angle [rad] added to beta (0 in the paper; a
+            tracked wing may flap about a dihedral).
     """
 
     frequency_hz: float
@@ -116,6 +118,7 @@ class CycleKinematics:
     twist_amplitude: float
     body_pitch: float
     twist_phase: float
+    flap_mean: float = 0.0
 
     def states(self, n_time_steps: int):
         """Times and kinematic arrays at uniform steps over one period, the end
@@ -125,13 +128,13 @@ class CycleKinematics:
         phase = TWO_PI * np.arange(n_time_steps) / n_time_steps
         if omega == 0.0:
             zeros = np.zeros(n_time_steps)
-            return zeros, zeros, zeros, zeros, zeros, zeros, zeros
+            return zeros, zeros + self.flap_mean, zeros, zeros, zeros, zeros, zeros
         t = phase / omega
         sin_f, cos_f = np.sin(phase), np.cos(phase)
         twist_phase = phase + self.twist_phase
         sin_w, cos_w = np.sin(twist_phase), np.cos(twist_phase)
         b0, th0 = self.flap_amplitude, self.twist_amplitude
-        return (t, b0 * sin_f, b0 * omega * cos_f, -b0 * omega**2 * sin_f,
+        return (t, self.flap_mean + b0 * sin_f, b0 * omega * cos_f, -b0 * omega**2 * sin_f,
                 th0 * sin_w, th0 * omega * cos_w, -th0 * omega**2 * sin_w)
 
 

@@ -1,0 +1,364 @@
+"""The onboard estimator: flap samples, airspeed, pitch and air data in;
+instantaneous and cycle-mean aerodynamics out. No ROS here: ``aero_node`` and
+``orni-aero replay`` are adapters over :class:`AeroEstimator`.
+
+The flap samples are the clock: each accepted sample gives one estimate, at
+its own time stamp, from the latest other inputs. An estimate is made only
+when it can be trusted: the tracker is locked on the flapping (or the wing
+glides), and the airspeed is fresh, finite and positive. Otherwise
+:meth:`AeroEstimator.flap_sample` returns the reasons instead, and nothing is
+published: no repeated or made-up numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from orni_aero.aircraft import model_from_config
+from orni_aero.config import Config
+from orni_aero.model import CycleKinematics, CycleResult, InstantResult, KinematicState
+from orni_aero.tracker import FlapEstimate, FlapTracker, TrackerSettings, TrackerState
+
+GAS_CONSTANT_AIR = 287.05  # J/(kg K), dry air
+
+# Diagnostic levels, as diagnostic_msgs/DiagnosticStatus has them.
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+
+
+def density_from_air_data(pressure_pa: float, temperature_c: float) -> float:
+    """Ideal-gas density of dry air [kg/m^3]."""
+    return pressure_pa / (GAS_CONSTANT_AIR * (temperature_c + 273.15))
+
+
+def tracker_settings(cfg: Config) -> TrackerSettings:
+    t = cfg.tracker
+    return TrackerSettings(
+        angle_noise=math.radians(t.angle_noise_deg),
+        min_amplitude=math.radians(t.min_amplitude_deg),
+        min_frequency_hz=t.min_frequency_hz,
+        max_frequency_hz=t.max_frequency_hz,
+        frequency_rate_hz_per_s=t.frequency_rate_hz_per_s,
+        max_gap_s=t.max_gap_s,
+    )
+
+
+@dataclass
+class Sample:
+    """The latest value of an input and when it was taken."""
+
+    value: float = math.nan
+    time: float = -math.inf
+    valid: bool = False
+
+    def age(self, now: float) -> float:
+        return now - self.time
+
+
+@dataclass
+class Estimate:
+    """One estimate, at the time of a flap sample."""
+
+    time: float
+    flap: FlapEstimate
+    airspeed: float
+    body_pitch: float
+    density: float
+    instant: InstantResult
+    cycle: CycleResult
+    #: Root-chord reduced frequency w*c0/(2U) of the tracked flapping.
+    reduced_frequency: float
+
+
+@dataclass
+class Counters:
+    flap_samples: int = 0
+    rejected_flap: int = 0
+    invalid_airspeed: int = 0
+    invalid_imu: int = 0
+    invalid_air_data: int = 0
+    cycle_evaluations: int = 0
+    estimates: int = 0
+    refused: int = 0
+
+
+@dataclass
+class Refusal:
+    """Why a flap sample gave no estimate."""
+
+    time: float
+    reasons: list[str] = field(default_factory=list)
+
+
+class AeroEstimator:
+    """Tracks the flapping and runs the model at each flap sample."""
+
+    def __init__(self, cfg: Config):
+        self.counters = Counters()
+        self.flap = Sample()
+        self.airspeed = Sample()
+        self.pitch = Sample()
+        self.pressure = Sample()
+        self.temperature = Sample()
+        self.last_estimate: Estimate | None = None
+        self.last_refusal: Refusal | None = None
+        self.last_flap_estimate: FlapEstimate | None = None
+        self.tracker: FlapTracker | None = None
+        self.configure(cfg)
+
+    def configure(self, cfg: Config) -> None:
+        """Take a (validated) configuration; keeps the tracker if its settings
+        are unchanged, so that a runtime parameter change does not lose lock."""
+        self.cfg = cfg
+        settings = tracker_settings(cfg)
+        if self.tracker is None or self.tracker.settings != settings:
+            self.tracker = FlapTracker(settings)
+        self._density_of_model: float | None = None
+        self._model = None
+        self._cycle: CycleResult | None = None
+        self._cycle_key: tuple | None = None
+        k = cfg.kinematics
+        self._twist_amplitude = math.radians(k.twist_rate_deg_per_m)
+        self._twist_phase = math.radians(k.twist_phase_deg)
+        self._default_pitch = math.radians(k.body_pitch_deg)
+
+    # -- inputs -------------------------------------------------------------
+
+    def airspeed_sample(self, time: float, airspeed: float) -> bool:
+        ok = math.isfinite(airspeed) and airspeed > 0.0 and math.isfinite(time)
+        self.airspeed = Sample(airspeed, time, ok)
+        if not ok:
+            self.counters.invalid_airspeed += 1
+        return ok
+
+    def pitch_sample(self, time: float, pitch: float) -> bool:
+        ok = math.isfinite(pitch) and abs(pitch) < 0.5 * math.pi and math.isfinite(time)
+        if ok:
+            self.pitch = Sample(pitch, time, True)
+        else:
+            self.counters.invalid_imu += 1
+        return ok
+
+    def air_data_sample(self, time: float, pressure_pa: float | None = None,
+                        temperature_c: float | None = None) -> bool:
+        ok = True
+        if pressure_pa is not None:
+            good = math.isfinite(pressure_pa) and 1e3 < pressure_pa < 2e5
+            ok &= good
+            if good:
+                self.pressure = Sample(pressure_pa, time, True)
+        if temperature_c is not None:
+            good = math.isfinite(temperature_c) and -90.0 < temperature_c < 90.0
+            ok &= good
+            if good:
+                self.temperature = Sample(temperature_c, time, True)
+        if not ok:
+            self.counters.invalid_air_data += 1
+        return ok
+
+    # -- what the other inputs say now ---------------------------------------
+
+    def body_pitch_at(self, now: float) -> tuple[float, bool]:
+        """Body pitch from the imu when fresh, else the configured value."""
+        if self.pitch.valid and self.pitch.age(now) <= self.cfg.inputs.imu_timeout_s:
+            return self.pitch.value, True
+        return self._default_pitch, False
+
+    def density_at(self, now: float) -> tuple[float, bool]:
+        """Density from pressure and temperature when both are fresh."""
+        timeout = self.cfg.inputs.air_data_timeout_s
+        if (self.pressure.valid and self.temperature.valid
+                and self.pressure.age(now) <= timeout
+                and self.temperature.age(now) <= timeout):
+            return density_from_air_data(self.pressure.value, self.temperature.value), True
+        return self.cfg.air.density_kg_m3, False
+
+    def _model_for(self, density: float):
+        tol = self.cfg.tracker.cycle_tolerance
+        if self._model is None or abs(density / self._density_of_model - 1) > tol:
+            self._model = model_from_config(self.cfg.with_values(
+                {"air.density_kg_m3": density}))
+            self._density_of_model = density
+            self._cycle_key = None
+        return self._model
+
+    # -- the clock: flap samples ---------------------------------------------
+
+    def flap_sample(self, time: float, angle: float) -> Estimate | Refusal:
+        """One flap-angle sample [s, rad]: an estimate, or why there is none."""
+        self.counters.flap_samples += 1
+        flap = self.tracker.update(time, angle)
+        if flap is None:
+            self.counters.rejected_flap += 1
+            return self._refuse(time, ["flap sample rejected (not finite, or its time "
+                                       "stamp does not advance)"])
+        self.flap = Sample(angle, time, True)
+        self.last_flap_estimate = flap
+        reasons = []
+        if flap.state in (TrackerState.ACQUIRING, TrackerState.TRACKING):
+            reasons.append(f"tracker {flap.state.value}: not locked on the flapping yet")
+        inputs = self.cfg.inputs
+        if not self.airspeed.valid:
+            reasons.append("airspeed invalid" if math.isfinite(self.airspeed.time)
+                           else "no airspeed yet")
+        elif self.airspeed.age(time) > inputs.airspeed_error_timeout_s:
+            reasons.append(f"airspeed stale ({self.airspeed.age(time):.2f} s old)")
+        if reasons:
+            return self._refuse(time, reasons)
+
+        U = self.airspeed.value
+        pitch, _ = self.body_pitch_at(time)
+        density, _ = self.density_at(time)
+        model = self._model_for(density)
+        gliding = flap.state is TrackerState.GLIDING
+        omega = 2 * math.pi * flap.frequency_hz
+        if gliding:
+            state = KinematicState(flap.flap_angle, 0.0, 0.0, 0.0, 0.0, 0.0, U, pitch, 0.0)
+        else:
+            # Twist is not measured: it follows the configured twist rate and
+            # phase relative to the tracked flap phase (Eq. 3).
+            twist_phase = flap.phase + self._twist_phase
+            sin_w, cos_w = math.sin(twist_phase), math.cos(twist_phase)
+            th0 = self._twist_amplitude
+            state = KinematicState(flap.flap_angle, flap.flap_rate, flap.flap_accel,
+                                   th0 * sin_w, th0 * omega * cos_w,
+                                   -th0 * omega * omega * sin_w, U, pitch, flap.frequency_hz)
+        instant = model.instant(state)
+        cycle = self._cycle_at(model, flap, U, pitch, gliding)
+        self.counters.estimates += 1
+        chord = self.cfg.wing.root_chord_m
+        self.last_estimate = Estimate(time, flap, U, pitch, density, instant, cycle,
+                                      omega * chord / (2 * U))
+        self.last_refusal = None
+        return self.last_estimate
+
+    def _refuse(self, time: float, reasons: list[str]) -> Refusal:
+        self.counters.refused += 1
+        self.last_refusal = Refusal(time, reasons)
+        return self.last_refusal
+
+    def _cycle_at(self, model, flap: FlapEstimate, U: float, pitch: float,
+                  gliding: bool) -> CycleResult:
+        """The cycle at the tracked kinematics, evaluated again only when they
+        have moved by more than the cycle tolerance since the last time."""
+        frequency = 0.0 if gliding else flap.frequency_hz
+        amplitude = 0.0 if gliding else flap.amplitude
+        key = (gliding, frequency, amplitude, U, pitch, flap.mean)
+        if self._cycle_key is not None and self._close(self._cycle_key, key):
+            return self._cycle
+        kinematics = CycleKinematics(frequency, U, amplitude, self._twist_amplitude, pitch,
+                                     self._twist_phase, flap_mean=flap.mean)
+        self._cycle = model.cycle(kinematics, self.cfg.model.n_time_steps)
+        self._cycle_key = key
+        self.counters.cycle_evaluations += 1
+        return self._cycle
+
+    def _close(self, old: tuple, new: tuple) -> bool:
+        tol = self.cfg.tracker.cycle_tolerance
+        if old[0] != new[0]:
+            return False
+        relative = all(abs(n - o) <= tol * abs(o) for o, n in zip(old[1:4], new[1:4],
+                                                                   strict=True))
+        # Angles: an absolute tolerance of `tol` radians (0.57 deg at 0.01).
+        angles = all(abs(n - o) <= tol for o, n in zip(old[4:], new[4:], strict=True))
+        return relative and angles
+
+    # -- diagnostics -----------------------------------------------------------
+
+    def diagnostics(self, now: float) -> list[tuple[str, int, str, dict[str, str]]]:
+        """(name, level, message, values) of each diagnostic status at ``now``."""
+        return [self._inputs_status(now), self._tracker_status(),
+                self._envelope_status(), self._performance_status()]
+
+    def _inputs_status(self, now):
+        inputs = self.cfg.inputs
+        values, level, problems = {}, OK, []
+        for name, sample, warn, error in (
+                ("flap", self.flap, inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s),
+                ("airspeed", self.airspeed, inputs.airspeed_warn_timeout_s,
+                 inputs.airspeed_error_timeout_s)):
+            age = sample.age(now)
+            values[f"{name} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
+            if math.isinf(age):
+                level, problems = max(level, ERROR), problems + [f"no {name} input"]
+            elif name == "airspeed" and not sample.valid:
+                level = max(level, ERROR)
+                problems.append(f"airspeed invalid ({sample.value!r})")
+            elif age > error:
+                level, problems = max(level, ERROR), problems + [f"{name} stale"]
+            elif age > warn:
+                level, problems = max(level, WARN), problems + [f"{name} late"]
+        _, imu_fresh = self.body_pitch_at(now)
+        _, air_fresh = self.density_at(now)
+        values["body pitch source"] = "imu" if imu_fresh else "parameter"
+        values["density source"] = "air data" if air_fresh else "parameter"
+        c = self.counters
+        values.update({"rejected flap samples": str(c.rejected_flap),
+                       "invalid airspeed samples": str(c.invalid_airspeed),
+                       "invalid imu samples": str(c.invalid_imu),
+                       "tracker restarts": str(self.tracker.restarts)})
+        if not imu_fresh and level == OK:
+            problems.append("no fresh imu: body pitch from kinematics.body_pitch_deg")
+        message = "; ".join(problems) if problems else "all inputs fresh"
+        return ("orni_aero: inputs", level, message, values)
+
+    def _tracker_status(self):
+        flap = self.last_flap_estimate
+        if flap is None:
+            return ("orni_aero: flap tracker", STALE, "no flap samples", {})
+        values = {"state": flap.state.value, "frequency [Hz]": f"{flap.frequency_hz:.3f}",
+                  "amplitude [deg]": f"{math.degrees(flap.amplitude):.2f}",
+                  "mean [deg]": f"{math.degrees(flap.mean):.2f}",
+                  "phase [deg]": f"{math.degrees(flap.phase):.1f}"}
+        if flap.state is TrackerState.LOCKED:
+            return ("orni_aero: flap tracker", OK, "locked", values)
+        if flap.state is TrackerState.GLIDING:
+            return ("orni_aero: flap tracker", OK, "gliding (no flapping)", values)
+        return ("orni_aero: flap tracker", WARN, f"{flap.state.value}: not locked", values)
+
+    def _envelope_status(self):
+        d = self.cfg.diagnostics
+        est = self.last_estimate
+        if est is None:
+            return ("orni_aero: flight envelope", STALE, "no estimate yet", {})
+        values = {"airspeed [m/s]": f"{est.airspeed:.2f}",
+                  "reduced frequency k": f"{est.reduced_frequency:.3f}",
+                  "flap amplitude [deg]": f"{math.degrees(est.flap.amplitude):.1f}",
+                  "body pitch [deg]": f"{math.degrees(est.body_pitch):.1f}",
+                  "density [kg/m^3]": f"{est.density:.4f}"}
+        problems, level = [], OK
+        if est.airspeed < d.min_airspeed_m_s:
+            level, problems = ERROR, [f"airspeed {est.airspeed:.2f} m/s below "
+                                      f"{d.min_airspeed_m_s:g} m/s"]
+        if est.reduced_frequency > d.max_reduced_frequency:
+            level = max(level, WARN)
+            problems.append(f"reduced frequency {est.reduced_frequency:.2f} above "
+                            f"{d.max_reduced_frequency:g}")
+        if math.degrees(est.flap.amplitude) > d.max_flap_amplitude_deg:
+            level = max(level, WARN)
+            problems.append(f"flap amplitude above {d.max_flap_amplitude_deg:g} deg")
+        return ("orni_aero: flight envelope", level,
+                "; ".join(problems) if problems else "within the model's envelope", values)
+
+    def _performance_status(self):
+        d = self.cfg.diagnostics
+        est = self.last_estimate
+        if est is None:
+            return ("orni_aero: aerodynamics", STALE, "no estimate yet", {})
+        margin = est.cycle.lift_to_weight - 1.0
+        values = {"stalled share now": f"{est.instant.stall_fraction:.3f}",
+                  "stalled share over the cycle": f"{est.cycle.stall_fraction:.3f}",
+                  "lift/weight": f"{est.cycle.lift_to_weight:.3f}",
+                  "lift margin": f"{margin:+.3f}",
+                  "mean thrust [N]": f"{est.cycle.thrust:.4f}",
+                  "mean power [W]": f"{est.cycle.power_mech:.3f}"}
+        problems, level = [], OK
+        if est.cycle.stall_fraction > d.stall_warn_fraction:
+            level = WARN
+            problems.append(f"{est.cycle.stall_fraction:.0%} of the span stalled over "
+                            "the cycle")
+        if margin < d.lift_margin_warn:
+            level = WARN
+            problems.append(f"lift {est.cycle.lift_to_weight:.2f} x weight")
+        return ("orni_aero: aerodynamics", level,
+                "; ".join(problems) if problems else "lift carries the weight", values)

@@ -1,0 +1,93 @@
+"""Synthetic flights with known kinematics, for tests, benchmarks and the demo.
+
+A flight is a list of segments; within a segment the flap frequency and the
+airspeed change linearly, and the flap phase is the exact integral of the
+frequency. A segment with zero frequency at both ends is a glide: the wing
+holds ``glide_dihedral_deg``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Segment:
+    duration_s: float
+    frequency_hz: tuple[float, float] = (4.0, 4.0)   # at start, at end
+    airspeed_m_s: tuple[float, float] = (7.0, 7.0)
+    flap_amplitude_deg: float = 30.0
+    flap_mean_deg: float = 0.0
+    body_pitch_deg: float = 4.0
+    glide_dihedral_deg: float = 5.0
+
+    @property
+    def gliding(self) -> bool:
+        return self.frequency_hz == (0.0, 0.0)
+
+
+@dataclass
+class SyntheticFlight:
+    """Sample times and the true and measured signals at them."""
+
+    time: np.ndarray
+    flap_angle: np.ndarray        # measured (with noise) [rad]
+    true_flap_angle: np.ndarray   # [rad]
+    phase: np.ndarray             # true flap phase, beta = mean + A*sin(phase)
+    frequency_hz: np.ndarray      # true
+    amplitude: np.ndarray         # true [rad]; 0 while gliding
+    mean: np.ndarray              # true mean flap angle [rad]
+    airspeed: np.ndarray          # [m/s]
+    body_pitch: np.ndarray        # [rad]
+    gliding: np.ndarray           # bool
+
+
+def sample_times(duration_s: float, rate_hz: float, jitter: float,
+                 rng: np.random.Generator) -> np.ndarray:
+    """Sample times at ``rate_hz`` with each interval off by up to
+    ``jitter`` of its nominal length (uniformly)."""
+    n = int(duration_s * rate_hz)
+    steps = (1.0 + jitter * rng.uniform(-1.0, 1.0, n)) / rate_hz
+    return np.cumsum(steps)
+
+
+def synthesize(segments: list[Segment], rate_hz: float = 200.0, jitter: float = 0.05,
+               noise_deg: float = 0.5, seed: int = 0, phase0: float = 0.3) -> SyntheticFlight:
+    rng = np.random.default_rng(seed)
+    total = sum(s.duration_s for s in segments)
+    t = sample_times(total, rate_hz, jitter, rng)
+    t = t[t < total]
+    n = t.size
+    out = {name: np.zeros(n) for name in ("true", "phase", "freq", "amp", "mean", "speed",
+                                          "pitch")}
+    gliding = np.zeros(n, dtype=bool)
+    start, phase_start = 0.0, phase0
+    for seg in segments:
+        inside = (t >= start) & (t < start + seg.duration_s)
+        tau = t[inside] - start
+        f0, f1 = seg.frequency_hz
+        rate = (f1 - f0) / seg.duration_s
+        phase = phase_start + 2 * math.pi * (f0 * tau + 0.5 * rate * tau**2)
+        u0, u1 = seg.airspeed_m_s
+        out["speed"][inside] = u0 + (u1 - u0) * tau / seg.duration_s
+        out["pitch"][inside] = math.radians(seg.body_pitch_deg)
+        out["freq"][inside] = f0 + rate * tau
+        out["phase"][inside] = phase % (2 * math.pi)
+        if seg.gliding:
+            out["true"][inside] = math.radians(seg.glide_dihedral_deg)
+            out["mean"][inside] = math.radians(seg.glide_dihedral_deg)
+            gliding[inside] = True
+        else:
+            amp, mean = math.radians(seg.flap_amplitude_deg), math.radians(seg.flap_mean_deg)
+            out["true"][inside] = mean + amp * np.sin(phase)
+            out["amp"][inside], out["mean"][inside] = amp, mean
+        phase_start += 2 * math.pi * (f0 * seg.duration_s + 0.5 * rate * seg.duration_s**2)
+        start += seg.duration_s
+    noise = math.radians(noise_deg) * rng.standard_normal(n)
+    return SyntheticFlight(time=t, flap_angle=out["true"] + noise, true_flap_angle=out["true"],
+                           phase=out["phase"], frequency_hz=out["freq"], amplitude=out["amp"],
+                           mean=out["mean"], airspeed=out["speed"], body_pitch=out["pitch"],
+                           gliding=gliding)

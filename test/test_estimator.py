@@ -1,0 +1,189 @@
+"""The flap tracker and the estimator on synthetic signals with known
+kinematics: 200 Hz, 0.5 deg noise, 5 % sample-time jitter."""
+
+import math
+
+import numpy as np
+import pytest
+
+from orni_aero.aircraft import model_from_config
+from orni_aero.config import load_config
+from orni_aero.estimator import AeroEstimator, Estimate, Refusal, density_from_air_data
+from orni_aero.model import CycleKinematics
+from orni_aero.synthetic import Segment, synthesize
+from orni_aero.tracker import FlapTracker, TrackerState
+
+
+def wrap(angle):
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def track(flight, tracker=None):
+    tracker = tracker or FlapTracker()
+    return [tracker.update(t, b) for t, b in zip(flight.time, flight.flap_angle, strict=True)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("frequency", [2.0, 4.0, 7.0])
+def test_locks_within_two_cycles_and_tracks_accurately(seed, frequency):
+    flight = synthesize([Segment(8.0, (frequency, frequency), flap_amplitude_deg=30,
+                                 flap_mean_deg=2.0)], seed=seed, phase0=seed)
+    estimates = track(flight)
+    locked = [i for i, e in enumerate(estimates) if e.state is TrackerState.LOCKED]
+    assert locked, "never locked"
+    assert flight.time[locked[0]] * frequency <= 2.0
+    # From two cycles on: locked all the time, and within tolerance.
+    after = [i for i in range(len(estimates)) if flight.time[i] * frequency > 2.0]
+    assert all(estimates[i].state is TrackerState.LOCKED for i in after)
+    f = np.array([estimates[i].frequency_hz for i in after])
+    a = np.array([estimates[i].amplitude for i in after])
+    phase = np.array([estimates[i].phase for i in after])
+    np.testing.assert_array_less(np.abs(f / frequency - 1), 0.01)
+    np.testing.assert_array_less(np.abs(a / math.radians(30) - 1), 0.02)
+    np.testing.assert_array_less(np.abs(np.degrees(wrap(phase - flight.phase[after]))), 5.0)
+    assert np.degrees(estimates[-1].mean) == pytest.approx(2.0, abs=0.3)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_follows_a_frequency_ramp(seed):
+    """2 Hz, then a ramp to 6 Hz over 10 s, then 6 Hz. The ramp starts with an
+    abrupt change of the frequency rate: the filter needs about a second to
+    take it up (within 5 %), and then follows within 1 %, locked throughout."""
+    flight = synthesize([Segment(2.0, (2.0, 2.0)), Segment(10.0, (2.0, 6.0)),
+                         Segment(2.0, (6.0, 6.0))], seed=seed)
+    estimates = track(flight)
+    t = flight.time
+    f = np.array([e.frequency_hz for e in estimates])
+    error = np.abs(f / flight.frequency_hz - 1)
+    assert all(e.state is TrackerState.LOCKED for e in estimates[np.searchsorted(t, 1.0):])
+    np.testing.assert_array_less(error[(t >= 2.0) & (t < 3.0)], 0.05)
+    np.testing.assert_array_less(error[(t >= 3.0) & (t < 12.0)], 0.01)
+    np.testing.assert_array_less(error[t >= 13.0], 0.01)
+
+
+def test_stop_into_a_glide_and_back():
+    flight = synthesize([Segment(3.0, (4.0, 4.0)), Segment(3.0, (0.0, 0.0),
+                                                           glide_dihedral_deg=5.0),
+                         Segment(3.0, (4.0, 4.0))], seed=4)
+    estimates = track(flight)
+    t = flight.time
+    glide = [e for e, ti in zip(estimates, t, strict=True) if 3.5 < ti < 6.0]
+    assert all(e.state is TrackerState.GLIDING for e in glide)
+    assert np.degrees(np.mean([e.flap_angle for e in glide])) == pytest.approx(5.0, abs=0.2)
+    assert all(e.flap_rate == 0.0 for e in glide)
+    relocked = next(ti for e, ti in zip(estimates, t, strict=True)
+                    if ti > 6.0 and e.state is TrackerState.LOCKED)
+    assert (relocked - 6.0) * 4.0 <= 2.0
+
+
+def test_rejects_bad_samples_and_restarts_after_a_gap():
+    tracker = FlapTracker()
+    assert tracker.update(0.0, 0.1) is not None
+    assert tracker.update(0.01, math.nan) is None
+    assert tracker.update(0.01, math.inf) is None
+    assert tracker.update(0.02, 0.1) is not None
+    assert tracker.update(0.015, 0.1) is None   # backwards
+    assert tracker.update(0.02, 0.1) is None    # duplicate
+    assert tracker.rejected_samples == 4
+    flight = synthesize([Segment(3.0, (4.0, 4.0))], seed=5)
+    tracker = FlapTracker()
+    track(flight, tracker)
+    assert tracker.state is TrackerState.LOCKED
+    estimate = tracker.update(flight.time[-1] + 1.0, 0.0)  # a one-second jump
+    assert tracker.restarts == 1
+    assert estimate.state is TrackerState.ACQUIRING
+
+
+# --- the estimator -------------------------------------------------------------------
+
+
+def run_estimator(flight, cfg, imu=True):
+    estimator = AeroEstimator(cfg)
+    out = []
+    for i, t in enumerate(flight.time):
+        estimator.airspeed_sample(t, flight.airspeed[i])
+        if imu:
+            estimator.pitch_sample(t, flight.body_pitch[i])
+        out.append(estimator.flap_sample(t, flight.flap_angle[i]))
+    return estimator, out
+
+
+@pytest.mark.parametrize("variant", ["seed", "delaurier1993"])
+def test_cycle_means_match_the_offline_model(variant):
+    cfg = load_config(overrides=[f"model.variant={variant}"])
+    flight = synthesize([Segment(6.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)], seed=6)
+    estimator, out = run_estimator(flight, cfg)
+    offline = model_from_config(cfg).cycle(
+        CycleKinematics(4.0, 7.0, math.radians(30), math.radians(33), math.radians(4),
+                        math.radians(90)), 100)
+    late = [e for e, t in zip(out, flight.time, strict=True) if t > 1.0]
+    assert all(isinstance(e, Estimate) for e in late)
+    for e in late:
+        assert e.cycle.lift == pytest.approx(offline.lift, rel=0.02)
+        assert e.cycle.thrust == pytest.approx(offline.thrust, rel=0.02)
+    # The instantaneous values follow the model at the true instant, and
+    # average to the cycle mean over whole cycles.
+    whole = [e for e, t in zip(out, flight.time, strict=True) if 1.0 <= t < 5.75]
+    times = np.array([e.time for e in whole])
+    weights = np.gradient(times)
+    mean_lift = np.sum([e.instant.lift for e in whole] * weights) / np.sum(weights)
+    assert mean_lift == pytest.approx(offline.lift, rel=0.03)
+    # The cycle is evaluated again only when the kinematics move: a few times.
+    assert estimator.counters.cycle_evaluations < 20
+
+
+def test_gliding_wing_is_the_steady_wing_at_the_measured_dihedral():
+    cfg = load_config()
+    flight = synthesize([Segment(2.0, (4.0, 4.0)), Segment(3.0, (0.0, 0.0),
+                                                           glide_dihedral_deg=6.0)], seed=7)
+    _, out = run_estimator(flight, cfg)
+    last = out[-1]
+    assert isinstance(last, Estimate) and last.flap.state is TrackerState.GLIDING
+    steady = model_from_config(cfg).cycle(
+        CycleKinematics(0.0, 7.0, 0.0, 0.0, math.radians(4), 0.0,
+                        flap_mean=last.flap.mean), 100)
+    # Within what the cycle cache allows (the dihedral may move 0.57 deg).
+    assert last.cycle.lift == pytest.approx(steady.lift, rel=1e-3)
+    assert last.instant.lift == pytest.approx(steady.lift, rel=0.01)
+    assert abs(math.degrees(last.flap.mean) - 6.0) < 0.5
+
+
+@pytest.mark.parametrize("airspeed, reason", [(0.0, "airspeed invalid"),
+                                               (-3.0, "airspeed invalid"),
+                                               (math.nan, "airspeed invalid"),
+                                               (math.inf, "airspeed invalid")])
+def test_bad_airspeed_gives_no_estimate(airspeed, reason):
+    cfg = load_config()
+    flight = synthesize([Segment(3.0, (4.0, 4.0))], seed=8)
+    estimator, out = run_estimator(flight, cfg)
+    assert isinstance(out[-1], Estimate)
+    estimator.airspeed_sample(flight.time[-1], airspeed)
+    refusal = estimator.flap_sample(flight.time[-1] + 0.005, flight.flap_angle[-1])
+    assert isinstance(refusal, Refusal)
+    assert any(reason in r for r in refusal.reasons)
+    name, level, message, _ = estimator.diagnostics(flight.time[-1] + 0.005)[0]
+    assert level == 2 and "airspeed invalid" in message
+
+
+def test_stale_airspeed_and_imu_fallback():
+    cfg = load_config()
+    flight = synthesize([Segment(3.0, (4.0, 4.0))], seed=9)
+    estimator, _ = run_estimator(flight, cfg)
+    t = flight.time[-1]
+    # Flap samples go on, airspeed and imu fall silent.
+    for k in range(1, 500):
+        result = estimator.flap_sample(t + k * 0.005, 0.5 * math.sin(k * 0.126))
+    assert isinstance(result, Refusal)
+    assert any("airspeed stale" in r for r in result.reasons)
+    pitch, fresh = estimator.body_pitch_at(t + 2.5)
+    assert not fresh and pitch == pytest.approx(math.radians(4.0))
+
+
+def test_density_from_pressure_and_temperature():
+    assert density_from_air_data(101325.0, 15.0) == pytest.approx(1.225, rel=1e-3)
+    cfg = load_config()
+    estimator = AeroEstimator(cfg)
+    estimator.air_data_sample(0.0, pressure_pa=80000.0, temperature_c=-10.0)
+    rho, fresh = estimator.density_at(1.0)
+    assert fresh and rho == pytest.approx(80000.0 / (287.05 * 263.15))
+    assert not estimator.density_at(10.0)[1]  # stale after 5 s
