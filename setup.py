@@ -24,6 +24,8 @@ setup(
     entry_points={
         "console_scripts": [
             "orni-aero = orni_aero.cli:main",
+            "aero_node = orni_aero.nodes.aero_node:main",
+            "optimizer_node = orni_aero.nodes.optimizer_node:main",
         ],
     },
 )

@@ -35,15 +35,19 @@ def _json_value(value):
     return value
 
 
-def print_json(obj) -> None:
+def json_text(obj, indent: int | None = 2) -> str:
+    """JSON of results: numpy scalars as numbers, NaN and infinities as null."""
     def clean(o):
         if isinstance(o, dict):
             return {k: clean(v) for k, v in o.items()}
         if isinstance(o, (list, tuple)):
             return [clean(v) for v in o]
         return _json_value(o)
-    json.dump(clean(obj), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    return json.dumps(clean(obj), indent=indent)
+
+
+def print_json(obj) -> None:
+    print(json_text(obj))
 
 
 RESULT_LABELS = {

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from orni_aero.aircraft import model_from_config
+from orni_aero.aircraft import model_from_config, wing_from_config
 from orni_aero.config import Config
 from orni_aero.model import CycleKinematics, CycleResult, InstantResult, KinematicState
 from orni_aero.tracker import FlapEstimate, FlapTracker, TrackerSettings, TrackerState
@@ -110,6 +110,7 @@ class AeroEstimator:
         """Take a (validated) configuration; keeps the tracker if its settings
         are unchanged, so that a runtime parameter change does not lose lock."""
         self.cfg = cfg
+        self.wing = wing_from_config(cfg)
         settings = tracker_settings(cfg)
         if self.tracker is None or self.tracker.settings != settings:
             self.tracker = FlapTracker(settings)

@@ -21,7 +21,8 @@ the same, whatever the history:
   measured dihedral.
 
 Samples are rejected (and counted) when not finite or when their time stamp
-does not advance; a gap longer than ``max_gap_s`` restarts acquisition.
+does not advance (by up to ``max_gap_s`` backwards); a gap, or a jump of the
+time stamps by more than ``max_gap_s`` either way, restarts acquisition.
 """
 
 from __future__ import annotations
@@ -219,12 +220,15 @@ class FlapTracker:
             return None
         if self._last_time is not None:
             dt = time - self._last_time
-            if dt <= 0.0:  # duplicate or backwards stamp
+            if -self.settings.max_gap_s <= dt <= 0.0:  # a duplicate or stray stamp
                 self.rejected_samples += 1
                 return None
-            if dt > self.settings.max_gap_s:
+            if abs(dt) > self.settings.max_gap_s:
+                # A gap, or a jump of the time base either way (a clock glitch,
+                # a replay restarting): what came before says nothing now.
                 self.restarts += 1
                 self._reset()
+                dt = 0.0
         else:
             dt = 0.0
         self._last_time, self._last_angle, self._last_dt = time, angle, dt

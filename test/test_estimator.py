@@ -92,6 +92,10 @@ def test_rejects_bad_samples_and_restarts_after_a_gap():
     estimate = tracker.update(flight.time[-1] + 1.0, 0.0)  # a one-second jump
     assert tracker.restarts == 1
     assert estimate.state is TrackerState.ACQUIRING
+    # ... and back: a time base that jumps backwards restarts too, rather than
+    # every later sample being rejected as "backwards".
+    estimate = tracker.update(flight.time[-1] + 0.005, 0.0)
+    assert tracker.restarts == 2 and estimate is not None
 
 
 # --- the estimator -------------------------------------------------------------------

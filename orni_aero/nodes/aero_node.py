@@ -1,0 +1,256 @@
+"""aero_node: live lift, thrust, power and stall state from flap angle and
+airspeed. A thin adapter over :class:`orni_aero.estimator.AeroEstimator`.
+
+Inputs (sensor-data QoS): ``flap_state`` (sensor_msgs/JointState, joint
+``inputs.flap_joint``), ``airspeed`` (geometry_msgs/TwistStamped,
+twist.linear.x), optional ``imu`` (sensor_msgs/Imu, orientation gives body
+pitch), ``air_pressure`` and ``air_temperature``. Outputs (reliable): see the
+README's topic table. Every flap sample that gives an estimate publishes the
+instantaneous wrench, power and stall share at the sample's time stamp; the
+cycle means and the strip markers follow at ``diagnostics.mean_rate_hz`` while
+estimates are being made; ``/diagnostics`` at ``diagnostics.rate_hz``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, TwistStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
+from std_msgs.msg import ColorRGBA, Float64
+from visualization_msgs.msg import Marker, MarkerArray
+
+from orni_aero.config import Config, ConfigError
+from orni_aero.estimator import ERROR, WARN, AeroEstimator, Estimate
+from orni_aero.nodes.parameters import declare_config, watch_config
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Length of a force arrow per newton of strip force [m/N].
+ARROW_SCALE = 2.0
+
+
+def stamp_seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def pitch_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Body pitch, nose up positive, from an orientation in REP 103 (FLU body,
+    ENU world): a positive rotation about +y (left) puts the nose down, so the
+    pitch is minus that rotation."""
+    sin_rotation_y = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    return -math.asin(sin_rotation_y)
+
+
+class AeroNode(Node):
+    def __init__(self):
+        super().__init__("aero_node")
+        self.cfg = declare_config(self)
+        self.estimator = AeroEstimator(self.cfg)
+        watch_config(self, lambda: self.cfg, self._reconfigure)
+        self.missing_joint = 0
+        self._last_flap_received = -math.inf
+        self._last_stamp = self.get_clock().now().to_msg()
+
+        sensor = qos_profile_sensor_data
+        self.create_subscription(JointState, "flap_state", self.on_flap, sensor)
+        self.create_subscription(TwistStamped, "airspeed", self.on_airspeed, sensor)
+        self.create_subscription(Imu, "imu", self.on_imu, sensor)
+        self.create_subscription(FluidPressure, "air_pressure", self.on_pressure, sensor)
+        self.create_subscription(Temperature, "air_temperature", self.on_temperature, sensor)
+
+        self.pub_wrench = self.create_publisher(WrenchStamped, "aero/wrench", RELIABLE)
+        self.pub_wrench_mean = self.create_publisher(WrenchStamped, "aero/wrench_mean",
+                                                     RELIABLE)
+        self.pub_power = self.create_publisher(Float64, "aero/power", RELIABLE)
+        self.pub_power_mean = self.create_publisher(Float64, "aero/power_mean", RELIABLE)
+        self.pub_efficiency = self.create_publisher(Float64, "aero/efficiency", RELIABLE)
+        self.pub_lift_to_weight = self.create_publisher(Float64, "aero/lift_to_weight",
+                                                        RELIABLE)
+        self.pub_stall = self.create_publisher(Float64, "aero/stall_fraction", RELIABLE)
+        self.pub_strips = self.create_publisher(MarkerArray, "aero/strips", RELIABLE)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics",
+                                                     RELIABLE)
+        self._timers = []
+        self._start_timers()
+        self.get_logger().info(
+            f"estimating for a {self.cfg.wing.span_m:g} m {self.cfg.wing.planform} wing, "
+            f"{self.cfg.model.variant} variant; flap joint '{self.cfg.inputs.flap_joint}'")
+
+    # -- configuration -------------------------------------------------------
+
+    def _start_timers(self) -> None:
+        for timer in self._timers:
+            self.destroy_timer(timer)
+        d = self.cfg.diagnostics
+        self._timers = [self.create_timer(1.0 / d.rate_hz, self.publish_diagnostics),
+                        self.create_timer(1.0 / d.mean_rate_hz, self.publish_means)]
+
+    def _reconfigure(self, cfg: Config) -> None:
+        rates_changed = (cfg.diagnostics.rate_hz != self.cfg.diagnostics.rate_hz
+                         or cfg.diagnostics.mean_rate_hz != self.cfg.diagnostics.mean_rate_hz)
+        self.cfg = cfg
+        self.estimator.configure(cfg)
+        if rates_changed:
+            self._start_timers()
+        self.get_logger().info("parameters changed: configuration applied")
+
+    # -- inputs ----------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _time_of(self, header) -> float:
+        """The message's stamp; the receive time where the stamp is unset."""
+        t = stamp_seconds(header.stamp)
+        return t if t > 0.0 else self._now()
+
+    def on_flap(self, msg: JointState) -> None:
+        try:
+            index = msg.name.index(self.cfg.inputs.flap_joint)
+            angle = float(msg.position[index])
+        except (ValueError, IndexError):
+            self.missing_joint += 1
+            return
+        self._last_flap_received = self._now()
+        result = self.estimator.flap_sample(self._time_of(msg.header), angle)
+        if isinstance(result, Estimate):
+            self._publish_instant(result, msg.header.stamp)
+
+    def on_airspeed(self, msg: TwistStamped) -> None:
+        self.estimator.airspeed_sample(self._time_of(msg.header), float(msg.twist.linear.x))
+
+    def on_imu(self, msg: Imu) -> None:
+        q = msg.orientation
+        if msg.orientation_covariance[0] == -1.0:  # "no orientation" (sensor_msgs/Imu)
+            return
+        self.estimator.pitch_sample(self._time_of(msg.header),
+                                    pitch_from_quaternion(q.x, q.y, q.z, q.w))
+
+    def on_pressure(self, msg: FluidPressure) -> None:
+        self.estimator.air_data_sample(self._time_of(msg.header),
+                                       pressure_pa=float(msg.fluid_pressure))
+
+    def on_temperature(self, msg: Temperature) -> None:
+        self.estimator.air_data_sample(self._time_of(msg.header),
+                                       temperature_c=float(msg.temperature))
+
+    # -- outputs --------------------------------------------------------------------
+
+    def _wrench(self, stamp, thrust: float, lift: float) -> WrenchStamped:
+        msg = WrenchStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.cfg.inputs.frame_id
+        msg.wrench.force.x = thrust
+        msg.wrench.force.z = lift
+        return msg
+
+    def _publish_instant(self, est: Estimate, stamp) -> None:
+        self.pub_wrench.publish(self._wrench(stamp, est.instant.thrust, est.instant.lift))
+        self.pub_power.publish(Float64(data=est.instant.power_mech))
+        self.pub_stall.publish(Float64(data=est.instant.stall_fraction))
+        self._last_stamp = stamp
+
+    def _estimating(self) -> bool:
+        """Estimates are being made: the latest flap sample gave one, and it
+        is not older than the flap error timeout (by the node's clock)."""
+        return (self.estimator.last_estimate is not None
+                and self.estimator.last_refusal is None
+                and self._now() - self._last_flap_received
+                <= self.cfg.inputs.flap_error_timeout_s)
+
+    def publish_means(self) -> None:
+        if not self._estimating():
+            return
+        est = self.estimator.last_estimate
+        cycle = est.cycle
+        self.pub_wrench_mean.publish(self._wrench(self._last_stamp, cycle.thrust, cycle.lift))
+        self.pub_power_mean.publish(Float64(data=cycle.power_mech))
+        if math.isfinite(cycle.efficiency):
+            self.pub_efficiency.publish(Float64(data=cycle.efficiency))
+        self.pub_lift_to_weight.publish(Float64(data=cycle.lift_to_weight))
+        self.pub_strips.publish(self._markers(est))
+
+    def _markers(self, est: Estimate) -> MarkerArray:
+        """Both wings' strips at the current flap angle, green attached, red
+        separated, with an arrow of each strip's force (thrust x, lift z)."""
+        wing, strips = self.estimator.wing, est.instant.strips
+        beta = est.flap.flap_angle
+        cos_b, sin_b = math.cos(beta), math.sin(beta)
+        out = MarkerArray()
+        frame = self.cfg.inputs.frame_id
+        green, red = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9), ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9)
+        for side, sign in ((0, 1.0), (1, -1.0)):
+            for i, (y, chord) in enumerate(zip(wing.y, wing.chord, strict=True)):
+                centre = Point(x=-0.5 * float(chord), y=sign * float(y) * cos_b,
+                               z=float(y) * sin_b)
+                strip = Marker(type=Marker.CUBE, action=Marker.ADD, ns="strips",
+                               id=side * wing.n_strips + i)
+                strip.header.frame_id = frame
+                strip.header.stamp = self._last_stamp
+                strip.pose.position = centre
+                # Roll about x by the flap angle (left wing up is +beta).
+                half = 0.5 * sign * beta
+                strip.pose.orientation.x, strip.pose.orientation.w = math.sin(half), math.cos(half)
+                strip.scale.x, strip.scale.y, strip.scale.z = float(chord), wing.width, 0.002
+                strip.color = green if strips.attached[i] else red
+                arrow = Marker(type=Marker.ARROW, action=Marker.ADD, ns="forces",
+                               id=side * wing.n_strips + i)
+                arrow.header = strip.header
+                tip = Point(x=centre.x + ARROW_SCALE * float(strips.thrust[i]), y=centre.y,
+                            z=centre.z + ARROW_SCALE * float(strips.lift[i]))
+                arrow.points = [centre, tip]
+                arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.002, 0.004, 0.004
+                arrow.color = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
+                out.markers += [strip, arrow]
+        return out
+
+    def publish_diagnostics(self) -> None:
+        now = self._now()
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        statuses = self.estimator.diagnostics(now)
+        refusal = self.estimator.last_refusal
+        for name, level, message, values in statuses:
+            if name == "orni_aero: inputs":
+                if self.missing_joint:
+                    values["samples without the flap joint"] = str(self.missing_joint)
+                if refusal is not None and level < ERROR:
+                    level = max(level, WARN)
+                    message = "no estimates: " + "; ".join(refusal.reasons)
+                elif not self._estimating() and refusal is None:
+                    level = ERROR
+                    message = "no estimates: no recent flap sample"
+            status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
+                                      hardware_id=self.get_fully_qualified_name())
+            status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+            array.status.append(status)
+        self.pub_diagnostics.publish(array)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AeroNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"aero_node: bad parameter: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""optimizer_node: the kinematic optimization as a service.
+
+``optimize_kinematics`` (std_srvs/srv/Trigger) runs the optimization with the
+node's parameters (the same schema as the YAML file); ``message`` is the JSON
+object of ``orni-aero optimize --json``. The service runs in its own callback
+group on a multi-threaded executor, so that parameter requests are answered
+while an optimization runs; estimation is unaffected, as it runs in aero_node.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from orni_aero.cli import json_text
+from orni_aero.config import ConfigError
+from orni_aero.nodes.parameters import declare_config, watch_config
+from orni_aero.optimizer import optimize
+
+
+class OptimizerNode(Node):
+    def __init__(self):
+        super().__init__("optimizer_node")
+        self.cfg = declare_config(self)
+        watch_config(self, lambda: self.cfg, self._reconfigure)
+        self.create_service(Trigger, "optimize_kinematics", self.on_optimize,
+                            callback_group=MutuallyExclusiveCallbackGroup())
+
+    def _reconfigure(self, cfg) -> None:
+        self.cfg = cfg
+
+    def on_optimize(self, request, response):
+        start = time.perf_counter()
+        try:
+            result = optimize(self.cfg)
+        except ValueError as exc:  # e.g. no free variables
+            response.success, response.message = False, json_text(
+                {"success": False, "message": str(exc)}, indent=None)
+            return response
+        response.success = result.success
+        response.message = json_text(result.to_json(), indent=None)
+        self.get_logger().info(f"optimize_kinematics: {result.message} "
+                               f"({time.perf_counter() - start:.2f} s)")
+        return response
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = OptimizerNode()
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
+    except ConfigError as exc:
+        print(f"optimizer_node: bad parameter: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

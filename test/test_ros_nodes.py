@@ -1,0 +1,298 @@
+"""aero_node and optimizer_node as real processes, fed and read over real
+rclpy / Fast DDS, against the offline model at the same kinematics."""
+
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+from ros_harness import NodeProcess, RosPeer, domain, stamp  # noqa: F401
+
+from orni_aero.aircraft import model_from_config
+from orni_aero.config import load_config
+from orni_aero.model import CycleKinematics, KinematicState
+
+pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+F, A, U, PITCH = 4.0, math.radians(30.0), 7.0, math.radians(4.0)
+OMEGA = 2 * math.pi * F
+
+
+class Flight:
+    """Publishes flap angle, airspeed and imu at 200 Hz with known kinematics."""
+
+    def __init__(self, peer: RosPeer):
+        self.peer = peer
+        self.flap = peer.publisher(JointState, "flap_state")
+        self.airspeed = peer.publisher(TwistStamped, "airspeed")
+        self.imu = peer.publisher(Imu, "imu")
+        self.t0 = None
+
+    def true_angle(self, t: float) -> float:
+        return A * math.sin(OMEGA * (t - self.t0) + 0.4)
+
+    def true_state(self, t: float) -> KinematicState:
+        phase = OMEGA * (t - self.t0) + 0.4
+        twist, th0 = phase + math.pi / 2, math.radians(33.0)
+        return KinematicState(A * math.sin(phase), A * OMEGA * math.cos(phase),
+                              -A * OMEGA**2 * math.sin(phase), th0 * math.sin(twist),
+                              th0 * OMEGA * math.cos(twist),
+                              -th0 * OMEGA**2 * math.sin(twist), U, PITCH, F)
+
+    def send(self, t: float, angle: float | None = None, airspeed: float = U,
+             stamp_time: float | None = None, flap: bool = True) -> None:
+        s = stamp(t if stamp_time is None else stamp_time)
+        if flap:
+            msg = JointState(name=["flap"],
+                             position=[self.true_angle(t) if angle is None else angle])
+            msg.header.stamp = s
+            self.flap.publish(msg)
+        speed = TwistStamped()
+        speed.header.stamp = s
+        speed.twist.linear.x = airspeed
+        self.airspeed.publish(speed)
+        imu = Imu()
+        imu.header.stamp = s
+        # Nose up by PITCH: a rotation of -PITCH about +y (REP 103).
+        imu.orientation.y, imu.orientation.w = math.sin(-PITCH / 2), math.cos(-PITCH / 2)
+        self.imu.publish(imu)
+
+    def fly(self, seconds: float, rate: float = 200.0, clock=None, **kwargs) -> None:
+        """Publish in real time, stamped with the peer's clock (or ``clock``)."""
+        now = clock or (lambda: self.peer.node.get_clock().now().nanoseconds * 1e-9)
+        if self.t0 is None:
+            self.t0 = now()
+        end = time.monotonic() + seconds
+        next_send = time.monotonic()
+        while time.monotonic() < end:
+            self.send(now(), **kwargs)
+            next_send += 1.0 / rate
+            while time.monotonic() < next_send:
+                self.peer.executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
+
+
+def connect(peer: RosPeer, flight: Flight, outputs: list[str]) -> None:
+    def connected():
+        return (flight.flap.get_subscription_count() > 0
+                and all(peer.node.count_publishers(topic) > 0 for topic in outputs))
+    peer.wait_for(connected, 20.0, "aero_node to connect")
+
+
+def seconds_of(header) -> float:
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+def test_estimates_match_the_offline_model(domain):  # noqa: F811
+    node = NodeProcess("aero_node", domain)
+    peer = RosPeer(domain)
+    try:
+        flight = Flight(peer)
+        wrench = peer.collect(WrenchStamped, "aero/wrench")
+        mean = peer.collect(WrenchStamped, "aero/wrench_mean")
+        power = peer.collect(Float64, "aero/power")
+        stall = peer.collect(Float64, "aero/stall_fraction")
+        strips = peer.collect(MarkerArray, "aero/strips")
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        connect(peer, flight, ["aero/wrench", "/diagnostics"])
+        flight.fly(5.0)
+        peer.spin(0.3)
+    finally:
+        peer.close()
+        node.stop()
+    assert node.alive() is False
+    cfg = load_config()
+    model = model_from_config(cfg)
+    offline = model.cycle(CycleKinematics(F, U, A, math.radians(33), PITCH, math.pi / 2), 100)
+
+    assert len(wrench) > 600, node.output()
+    late = [m for _, m in wrench if seconds_of(m.header) - flight.t0 > 1.0]
+    # Instantaneous wrench against the model at the true instant.
+    errors = [(m.wrench.force.z - model.instant(flight.true_state(seconds_of(m.header))).lift,
+               m.wrench.force.x - model.instant(flight.true_state(seconds_of(m.header))).thrust)
+              for m in late]
+    lift_span = np.ptp(offline.lift_t)
+    assert np.max(np.abs([e[0] for e in errors])) < 0.05 * lift_span
+    assert all(m.header.frame_id == "base_link" for m in late)
+    # Cycle means.
+    last_mean = mean[-1][1].wrench.force
+    assert last_mean.z == pytest.approx(offline.lift, rel=0.02)
+    assert last_mean.x == pytest.approx(offline.thrust, rel=0.02)
+    # Power and stall share follow the model too (averaged over whole cycles).
+    late_power = [m.data for _, m in power[-400:]]
+    assert np.mean(late_power) == pytest.approx(offline.power_mech, rel=0.05)
+    assert np.mean([m.data for _, m in stall[-400:]]) == pytest.approx(
+        offline.stall_fraction, abs=0.03)
+    markers = strips[-1][1].markers
+    assert len(markers) == 4 * cfg.wing.n_strips
+    # Diagnostics: tracker locked at the true frequency, inputs OK.
+    last = {s.name: s for s in diagnostics[-1][1].status}
+    tracker = last["orni_aero: flap tracker"]
+    assert tracker.message == "locked"
+    values = {kv.key: kv.value for kv in tracker.values}
+    assert float(values["frequency [Hz]"]) == pytest.approx(F, rel=0.01)
+    assert last["orni_aero: inputs"].level == b"\x00"
+
+
+def test_bad_inputs_give_diagnostics_and_no_made_up_numbers(domain):  # noqa: F811
+    node = NodeProcess("aero_node", domain)
+    peer = RosPeer(domain)
+    try:
+        flight = Flight(peer)
+        wrench = peer.collect(WrenchStamped, "aero/wrench")
+        mean = peer.collect(WrenchStamped, "aero/wrench_mean")
+        power = peer.collect(Float64, "aero/power")
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        connect(peer, flight, ["aero/wrench", "/diagnostics"])
+        flight.fly(2.5)
+        assert len(wrench) > 200, node.output()
+
+        def outputs_during(action, seconds, **kwargs):
+            before = len(wrench)
+            action(seconds, **kwargs)
+            peer.spin(0.05)
+            return wrench[before:]
+
+        def status(name):
+            peer.wait_for(lambda: len(diagnostics) > 0, 3, "diagnostics")
+            n = len(diagnostics)
+            peer.wait_for(lambda: len(diagnostics) > n, 3, "fresh diagnostics")
+            return {s.name: s for s in diagnostics[-1][1].status}[name]
+
+        # NaN and infinite flap angles: rejected, never published.
+        got = outputs_during(flight.fly, 0.3, angle=math.nan)
+        got += outputs_during(flight.fly, 0.2, angle=math.inf)
+        assert got == []
+        inputs = status("orni_aero: inputs")
+        values = {kv.key: kv.value for kv in inputs.values}
+        assert int(values["rejected flap samples"]) >= 80
+        flight.fly(1.0)  # back to normal (the tracker never lost the flapping)
+
+        # Zero and negative airspeed: no estimates, an error that says why.
+        for bad in (0.0, -3.0, math.nan):
+            got = outputs_during(flight.fly, 0.4, airspeed=bad)
+            assert len(got) <= 2  # at most what was in flight when it turned bad
+            inputs = status("orni_aero: inputs")
+            assert inputs.level == b"\x02" and "airspeed invalid" in inputs.message
+        flight.fly(1.0)
+        assert all(math.isfinite(m.wrench.force.z) for _, m in wrench)
+        assert all(math.isfinite(m.data) for _, m in power)
+
+        # The flap topic falls silent: the means stop too, and the inputs are an error.
+        n_mean = len(mean)
+        peer.spin(0.6)
+        inputs = status("orni_aero: inputs")
+        assert inputs.level == b"\x02"
+        assert len(mean) <= n_mean + 2
+
+        # Time stamps going backwards a little (stray or repeated): rejected.
+        flight.fly(1.0)
+        rejected_before = int({kv.key: kv.value for kv in status(
+            "orni_aero: inputs").values}["rejected flap samples"])
+        now = peer.node.get_clock().now().nanoseconds * 1e-9
+        got = outputs_during(flight.fly, 0.2, stamp_time=now - 0.1)
+        assert got == []
+        values = {kv.key: kv.value for kv in status("orni_aero: inputs").values}
+        assert int(values["rejected flap samples"]) > rejected_before + 20
+        # Jumps of the time base (+10 s, then back) restart the tracker: no
+        # estimates until it has locked again.
+        flight.fly(0.5)
+        got = outputs_during(flight.fly, 0.2, clock=lambda: time.time() + 10.0)
+        assert len(got) == 0
+        assert status("orni_aero: flap tracker").level == b"\x01"
+        values = {kv.key: kv.value for kv in status("orni_aero: inputs").values}
+        assert int(values["tracker restarts"]) >= 1
+
+        # A bad parameter at run time is refused with the reason; the old value stays.
+        setter = peer.node.create_client(SetParameters, "/aero_node/set_parameters")
+        getter = peer.node.create_client(GetParameters, "/aero_node/get_parameters")
+        assert setter.wait_for_service(5.0) and getter.wait_for_service(5.0)
+
+        def set_parameter(name, value):
+            request = SetParameters.Request(parameters=[Parameter(
+                name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                double_value=value))])
+            future = setter.call_async(request)
+            peer.wait_for(future.done, 5.0, "set_parameters")
+            return future.result().results[0]
+
+        refused = set_parameter("wing.span_m", -1.0)
+        assert not refused.successful and "wing.span_m" in refused.reason
+        future = getter.call_async(GetParameters.Request(names=["wing.span_m"]))
+        peer.wait_for(future.done, 5.0, "get_parameters")
+        assert future.result().values[0].double_value == 0.4
+        assert set_parameter("mass.weight_kg", 0.030).successful
+
+        # Still running, and estimating again once the inputs are good.
+        assert node.alive()
+        flight.t0 = None
+        got = outputs_during(flight.fly, 2.0)
+        assert len(got) > 150
+    finally:
+        peer.close()
+        node.stop()
+
+
+def test_use_sim_time(domain):  # noqa: F811
+    """With use_sim_time the node judges freshness by /clock: inputs stamped in
+    simulated time far from the wall clock are fresh."""
+    node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
+    peer = RosPeer(domain)
+    try:
+        flight = Flight(peer)
+        clock_pub = peer.publisher(Clock, "/clock", sensor=False)
+        wrench = peer.collect(WrenchStamped, "aero/wrench")
+        mean = peer.collect(WrenchStamped, "aero/wrench_mean")
+        connect(peer, flight, ["aero/wrench"])
+        start, wall0 = 1000.0, time.monotonic()
+
+        def sim_now():
+            t = start + (time.monotonic() - wall0)
+            clock_pub.publish(Clock(clock=stamp(t)))
+            return t
+        flight.fly(3.0, clock=sim_now)
+        peer.spin(0.2)
+    finally:
+        peer.close()
+        node.stop()
+    assert len(wrench) > 300, node.output()
+    assert abs(seconds_of(wrench[-1][1].header) - 1003.0) < 0.5
+    assert len(mean) > 5
+
+
+def test_optimizer_service_returns_a_feasible_optimum(domain):  # noqa: F811
+    node = NodeProcess("optimizer_node", domain, ["-p", "optimizer.multistart:=1"])
+    peer = RosPeer(domain)
+    try:
+        client = peer.node.create_client(Trigger, "optimize_kinematics")
+        peer.wait_for(client.service_is_ready, 20.0, "the optimize_kinematics service")
+        future = client.call_async(Trigger.Request())
+        peer.wait_for(future.done, 60.0, "the optimization")
+        response = future.result()
+    finally:
+        peer.close()
+        node.stop()
+    assert response.success, response.message
+    result = json.loads(response.message)
+    assert result["success"] is True
+    assert result["lift_to_weight"] >= 1.0 - 1e-6
+    assert 0 < result["efficiency"] < 1
+    assert set(result["kinematics"]) >= {"frequency_hz", "airspeed_m_s", "flap_amplitude_deg",
+                                         "twist_rate_deg_per_m", "body_pitch_deg",
+                                         "twist_phase_deg"}
+
+
+def test_bad_parameter_at_start_exits_with_the_reason(domain):  # noqa: F811
+    node = NodeProcess("aero_node", domain, ["-p", "airfoil.eta_s:=1.5"])
+    assert node.process.wait(20) == 2
+    assert "airfoil.eta_s: got 1.5, expected a finite number in [0, 1]" in node.output()
