@@ -76,6 +76,7 @@
     inputs:
       flap_joint: flap
       frame_id: base_link
+      input_thread: true            # sensor inputs on their own thread (CPU at 500 Hz)
       flap_warn_timeout_s: 0.05
       flap_error_timeout_s: 0.2
       airspeed_warn_timeout_s: 0.5

@@ -216,6 +216,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "inputs": {
         "flap_joint": Key("flap", "JointState joint whose position is the flap angle"),
         "frame_id": Key("base_link", "frame of the published wrenches"),
+        "input_thread": Key(True, "aero_node serves its sensor inputs on a thread of their "
+                            "own, off the executor (saves a quarter of a core at 500 Hz)"),
         "flap_warn_timeout_s": _num(0.05, "flap input age that warns", low=0, low_open=True),
         "flap_error_timeout_s": _num(0.2, "flap input age that stops estimates", low=0,
                                      low_open=True),

@@ -118,6 +118,14 @@ class AeroEstimator:
         self._model = None
         self._cycle: CycleResult | None = None
         self._cycle_key: tuple | None = None
+        # Settings read at every sample, looked up once.
+        self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
+        self._imu_timeout = cfg.inputs.imu_timeout_s
+        self._air_data_timeout = cfg.inputs.air_data_timeout_s
+        self._cycle_tolerance = cfg.tracker.cycle_tolerance
+        self._n_time_steps = cfg.model.n_time_steps
+        self._root_chord = cfg.wing.root_chord_m
+        self._default_density = cfg.air.density_kg_m3
         k = cfg.kinematics
         self._twist_amplitude = math.radians(k.twist_rate_deg_per_m)
         self._twist_phase = math.radians(k.twist_phase_deg)
@@ -161,21 +169,21 @@ class AeroEstimator:
 
     def body_pitch_at(self, now: float) -> tuple[float, bool]:
         """Body pitch from the imu when fresh, else the configured value."""
-        if self.pitch.valid and self.pitch.age(now) <= self.cfg.inputs.imu_timeout_s:
+        if self.pitch.valid and self.pitch.age(now) <= self._imu_timeout:
             return self.pitch.value, True
         return self._default_pitch, False
 
     def density_at(self, now: float) -> tuple[float, bool]:
         """Density from pressure and temperature when both are fresh."""
-        timeout = self.cfg.inputs.air_data_timeout_s
+        timeout = self._air_data_timeout
         if (self.pressure.valid and self.temperature.valid
                 and self.pressure.age(now) <= timeout
                 and self.temperature.age(now) <= timeout):
             return density_from_air_data(self.pressure.value, self.temperature.value), True
-        return self.cfg.air.density_kg_m3, False
+        return self._default_density, False
 
     def _model_for(self, density: float):
-        tol = self.cfg.tracker.cycle_tolerance
+        tol = self._cycle_tolerance
         if self._model is None or abs(density / self._density_of_model - 1) > tol:
             self._model = model_from_config(self.cfg.with_values(
                 {"air.density_kg_m3": density}))
@@ -198,11 +206,10 @@ class AeroEstimator:
         reasons = []
         if flap.state in (TrackerState.ACQUIRING, TrackerState.TRACKING):
             reasons.append(f"tracker {flap.state.value}: not locked on the flapping yet")
-        inputs = self.cfg.inputs
         if not self.airspeed.valid:
             reasons.append("airspeed invalid" if math.isfinite(self.airspeed.time)
                            else "no airspeed yet")
-        elif self.airspeed.age(time) > inputs.airspeed_error_timeout_s:
+        elif self.airspeed.age(time) > self._airspeed_timeout:
             reasons.append(f"airspeed stale ({self.airspeed.age(time):.2f} s old)")
         if reasons:
             return self._refuse(time, reasons)
@@ -227,9 +234,8 @@ class AeroEstimator:
         instant = model.instant(state)
         cycle = self._cycle_at(model, flap, U, pitch, gliding)
         self.counters.estimates += 1
-        chord = self.cfg.wing.root_chord_m
         self.last_estimate = Estimate(time, flap, U, pitch, density, instant, cycle,
-                                      omega * chord / (2 * U))
+                                      omega * self._root_chord / (2 * U))
         self.last_refusal = None
         return self.last_estimate
 
@@ -249,13 +255,13 @@ class AeroEstimator:
             return self._cycle
         kinematics = CycleKinematics(frequency, U, amplitude, self._twist_amplitude, pitch,
                                      self._twist_phase, flap_mean=flap.mean)
-        self._cycle = model.cycle(kinematics, self.cfg.model.n_time_steps)
+        self._cycle = model.cycle(kinematics, self._n_time_steps)
         self._cycle_key = key
         self.counters.cycle_evaluations += 1
         return self._cycle
 
     def _close(self, old: tuple, new: tuple) -> bool:
-        tol = self.cfg.tracker.cycle_tolerance
+        tol = self._cycle_tolerance
         if old[0] != new[0]:
             return False
         relative = all(abs(n - o) <= tol * abs(o) for o, n in zip(old[1:4], new[1:4],

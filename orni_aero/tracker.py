@@ -61,6 +61,11 @@ LOCK_FIT_CYCLES = 1.5
 LOCK_FIT_FREQUENCY_SIGMA = 0.003
 
 
+def diagonal(values) -> list[list[float]]:
+    """A diagonal matrix as a list of rows."""
+    return [[v if i == j else 0.0 for j in range(len(values))] for i, v in enumerate(values)]
+
+
 def fit_sinusoid(times: np.ndarray, angles: np.ndarray, omega_guess: float,
                  grid: np.ndarray = FIT_FREQUENCIES, omega_rate: float = 0.0):
     """Least-squares fit of m + a*sin(psi) + b*cos(psi), psi = w*t + wdot*t^2/2
@@ -163,8 +168,8 @@ class FlapTracker:
         self._turns: list[tuple[float, float]] = []  # last turns; older ones belong
         # to an old fit (after a lost lock)
         self._recent: deque[tuple[float, float]] = deque(maxlen=ACQUISITION_BUFFER)
-        self._x = np.zeros(5)  # m, A, theta, w, wdot
-        self._P = np.eye(5)
+        self._x = [0.0] * 5  # m, A, theta, w, wdot
+        self._P = diagonal([1.0] * 5)
 
     def _start_filter(self, now: float) -> None:
         """Hand over to the Kalman filter, seeded by a sinusoid fit over the
@@ -176,13 +181,13 @@ class FlapTracker:
         mean, amplitude, phase, omega = fit_sinusoid(window[:, 0], window[:, 1], guess)
         s = self.settings
         omega = min(max(omega, TWO_PI * s.min_frequency_hz), TWO_PI * s.max_frequency_hz)
-        self._x = np.array([mean, amplitude, phase % TWO_PI, omega, 0.0])
+        self._x = [mean, amplitude, phase % TWO_PI, omega, 0.0]
         # The fit over about one cycle is good to ~1.5 % in frequency and ~2 deg
         # in phase (measured on synthetic flights); the frequency rate starts
         # near zero. A looser start lets the first updates wander.
-        self._P = np.diag([(2 * s.angle_noise) ** 2, (0.02 * amplitude) ** 2,
-                           math.radians(3.0) ** 2, (FIT_FREQUENCY_SIGMA * omega) ** 2,
-                           (TWO_PI * FIT_RATE_SIGMA_HZ_PER_S) ** 2])
+        self._P = diagonal([(2 * s.angle_noise) ** 2, (0.02 * amplitude) ** 2,
+                            math.radians(3.0) ** 2, (FIT_FREQUENCY_SIGMA * omega) ** 2,
+                            (TWO_PI * FIT_RATE_SIGMA_HZ_PER_S) ** 2])
         self.state = TrackerState.TRACKING
         self._recent = deque((sample for sample in self._recent if sample[0] >= since),
                              maxlen=ACQUISITION_BUFFER)
@@ -193,7 +198,7 @@ class FlapTracker:
         window = np.array(self._recent)
         # The filter's frequency rate, so that a ramp does not bias the fit, but
         # only where it is significant: a noisy rate would bias a steady fit.
-        ramping = abs(self._x[4]) > 3.0 * math.sqrt(self._P[4, 4])
+        ramping = abs(self._x[4]) > 3.0 * math.sqrt(self._P[4][4])
         omega_rate = self._x[4] if ramping else 0.0
         mean, amplitude, phase, omega = fit_sinusoid(window[:, 0], window[:, 1], self._x[3],
                                                      LOCK_FIT_FREQUENCIES, omega_rate)
@@ -201,12 +206,12 @@ class FlapTracker:
         # The rate's uncertainty: the filter's own while ramping, else about
         # its steady-state value (half the jerk rate; a looser start lets the
         # rate wander in the first cycle after lock).
-        rate_variance = (self._P[4, 4] if ramping
+        rate_variance = (self._P[4][4] if ramping
                          else (0.5 * TWO_PI * self._jerk_rate(omega)) ** 2)
-        self._x = np.array([mean, amplitude, phase % TWO_PI, omega, omega_rate])
+        self._x = [mean, amplitude, phase % TWO_PI, omega, omega_rate]
         self._residual_ms = s.angle_noise**2
-        self._P = np.diag([s.angle_noise**2, (0.01 * amplitude) ** 2, math.radians(1.0) ** 2,
-                           (LOCK_FIT_FREQUENCY_SIGMA * omega) ** 2, rate_variance])
+        self._P = diagonal([s.angle_noise**2, (0.01 * amplitude) ** 2, math.radians(1.0) ** 2,
+                            (LOCK_FIT_FREQUENCY_SIGMA * omega) ** 2, rate_variance])
         self._recent.clear()
         self.state = TrackerState.LOCKED
 
@@ -313,38 +318,58 @@ class FlapTracker:
         return self.settings.frequency_rate_hz_per_s * omega / (TWO_PI * REFERENCE_FREQUENCY_HZ)
 
     def _filter(self, dt: float, angle: float) -> None:
-        """One predict-update step of the extended Kalman filter."""
+        """One predict-update step of the extended Kalman filter, in plain
+        floats: on 5 x 5 matrices, numpy's per-call cost outweighs the
+        arithmetic, and this runs at every sample."""
         s = self.settings
-        x, P = self._x, self._P
-        # Predict: theta, w, wdot move as a constant-rate ramp; a white jerk
-        # drives wdot, and m and A wander as random walks.
-        x[2] += (x[3] + 0.5 * x[4] * dt) * dt
-        x[3] += x[4] * dt
-        F = np.eye(5)
-        F[2, 3], F[2, 4], F[3, 4] = dt, 0.5 * dt * dt, dt
-        q_j = (TWO_PI * self._jerk_rate(x[3])) ** 2  # (rad/s^3)^2 per s
-        q_ma = (AMPLITUDE_WANDER_FRACTION * s.min_amplitude) ** 2  # rad^2 per s
+        m, a, theta, w, w_rate = self._x
+        P = self._P
+        # Predict: theta, w, wdot move as a constant-rate ramp, x' = F x with
+        # F = I + dt*E(2,3) + dt^2/2*E(2,4) + dt*E(3,4); then P' = F P F^T + Q.
+        half_dt2 = 0.5 * dt * dt
+        theta += (w + 0.5 * w_rate * dt) * dt
+        w += w_rate * dt
+        row2, row3, row4 = P[2], P[3], P[4]
+        P = [P[0][:], P[1][:],
+             [row2[j] + dt * row3[j] + half_dt2 * row4[j] for j in range(5)],
+             [row3[j] + dt * row4[j] for j in range(5)],
+             row4[:]]
+        for row in P:
+            col3, col4 = row[3], row[4]
+            row[2] += dt * col3 + half_dt2 * col4
+            row[3] = col3 + dt * col4
+        # Q: a white jerk drives wdot; m and A wander as random walks.
+        q_j = (TWO_PI * self._jerk_rate(w)) ** 2  # (rad/s^3)^2 per s
+        q_ma = (AMPLITUDE_WANDER_FRACTION * s.min_amplitude) ** 2 * dt  # rad^2
         dt2 = dt * dt
-        Q = np.zeros((5, 5))
-        Q[0, 0] = Q[1, 1] = q_ma * dt
-        Q[2:, 2:] = q_j * np.array([[dt2 * dt2 * dt / 20, dt2 * dt2 / 8, dt2 * dt / 6],
-                                    [dt2 * dt2 / 8, dt2 * dt / 3, dt2 / 2],
-                                    [dt2 * dt / 6, dt2 / 2, dt]])
-        P = F @ P @ F.T + Q
-        # Update with beta = m + A*sin(theta).
-        sin_t, cos_t = math.sin(x[2]), math.cos(x[2])
-        H = np.array([1.0, sin_t, x[1] * cos_t, 0.0, 0.0])
-        residual = angle - (x[0] + x[1] * sin_t)
-        PH = P @ H
-        innovation_variance = H @ PH + s.angle_noise**2
-        K = PH / innovation_variance
-        x += K * residual
-        P = P - np.outer(K, PH)
-        if x[1] < 0:  # the same sinusoid: A -> -A, theta -> theta + pi
-            x[1], x[2] = -x[1], x[2] + math.pi
-        x[2] %= TWO_PI
-        x[3] = min(max(x[3], TWO_PI * s.min_frequency_hz), TWO_PI * s.max_frequency_hz)
-        self._x, self._P = x, 0.5 * (P + P.T)
+        P[0][0] += q_ma
+        P[1][1] += q_ma
+        jerk = ((dt2 * dt2 * dt / 20, dt2 * dt2 / 8, dt2 * dt / 6),
+                (dt2 * dt2 / 8, dt2 * dt / 3, dt2 / 2),
+                (dt2 * dt / 6, dt2 / 2, dt))
+        for i in range(3):
+            for j in range(3):
+                P[2 + i][2 + j] += q_j * jerk[i][j]
+        # Update with beta = m + A*sin(theta): H = [1, sin, A*cos, 0, 0].
+        sin_t, cos_t = math.sin(theta), math.cos(theta)
+        h2 = a * cos_t
+        residual = angle - (m + a * sin_t)
+        PH = [row[0] + sin_t * row[1] + h2 * row[2] for row in P]
+        innovation_variance = PH[0] + sin_t * PH[1] + h2 * PH[2] + s.angle_noise**2
+        K = [v / innovation_variance for v in PH]
+        m, a, theta, w, w_rate = (m + K[0] * residual, a + K[1] * residual,
+                                  theta + K[2] * residual, w + K[3] * residual,
+                                  w_rate + K[4] * residual)
+        for i in range(5):  # P - K PH^T is symmetric: compute one triangle
+            for j in range(i, 5):
+                P[i][j] -= K[i] * PH[j]
+                P[j][i] = P[i][j]
+        if a < 0:  # the same sinusoid: A -> -A, theta -> theta + pi
+            a, theta = -a, theta + math.pi
+        theta %= TWO_PI
+        w = min(max(w, TWO_PI * s.min_frequency_hz), TWO_PI * s.max_frequency_hz)
+        self._x, self._P = [m, a, theta, w, w_rate], P
+        x = self._x
         # Lock detector: the residual's running mean square over about a
         # period. Lock is lost when it is clearly above what the sensor noise
         # and a small waveform mismatch explain; acquisition then starts anew.
@@ -363,7 +388,7 @@ class FlapTracker:
             sin_t, cos_t = math.sin(theta), math.cos(theta)
             return FlapEstimate(time, self.state, m, a, w / TWO_PI, theta,
                                 m + a * sin_t, a * w * cos_t, -a * w * w * sin_t,
-                                math.sqrt(max(self._P[3, 3], 0.0)) / TWO_PI)
+                                math.sqrt(max(self._P[3][3], 0.0)) / TWO_PI)
         if self.state is TrackerState.GLIDING:
             # The dihedral, averaged against the sensor noise.
             weight = min(1.0, self._last_dt / GLIDE_AVERAGE_S)

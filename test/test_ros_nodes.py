@@ -51,13 +51,15 @@ class Flight:
                               -th0 * OMEGA**2 * math.sin(twist), U, PITCH, F)
 
     def send(self, t: float, angle: float | None = None, airspeed: float = U,
-             stamp_time: float | None = None, flap: bool = True) -> None:
+             stamp_time: float | None = None, air_data: bool = True) -> None:
+        """One flap sample, and (when ``air_data``) airspeed and imu samples."""
         s = stamp(t if stamp_time is None else stamp_time)
-        if flap:
-            msg = JointState(name=["flap"],
-                             position=[self.true_angle(t) if angle is None else angle])
-            msg.header.stamp = s
-            self.flap.publish(msg)
+        msg = JointState(name=["flap"],
+                         position=[self.true_angle(t) if angle is None else angle])
+        msg.header.stamp = s
+        self.flap.publish(msg)
+        if not air_data:
+            return
         speed = TwistStamped()
         speed.header.stamp = s
         speed.twist.linear.x = airspeed
@@ -68,15 +70,19 @@ class Flight:
         imu.orientation.y, imu.orientation.w = math.sin(-PITCH / 2), math.cos(-PITCH / 2)
         self.imu.publish(imu)
 
-    def fly(self, seconds: float, rate: float = 200.0, clock=None, **kwargs) -> None:
-        """Publish in real time, stamped with the peer's clock (or ``clock``)."""
+    def fly(self, seconds: float, rate: float = 200.0, clock=None, air_every: int = 1,
+            **kwargs) -> None:
+        """Publish in real time, stamped with the peer's clock (or ``clock``);
+        airspeed and imu with every ``air_every``-th flap sample."""
         now = clock or (lambda: self.peer.node.get_clock().now().nanoseconds * 1e-9)
         if self.t0 is None:
             self.t0 = now()
         end = time.monotonic() + seconds
         next_send = time.monotonic()
+        count = 0
         while time.monotonic() < end:
-            self.send(now(), **kwargs)
+            self.send(now(), air_data=count % air_every == 0, **kwargs)
+            count += 1
             next_send += 1.0 / rate
             while time.monotonic() < next_send:
                 self.peer.executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))

@@ -13,8 +13,10 @@ estimates are being made; ``/diagnostics`` at ``diagnostics.rate_hz``.
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
+import threading
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -28,11 +30,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from orni_aero.config import Config, ConfigError
 from orni_aero.estimator import ERROR, WARN, AeroEstimator, Estimate
+from orni_aero.nodes.input_thread import InputThread
 from orni_aero.nodes.parameters import declare_config, watch_config
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Length of a force arrow per newton of strip force [m/N].
 ARROW_SCALE = 2.0
+GREEN = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9)
+RED = ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9)
 
 
 def stamp_seconds(stamp) -> float:
@@ -52,17 +57,25 @@ class AeroNode(Node):
         super().__init__("aero_node")
         self.cfg = declare_config(self)
         self.estimator = AeroEstimator(self.cfg)
+        # The inputs may arrive on a thread of their own; the estimator is shared.
+        self._lock = threading.Lock()
         watch_config(self, lambda: self.cfg, self._reconfigure)
         self.missing_joint = 0
         self._last_flap_received = -math.inf
         self._last_stamp = self.get_clock().now().to_msg()
 
         sensor = qos_profile_sensor_data
-        self.create_subscription(JointState, "flap_state", self.on_flap, sensor)
-        self.create_subscription(TwistStamped, "airspeed", self.on_airspeed, sensor)
-        self.create_subscription(Imu, "imu", self.on_imu, sensor)
-        self.create_subscription(FluidPressure, "air_pressure", self.on_pressure, sensor)
-        self.create_subscription(Temperature, "air_temperature", self.on_temperature, sensor)
+        inputs = [(JointState, "flap_state", self.on_flap),
+                  (TwistStamped, "airspeed", self.on_airspeed),
+                  (Imu, "imu", self.on_imu),
+                  (FluidPressure, "air_pressure", self.on_pressure),
+                  (Temperature, "air_temperature", self.on_temperature)]
+        self.input_thread = None
+        if self.cfg.inputs.input_thread:
+            self.input_thread = InputThread(self, inputs, sensor)
+        else:
+            for msg_type, topic, callback in inputs:
+                self.create_subscription(msg_type, topic, callback, sensor)
 
         self.pub_wrench = self.create_publisher(WrenchStamped, "aero/wrench", RELIABLE)
         self.pub_wrench_mean = self.create_publisher(WrenchStamped, "aero/wrench_mean",
@@ -76,6 +89,9 @@ class AeroNode(Node):
         self.pub_strips = self.create_publisher(MarkerArray, "aero/strips", RELIABLE)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                      RELIABLE)
+        self._instant_wrench = WrenchStamped()
+        self._instant_power, self._instant_stall = Float64(), Float64()
+        self._build_markers()
         self._timers = []
         self._start_timers()
         self.get_logger().info(
@@ -95,7 +111,9 @@ class AeroNode(Node):
         rates_changed = (cfg.diagnostics.rate_hz != self.cfg.diagnostics.rate_hz
                          or cfg.diagnostics.mean_rate_hz != self.cfg.diagnostics.mean_rate_hz)
         self.cfg = cfg
-        self.estimator.configure(cfg)
+        with self._lock:
+            self.estimator.configure(cfg)
+        self._build_markers()
         if rates_changed:
             self._start_timers()
         self.get_logger().info("parameters changed: configuration applied")
@@ -118,27 +136,33 @@ class AeroNode(Node):
             self.missing_joint += 1
             return
         self._last_flap_received = self._now()
-        result = self.estimator.flap_sample(self._time_of(msg.header), angle)
+        with self._lock:
+            result = self.estimator.flap_sample(self._time_of(msg.header), angle)
         if isinstance(result, Estimate):
             self._publish_instant(result, msg.header.stamp)
 
     def on_airspeed(self, msg: TwistStamped) -> None:
-        self.estimator.airspeed_sample(self._time_of(msg.header), float(msg.twist.linear.x))
+        with self._lock:
+            self.estimator.airspeed_sample(self._time_of(msg.header),
+                                           float(msg.twist.linear.x))
 
     def on_imu(self, msg: Imu) -> None:
         q = msg.orientation
         if msg.orientation_covariance[0] == -1.0:  # "no orientation" (sensor_msgs/Imu)
             return
-        self.estimator.pitch_sample(self._time_of(msg.header),
-                                    pitch_from_quaternion(q.x, q.y, q.z, q.w))
+        with self._lock:
+            self.estimator.pitch_sample(self._time_of(msg.header),
+                                        pitch_from_quaternion(q.x, q.y, q.z, q.w))
 
     def on_pressure(self, msg: FluidPressure) -> None:
-        self.estimator.air_data_sample(self._time_of(msg.header),
-                                       pressure_pa=float(msg.fluid_pressure))
+        with self._lock:
+            self.estimator.air_data_sample(self._time_of(msg.header),
+                                           pressure_pa=float(msg.fluid_pressure))
 
     def on_temperature(self, msg: Temperature) -> None:
-        self.estimator.air_data_sample(self._time_of(msg.header),
-                                       temperature_c=float(msg.temperature))
+        with self._lock:
+            self.estimator.air_data_sample(self._time_of(msg.header),
+                                           temperature_c=float(msg.temperature))
 
     # -- outputs --------------------------------------------------------------------
 
@@ -151,9 +175,18 @@ class AeroNode(Node):
         return msg
 
     def _publish_instant(self, est: Estimate, stamp) -> None:
-        self.pub_wrench.publish(self._wrench(stamp, est.instant.thrust, est.instant.lift))
-        self.pub_power.publish(Float64(data=est.instant.power_mech))
-        self.pub_stall.publish(Float64(data=est.instant.stall_fraction))
+        # The per-sample messages are built once and filled in: rclpy
+        # serializes on publish, so reusing them is safe, and cheaper at 500 Hz.
+        wrench = self._instant_wrench
+        wrench.header.stamp = stamp
+        wrench.header.frame_id = self.cfg.inputs.frame_id
+        wrench.wrench.force.x = est.instant.thrust
+        wrench.wrench.force.z = est.instant.lift
+        self.pub_wrench.publish(wrench)
+        self._instant_power.data = est.instant.power_mech
+        self.pub_power.publish(self._instant_power)
+        self._instant_stall.data = est.instant.stall_fraction
+        self.pub_stall.publish(self._instant_stall)
         self._last_stamp = stamp
 
     def _estimating(self) -> bool:
@@ -176,45 +209,57 @@ class AeroNode(Node):
         self.pub_lift_to_weight.publish(Float64(data=cycle.lift_to_weight))
         self.pub_strips.publish(self._markers(est))
 
-    def _markers(self, est: Estimate) -> MarkerArray:
-        """Both wings' strips at the current flap angle, green attached, red
-        separated, with an arrow of each strip's force (thrust x, lift z)."""
-        wing, strips = self.estimator.wing, est.instant.strips
-        beta = est.flap.flap_angle
-        cos_b, sin_b = math.cos(beta), math.sin(beta)
-        out = MarkerArray()
-        frame = self.cfg.inputs.frame_id
-        green, red = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9), ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9)
-        for side, sign in ((0, 1.0), (1, -1.0)):
-            for i, (y, chord) in enumerate(zip(wing.y, wing.chord, strict=True)):
-                centre = Point(x=-0.5 * float(chord), y=sign * float(y) * cos_b,
-                               z=float(y) * sin_b)
+    def _build_markers(self) -> None:
+        """The marker array for this wing, built once per configuration:
+        a box per strip (green attached, red separated) and an arrow of its
+        force (thrust x, lift z), on both wings."""
+        wing, frame = self.estimator.wing, self.cfg.inputs.frame_id
+        array = MarkerArray()
+        for side in (0, 1):
+            for i, chord in enumerate(wing.chord):
                 strip = Marker(type=Marker.CUBE, action=Marker.ADD, ns="strips",
                                id=side * wing.n_strips + i)
                 strip.header.frame_id = frame
-                strip.header.stamp = self._last_stamp
-                strip.pose.position = centre
-                # Roll about x by the flap angle (left wing up is +beta).
-                half = 0.5 * sign * beta
-                strip.pose.orientation.x, strip.pose.orientation.w = math.sin(half), math.cos(half)
                 strip.scale.x, strip.scale.y, strip.scale.z = float(chord), wing.width, 0.002
-                strip.color = green if strips.attached[i] else red
                 arrow = Marker(type=Marker.ARROW, action=Marker.ADD, ns="forces",
                                id=side * wing.n_strips + i)
-                arrow.header = strip.header
-                tip = Point(x=centre.x + ARROW_SCALE * float(strips.thrust[i]), y=centre.y,
-                            z=centre.z + ARROW_SCALE * float(strips.lift[i]))
-                arrow.points = [centre, tip]
+                arrow.header.frame_id = frame
+                arrow.points = [Point(), Point()]
                 arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.002, 0.004, 0.004
                 arrow.color = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
-                out.markers += [strip, arrow]
-        return out
+                array.markers += [strip, arrow]
+        self._marker_array = array
+
+    def _markers(self, est: Estimate) -> MarkerArray:
+        """The strips at the current flap angle and flow state."""
+        wing, strips = self.estimator.wing, est.instant.strips
+        beta = est.flap.flap_angle
+        cos_b, sin_b = math.cos(beta), math.sin(beta)
+        markers = iter(self._marker_array.markers)
+        for sign in (1.0, -1.0):
+            half = 0.5 * sign * beta  # roll about x by the flap angle, left wing up +beta
+            roll_x, roll_w = math.sin(half), math.cos(half)
+            for i, y in enumerate(wing.y):
+                strip, arrow = next(markers), next(markers)
+                x, yy, z = -0.5 * float(wing.chord[i]), sign * float(y) * cos_b, float(y) * sin_b
+                strip.header.stamp = arrow.header.stamp = self._last_stamp
+                position = strip.pose.position
+                position.x, position.y, position.z = x, yy, z
+                strip.pose.orientation.x, strip.pose.orientation.w = roll_x, roll_w
+                strip.color = GREEN if strips.attached[i] else RED
+                start, tip = arrow.points
+                start.x, start.y, start.z = x, yy, z
+                tip.x = x + ARROW_SCALE * float(strips.thrust[i])
+                tip.y = yy
+                tip.z = z + ARROW_SCALE * float(strips.lift[i])
+        return self._marker_array
 
     def publish_diagnostics(self) -> None:
         now = self._now()
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        statuses = self.estimator.diagnostics(now)
+        with self._lock:
+            statuses = self.estimator.diagnostics(now)
         refusal = self.estimator.last_refusal
         for name, level, message, values in statuses:
             if name == "orni_aero: inputs":
@@ -238,6 +283,9 @@ def main(args=None) -> int:
     node = None
     try:
         node = AeroNode()
+        # Everything built so far lives as long as the node: keep the garbage
+        # collector's frequent passes (hundreds of allocations a sample) off it.
+        gc.freeze()
         rclpy.spin(node)
     except ConfigError as exc:
         print(f"aero_node: bad parameter: {exc}", file=sys.stderr)
@@ -246,6 +294,8 @@ def main(args=None) -> int:
         pass
     finally:
         if node is not None:
+            if node.input_thread is not None:
+                node.input_thread.stop()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -1,0 +1,124 @@
+"""aero_node end to end: latency from a flap sample published to the
+``aero/wrench`` it gives received, at 500 Hz, and aero_node's CPU share; then
+the same while optimizer_node runs optimizations back to back.
+
+Both nodes run as the installed executables (scripts/setup first), on a
+domain of their own, discovery limited to localhost.
+
+    scripts/bench            (or: python bench/bench_latency.py)
+"""
+
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+
+from ros_harness import NodeProcess, RosPeer, next_domain  # noqa: E402
+from test_ros_nodes import Flight, seconds_of  # noqa: E402
+
+RATE_HZ = 500.0
+#: Airspeed and imu with every 10th flap sample (50 Hz), as such sensors run.
+AIR_EVERY = 10
+SECONDS = 8.0
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def paced_flight(flight, seconds, between=None):
+    """Publish at RATE_HZ paced by sleeping, not by spinning an executor, so
+    that this process loads the 2-core machine as little as it can."""
+    now = lambda: flight.peer.node.get_clock().now().nanoseconds * 1e-9  # noqa: E731
+    if flight.t0 is None:
+        flight.t0 = now()
+    sent, count = {}, 0
+    next_send = time.monotonic()
+    end = next_send + seconds
+    while next_send < end:
+        t = now()
+        sent[round(t, 6)] = time.monotonic()
+        flight.send(t, air_data=count % AIR_EVERY == 0)
+        if between is not None:
+            between()
+        count += 1
+        next_send += 1.0 / RATE_HZ
+        time.sleep(max(0.0, next_send - time.monotonic()))
+    return sent
+
+
+def measure(peer, flight, node, received, label, between=None):
+    received.clear()
+    cpu0, wall0 = cpu_seconds(node.process.pid), time.monotonic()
+    sent = paced_flight(flight, SECONDS, between)
+    cpu = (cpu_seconds(node.process.pid) - cpu0) / (time.monotonic() - wall0)
+    time.sleep(0.2)
+    latencies = []
+    for received_at, msg in list(received):
+        t = round(seconds_of(msg.header), 6)
+        if t in sent:
+            latencies.append(received_at - sent[t])
+    latencies = sorted(latencies[len(latencies) // 4:])  # after lock-in
+    median = statistics.median(latencies)
+    p99 = latencies[int(0.99 * (len(latencies) - 1))]
+    print(f"{label:<44s} median {median * 1e3:5.2f} ms   p99 {p99 * 1e3:5.2f} ms   "
+          f"aero_node CPU {cpu * 100:4.1f} % of a core   ({len(latencies)} samples)")
+    return median, p99, cpu
+
+
+def main():
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_srvs.srv import Trigger
+
+    from orni_aero.nodes.input_thread import InputThread
+
+    domain = next_domain()
+    node = NodeProcess("aero_node", domain)
+    peer = RosPeer(domain)
+    optimizer = receiver = None
+    try:
+        flight = Flight(peer)
+        received = []
+        receiver = InputThread(
+            peer.node, [(WrenchStamped, "aero/wrench",
+                         lambda msg: received.append((time.monotonic(), msg)))],
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), name="receiver")
+        peer.wait_for(lambda: flight.flap.get_subscription_count() > 0
+                      and peer.node.count_publishers("aero/wrench") > 0, 20, "aero_node")
+        paced_flight(flight, 2.0)  # lock on
+        print(f"aero_node latency benchmark: flap input at {RATE_HZ:g} Hz, airspeed and imu "
+              f"at {RATE_HZ / AIR_EVERY:g} Hz, {SECONDS:g} s")
+        median, p99, cpu = measure(peer, flight, node, received, "aero_node alone")
+        print(f"  targets: median <= 1.5 ms {'ok' if median <= 1.5e-3 else 'MISSED'}, "
+              f"p99 <= 5 ms {'ok' if p99 <= 5e-3 else 'MISSED'}, "
+              f"CPU <= 25 % {'ok' if cpu <= 0.25 else 'MISSED'}")
+
+        optimizer = NodeProcess("optimizer_node", domain)
+        client = peer.node.create_client(Trigger, "optimize_kinematics")
+        peer.wait_for(client.service_is_ready, 20, "optimizer_node")
+        state = {"calls": 0, "future": client.call_async(Trigger.Request())}
+
+        def keep_optimizing():
+            peer.executor.spin_once(timeout_sec=0.0)  # the service response
+            if state["future"].done():
+                state["calls"] += 1
+                state["future"] = client.call_async(Trigger.Request())
+        measure(peer, flight, node, received, "while optimizer_node optimizes",
+                between=keep_optimizing)
+        print(f"  ({state['calls']} optimizations finished during the run)")
+    finally:
+        if receiver is not None:
+            receiver.stop()
+        peer.close()
+        node.stop()
+        if optimizer is not None:
+            optimizer.stop()
+
+
+if __name__ == "__main__":
+    main()
