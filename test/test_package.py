@@ -31,6 +31,15 @@ def test_ament_index_finds_the_installed_config():
     assert (share / "package.xml").is_file()
 
 
+def test_launch_file_is_installed_and_declarative():
+    launch = share_directory() / "launch" / "orni_aero.launch.py"
+    source = launch.read_text()
+    compile(source, str(launch), "exec")  # launch itself is not installable here
+    for executable in ("aero_node", "mavlink_bridge"):
+        assert f'executable="{executable}"' in source
+    assert "ornithopter.yaml" in source
+
+
 def test_package_xml_is_format_3_with_the_runtime_dependencies():
     root = ET.parse(ROOT / "package.xml").getroot()
     assert root.get("format") == "3"
@@ -43,7 +52,7 @@ def test_package_xml_is_format_3_with_the_runtime_dependencies():
         assert key in depends, key
 
 
-@pytest.mark.parametrize("name", ["orni-aero"])
+@pytest.mark.parametrize("name", ["orni-aero"])  # the nodes: test_ros_nodes.py
 def test_installed_executable_runs_like_ros2_run(name):
     exe = installed_executable(name)
     assert os.access(exe, os.X_OK), exe
