@@ -91,3 +91,16 @@
       lift_margin_warn: 0.0
       rate_hz: 1.0
       mean_rate_hz: 10.0
+    mavlink:                        # mavlink_bridge and orni-aero replay
+      url: "-"                      # udpin:0.0.0.0:14550 | tcp:host:port | /dev/ttyACM0,921600 | log file
+      flap_source: servo:1          # servo:N | named:NAME | rpm:N
+      system_id: 0                  # 0: the first vehicle seen
+      component_id: 0               # 0: any
+      servo_pwm_min_us: 1000.0
+      servo_pwm_max_us: 2000.0
+      servo_angle_min_deg: -45.0
+      servo_angle_max_deg: 45.0
+      gear_ratio: 1.0               # rpm source: motor revolutions per flap cycle
+      crank_amplitude_deg: 30.0
+      crank_mean_deg: 0.0
+      replay_rate: 1.0              # times real time; 0: as fast as possible

@@ -285,6 +285,65 @@ def cmd_power_curve(args) -> int:
     return 0
 
 
+# --- MAVLink logs ---------------------------------------------------------------
+
+
+def cmd_replay(args) -> int:
+    from orni_aero.mavlink_source import SourceError
+    from orni_aero.replay import replay, write_csv
+
+    cfg = _config(args)
+    try:
+        result = replay(args.log, cfg, args.flap_source, progress=not args.json)
+    except SourceError as exc:
+        raise InputError(str(exc)) from None
+    if args.csv:
+        try:
+            write_csv(args.csv, result)
+        except OSError as exc:
+            raise InputError(f"{args.csv}: cannot write: {exc.strerror}") from None
+    if args.plot:
+        from orni_aero.plots import plot_replay
+        plot_replay(result, args.plot, f"Replay of {Path(args.log).name} "
+                    f"(flap source {result.summary['flap_source']})",
+                    cfg.mass.weight_kg * 9.80665)
+    summary = dict(result.summary)
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"{args.log}: {summary['duration_s']:.1f} s of log, {summary['messages']} messages, "
+          f"{summary['bad_records']} bad records, {summary['undecodable_records']} "
+          f"undecodable, {summary['other_system_messages']} from other systems")
+    print(f"  flap source {summary['flap_source']}: {summary['flap_samples']} samples, "
+          f"{summary['rejected_flap_samples']} rejected, {summary['tracker_restarts']} "
+          f"tracker restarts")
+    print(f"  estimates: {summary['estimates']} ({summary['no_estimate_samples']} samples "
+          f"without), {summary['cycle_evaluations']} cycle evaluations")
+    mean_lift = [v for v in result.rows["lift_mean_n"] if math.isfinite(v)]
+    if mean_lift:
+        lw = [v for v in result.rows["lift_to_weight"] if math.isfinite(v)]
+        print(f"  mean lift {min(mean_lift):.3f}..{max(mean_lift):.3f} N, "
+              f"L/W {min(lw):.2f}..{max(lw):.2f}")
+    for path in (args.csv, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_make_log(args) -> int:
+    from orni_aero.flightlog import write_tlog
+
+    cfg = _config(args)
+    try:
+        flight = write_tlog(args.out, cfg, flap_source=args.flap_source or
+                            cfg.mavlink.flap_source, flap_rate_hz=args.rate, seed=args.seed)
+    except OSError as exc:
+        raise InputError(f"{args.out}: cannot write: {exc.strerror}") from None
+    print(f"wrote {args.out}: {flight.time[-1]:.1f} s demo flight, flap source "
+          f"{args.flap_source or cfg.mavlink.flap_source} at {args.rate:g} Hz")
+    return 0
+
+
 # --- entry point ---------------------------------------------------------------
 
 
@@ -332,6 +391,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="FILE")
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_power_curve)
+
+    p = sub.add_parser("replay", help="a MAVLink log (.tlog, .bin) through the estimator")
+    p.add_argument("log", metavar="LOG")
+    _add_config_arguments(p)
+    p.add_argument("--flap-source", metavar="SPEC",
+                   help="servo:N, named:NAME or rpm:N (default: mavlink.flap_source)")
+    p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
+    p.add_argument("--plot", metavar="FILE.png", help="time history")
+    p.add_argument("--json", action="store_true", help="the summary as one JSON object")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("make-log", help="write the synthetic demo flight as a .tlog")
+    p.add_argument("out", metavar="OUT.tlog")
+    _add_config_arguments(p)
+    p.add_argument("--flap-source", metavar="SPEC", help="servo:N, named:NAME or rpm:N")
+    p.add_argument("--rate", type=float, default=100.0, help="flap samples per second (100)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_make_log)
     return parser
 
 

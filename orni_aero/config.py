@@ -230,6 +230,32 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "air_data_timeout_s": _num(5.0, "pressure/temperature age after which density "
                                    "falls back to air.density_kg_m3", low=0, low_open=True),
     },
+    "mavlink": {
+        "url": Key("-", "MAVLink link or log for mavlink_bridge: udpin:0.0.0.0:14550, "
+                   "tcp:host:port, /dev/ttyACM0,921600, or a .tlog/.bin file ('-': none)"),
+        "flap_source": Key("servo:1", "where the flap angle comes from: servo:N "
+                           "(SERVO_OUTPUT_RAW/RCOU channel N), named:NAME "
+                           "(NAMED_VALUE_FLOAT, rad) or rpm:N (RPM/ESC_TELEMETRY, integrated)"),
+        "system_id": Key(0, "vehicle system id to use (0: the first vehicle seen)", low=0,
+                         high=255),
+        "component_id": Key(0, "component id to use (0: any)", low=0, high=255),
+        "servo_pwm_min_us": _num(1000.0, "servo calibration: PWM at servo_angle_min_deg",
+                                 low=0, high=3000),
+        "servo_pwm_max_us": _num(2000.0, "servo calibration: PWM at servo_angle_max_deg",
+                                 low=0, high=3000),
+        "servo_angle_min_deg": _num(-45.0, "servo calibration: flap angle at the min PWM",
+                                    low=-90, high=90),
+        "servo_angle_max_deg": _num(45.0, "servo calibration: flap angle at the max PWM",
+                                    low=-90, high=90),
+        "gear_ratio": _num(1.0, "rpm source: motor revolutions per flap cycle", low=0,
+                           low_open=True),
+        "crank_amplitude_deg": _num(30.0, "rpm source: flap amplitude of the crank", low=0,
+                                    high=90),
+        "crank_mean_deg": _num(0.0, "rpm source: mean flap angle of the crank", low=-90,
+                               high=90),
+        "replay_rate": _num(1.0, "mavlink_bridge log replay speed, times real time "
+                            "(0: as fast as possible)", low=0),
+    },
     "diagnostics": {
         "min_airspeed_m_s": _num(2.0, "airspeed below which the envelope is an error",
                                  low=0),
@@ -343,6 +369,11 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             raise ConfigError(f"optimizer.{name}_initial: got {initial!r}, expected a value "
                               f"within optimizer.{name}_bounds [{low:g}, {high:g}]")
 
+    parse_flap_source(values["mavlink"]["flap_source"])
+    mav = values["mavlink"]
+    if mav["servo_pwm_min_us"] == mav["servo_pwm_max_us"]:
+        raise ConfigError("mavlink.servo_pwm_max_us: must differ from mavlink.servo_pwm_min_us "
+                          f"({mav['servo_pwm_min_us']!r})")
     tracker, inputs = values["tracker"], values["inputs"]
     if tracker["min_frequency_hz"] >= tracker["max_frequency_hz"]:
         raise ConfigError(f"tracker.min_frequency_hz: got {tracker['min_frequency_hz']!r}, "
@@ -360,6 +391,19 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             f"{airfoil['alpha_stall_min_deg']!r}, expected less than "
             f"airfoil.alpha_stall_max_deg ({airfoil['alpha_stall_max_deg']!r})"
         )
+
+
+FLAP_SOURCE_FORMS = "servo:N or rpm:N (N >= 1), or named:NAME (1-10 characters)"
+
+
+def parse_flap_source(spec: str) -> tuple[str, int | str]:
+    """``servo:3`` -> ("servo", 3); ``named:FLAP`` -> ("named", "FLAP")."""
+    kind, sep, arg = spec.partition(":")
+    if sep and kind in ("servo", "rpm") and arg.isdigit() and int(arg) >= 1:
+        return kind, int(arg)
+    if sep and kind == "named" and 1 <= len(arg) <= 10 and arg.isprintable():
+        return kind, arg
+    raise ConfigError(f"mavlink.flap_source: got {spec!r}, expected {FLAP_SOURCE_FORMS}")
 
 
 def parse_override(text: str) -> tuple[str, Any]:

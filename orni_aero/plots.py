@@ -77,3 +77,48 @@ def plot_power_curve(rows: list[dict], path: str, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def plot_replay(result, path: str, title: str, weight_n: float) -> None:
+    """Time history of a replay: tracked frequency, lift, thrust and power,
+    instantaneous (thin) and cycle mean (thick); grey where no estimate was
+    made, with the reason's kind in the legend."""
+    t = result.column("time_s")
+    ok = np.array([s == "ok" for s in result.rows["status"]])
+    gliding = np.array([s == "gliding" for s in result.rows["tracker"]])
+    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    panels = (
+        ("frequency_hz", None, "tracked flap frequency [Hz]"),
+        ("lift_n", "lift_mean_n", "lift [N]"),
+        ("thrust_n", "thrust_mean_n", "thrust [N]"),
+        ("power_w", "power_mean_w", "mechanical power [W]"),
+    )
+    for ax, (instant, mean, label) in zip(axes, panels, strict=True):
+        y = result.column(instant)
+        if mean is None:
+            ax.plot(t, np.where(ok, y, np.nan), color="tab:blue", lw=1.5, label="tracked")
+        else:
+            ax.plot(t, y, color="tab:blue", lw=0.5, alpha=0.5, label="instantaneous")
+            ax.plot(t, result.column(mean), color="tab:red", lw=2, label="cycle mean")
+        ax.set_ylabel(label)
+        _shade(ax, t, ~ok, "0.85", "no estimate")
+        _shade(ax, t, gliding & ok, "#d9ecff", "gliding")
+        ax.legend(loc="upper right", fontsize=8, ncol=4)
+    axes[1].axhline(weight_n, color="0.3", ls="--", lw=1)
+    axes[1].annotate("weight", (t[0] if t.size else 0, weight_n), fontsize=8,
+                     xytext=(2, 2), textcoords="offset points")
+    axes[-1].set_xlabel("log time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _shade(ax, t, mask, color, label) -> None:
+    """Shade the spans where mask is true (labelled once)."""
+    if not np.any(mask):
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for k, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        ax.axvspan(t[start], t[min(stop, t.size - 1)], color=color, zorder=0,
+                   label=label if k == 0 else None)

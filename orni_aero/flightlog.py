@@ -1,0 +1,89 @@
+"""Synthetic .tlog flight logs of an ornithopter with known kinematics.
+
+A .tlog is a sequence of records, each an 8-byte big-endian microsecond Unix
+time stamp followed by one MAVLink packet (pymavlink's encoder). The vehicle
+announces itself as MAV_TYPE_FLAPPING_WING and sends ATTITUDE (50 Hz),
+VFR_HUD and SCALED_PRESSURE (10 Hz), HEARTBEAT (1 Hz) and the flap source at
+``flap_rate_hz``: SERVO_OUTPUT_RAW (through the servo calibration),
+NAMED_VALUE_FLOAT in rad, or RPM of the drive motor.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from orni_aero.config import Config, parse_flap_source
+from orni_aero.synthetic import Segment, SyntheticFlight, synthesize
+
+#: The built-in demo flight: steady flapping at Table 3's point, a frequency
+#: step with an airspeed change, a glide, and flapping again.
+DEMO_FLIGHT = (
+    Segment(5.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0),
+    Segment(3.0, (4.0, 5.5), (7.0, 8.5), body_pitch_deg=4.0),
+    Segment(4.0, (5.5, 5.5), (8.5, 8.5), body_pitch_deg=3.0),
+    Segment(3.0, (0.0, 0.0), (8.5, 7.5), body_pitch_deg=2.0, glide_dihedral_deg=6.0),
+    Segment(5.0, (4.0, 4.0), (7.5, 7.0), body_pitch_deg=4.0),
+)
+START_TIME = 1.8e9  # Unix seconds of the first record (2027)
+SEA_LEVEL_HPA, SEA_LEVEL_C = 1013.25, 15.0
+
+
+def write_tlog(path: str, cfg: Config, segments=DEMO_FLIGHT, flap_source: str = "servo:1",
+               flap_rate_hz: float = 100.0, noise_deg: float = 0.3, seed: int = 0,
+               system_id: int = 1) -> SyntheticFlight:
+    """Write the flight; returns the synthetic flight (truth) at the flap samples,
+    with times relative to the first record."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+    kind, arg = parse_flap_source(flap_source)
+    flight = synthesize(list(segments), rate_hz=flap_rate_hz, jitter=0.05,
+                        noise_deg=noise_deg, seed=seed)
+    mav = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=1)
+    records: list[tuple[float, bytes]] = []
+
+    def add(t: float, msg) -> None:
+        records.append((t, msg))
+
+    duration = float(flight.time[-1])
+    boot_ms = lambda t: int(t * 1000) & 0xFFFFFFFF  # noqa: E731
+
+    def truth(t: float, values: np.ndarray) -> float:
+        return float(np.interp(t, flight.time, values))
+
+    for t in np.arange(0.0, duration, 1.0):
+        add(t, mav.heartbeat_encode(mavlink2.MAV_TYPE_FLAPPING_WING,
+                                    mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0,
+                                    mavlink2.MAV_STATE_ACTIVE))
+    for t in np.arange(0.0, duration, 0.02):
+        add(t, mav.attitude_encode(boot_ms(t), 0.0, truth(t, flight.body_pitch), 0.0,
+                                   0.0, 0.0, 0.0))
+    for t in np.arange(0.0, duration, 0.1):
+        speed = truth(t, flight.airspeed)
+        add(t, mav.vfr_hud_encode(speed, speed, 0, 50, 100.0, 0.0))
+        add(t, mav.scaled_pressure_encode(boot_ms(t), SEA_LEVEL_HPA, 0.0,
+                                          int(SEA_LEVEL_C * 100)))
+    mv = cfg.mavlink
+    pwm_per_rad = (mv.servo_pwm_max_us - mv.servo_pwm_min_us) / math.radians(
+        mv.servo_angle_max_deg - mv.servo_angle_min_deg)
+    for t, angle, frequency in zip(flight.time, flight.flap_angle, flight.frequency_hz,
+                                   strict=True):
+        if kind == "servo":
+            pwm = int(round(mv.servo_pwm_min_us
+                            + (angle - math.radians(mv.servo_angle_min_deg)) * pwm_per_rad))
+            channels = [1500] * 16
+            channels[arg - 1] = pwm
+            add(t, mav.servo_output_raw_encode(int(t * 1e6) & 0xFFFFFFFF, 0, *channels))
+        elif kind == "named":
+            add(t, mav.named_value_float_encode(boot_ms(t), arg.encode(), float(angle)))
+        else:
+            rpm = float(frequency) * 60.0 * mv.gear_ratio
+            rpms = [rpm, 0.0] if arg == 1 else [0.0, rpm]
+            add(t, mav.rpm_encode(*rpms))
+    records.sort(key=lambda r: r[0])
+    with open(path, "wb") as f:
+        for t, msg in records:
+            f.write(struct.pack(">Q", int((START_TIME + t) * 1e6)) + msg.pack(mav))
+    return flight

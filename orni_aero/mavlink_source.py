@@ -1,0 +1,310 @@
+"""Estimator inputs from MAVLink, over pymavlink: live links (udp, tcp,
+serial URLs as pymavlink takes them) and logs (.tlog, DataFlash .bin).
+
+Mapping (MAVLink message / DataFlash record):
+
+* airspeed: VFR_HUD.airspeed or AIRSPEED.airspeed / ARSP.Airspeed, CTUN.As;
+* attitude (body pitch, and roll and yaw for the imu topic): ATTITUDE / ATT
+  (degrees in DataFlash);
+* air data: SCALED_PRESSURE.press_abs (hPa) and .temperature (cdegC) /
+  BARO.Press (Pa) and .Temp (degC);
+* flap angle, from ``mavlink.flap_source``:
+  ``servo:N``: SERVO_OUTPUT_RAW.servoN_raw / RCOU.CN, through the linear PWM
+  calibration ``mavlink.servo_*``;
+  ``named:NAME``: NAMED_VALUE_FLOAT of that name, in rad;
+  ``rpm:N``: RPM.rpmN or ESC_TELEMETRY rpm of motor N / RPM.rpmN, ESC.RPM; the
+  crank phase is integrated from rpm / gear ratio, and the flap angle is
+  ``crank_mean + crank_amplitude*sin(phase)``.
+
+Messages from other systems (and components, if one is chosen), corrupt
+records (pymavlink's BAD_DATA) and records that fail to decode are counted,
+never raised. Times are pymavlink's ``_timestamp``: the logging time in a
+.tlog, the log's clock in a .bin, the receive time on a live link.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from orni_aero.config import Config, parse_flap_source
+
+# The kinds of event a source yields.
+FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",
+                                                   "pressure", "temperature")
+LOG_SUFFIXES = (".tlog", ".bin", ".log")
+#: Message types that carry vehicle telemetry (for choosing the vehicle).
+VEHICLE_TYPES = {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED_PRESSURE",
+                 "NAMED_VALUE_FLOAT", "RPM", "AIRSPEED", "ESC_TELEMETRY_1_TO_4"}
+MAV_TYPE_GCS = 6
+
+
+class SourceError(Exception):
+    """The log or link cannot give what was asked (with what it does have)."""
+
+
+@dataclass(slots=True)
+class Event:
+    time: float
+    kind: str
+    value: object
+
+
+@dataclass
+class SourceCounts:
+    """What the source read: every message, by type, and what went wrong."""
+
+    messages: int = 0
+    bad_records: int = 0
+    undecodable: int = 0
+    other_system: int = 0
+    by_type: Counter = field(default_factory=Counter)
+    events: Counter = field(default_factory=Counter)
+    first_time: float = math.nan
+    last_time: float = math.nan
+    system_id: int | None = None
+
+    @property
+    def duration_s(self) -> float:
+        return 0.0 if math.isnan(self.first_time) else self.last_time - self.first_time
+
+
+def is_log(url: str) -> bool:
+    return url.lower().endswith(LOG_SUFFIXES) and os.path.isfile(url)
+
+
+class MavlinkSource:
+    """Reads MAVLink messages and yields estimator input events."""
+
+    def __init__(self, url: str, cfg: Config, flap_source: str | None = None):
+        from pymavlink import mavutil
+
+        self.url = url
+        self.log = is_log(url)
+        if url.lower().endswith(LOG_SUFFIXES) and not self.log:
+            raise SourceError(f"{url}: no such log file")
+        mav = cfg.mavlink
+        self.flap_kind, self.flap_arg = parse_flap_source(flap_source or mav.flap_source)
+        self.counts = SourceCounts()
+        self._want_system = mav.system_id or None
+        self._want_component = mav.component_id or None
+        pwm = (mav.servo_pwm_min_us, mav.servo_pwm_max_us)
+        angle = (math.radians(mav.servo_angle_min_deg), math.radians(mav.servo_angle_max_deg))
+        self._angle_per_us = (angle[1] - angle[0]) / (pwm[1] - pwm[0])
+        self._angle_at_zero = angle[0] - pwm[0] * self._angle_per_us
+        self._gear_ratio = mav.gear_ratio
+        self._crank_amplitude = math.radians(mav.crank_amplitude_deg)
+        self._crank_mean = math.radians(mav.crank_mean_deg)
+        self._crank_phase = 0.0
+        self._last_rpm: tuple[float, float] | None = None
+        self._size = os.path.getsize(url) if self.log else 0
+        self._stopped = False
+        try:
+            self.connection = mavutil.mavlink_connection(url, robust_parsing=True,
+                                                         source_system=254)
+        except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
+            raise SourceError(f"{url}: cannot open: {exc}") from None
+        self._dataflash = self.log and not url.lower().endswith(".tlog")
+        self._handlers = self._dataflash_handlers() if self._dataflash else self._handlers_()
+
+    # -- progress (logs) ------------------------------------------------------------
+
+    @property
+    def size(self) -> int:
+        return self._size
+
+    def position(self) -> int:
+        try:
+            return int(self.connection.filehandle.tell())
+        except (AttributeError, OSError, ValueError):
+            return int(getattr(self.connection, "offset", 0) or 0)
+
+    # -- message handlers ---------------------------------------------------------
+
+    def _servo_angle(self, pwm: float) -> float | None:
+        if not pwm or pwm == 65535:  # 0 / UINT16_MAX: channel not set
+            return None
+        return self._angle_at_zero + pwm * self._angle_per_us
+
+    def _rpm_angle(self, t: float, rpm: float) -> float | None:
+        """Flap angle from the crank phase, integrated from rpm (trapezoids)."""
+        if not math.isfinite(rpm):
+            return None
+        if self._last_rpm is not None:
+            t0, rpm0 = self._last_rpm
+            dt = t - t0
+            if 0.0 < dt < 1.0:
+                self._crank_phase += math.pi * (rpm0 + rpm) / 60.0 / self._gear_ratio * dt
+            self._crank_phase %= 2 * math.pi
+        self._last_rpm = (t, rpm)
+        return self._crank_mean + self._crank_amplitude * math.sin(self._crank_phase)
+
+    def _handlers_(self) -> dict:
+        """MAVLink message type -> function(msg, t) returning events."""
+        handlers = {
+            "ATTITUDE": lambda m, t: [Event(t, ATTITUDE, (m.roll, m.pitch, m.yaw))],
+            "VFR_HUD": lambda m, t: [Event(t, AIRSPEED, m.airspeed)],
+            "AIRSPEED": lambda m, t: [Event(t, AIRSPEED, m.airspeed)],
+            "SCALED_PRESSURE": lambda m, t: [Event(t, PRESSURE, 100.0 * m.press_abs),
+                                             Event(t, TEMPERATURE, 0.01 * m.temperature)],
+        }
+        kind, arg = self.flap_kind, self.flap_arg
+        if kind == "servo":
+            field_name = f"servo{arg}_raw"
+
+            def servo(m, t):
+                angle = self._servo_angle(getattr(m, field_name, 0))
+                return [Event(t, FLAP, angle)] if angle is not None else []
+            handlers["SERVO_OUTPUT_RAW"] = servo
+        elif kind == "named":
+            def named(m, t):
+                name = m.name.decode(errors="replace") if isinstance(m.name, bytes) else m.name
+                return [Event(t, FLAP, m.value)] if name.rstrip("\x00") == arg else []
+            handlers["NAMED_VALUE_FLOAT"] = named
+        else:
+            def rpm(value):
+                def handler(m, t):
+                    angle = self._rpm_angle(t, float(value(m)))
+                    return [Event(t, FLAP, angle)] if angle is not None else []
+                return handler
+            if arg <= 2:
+                handlers["RPM"] = rpm(lambda m: getattr(m, f"rpm{arg}"))
+            group = "ESC_TELEMETRY_1_TO_4" if arg <= 4 else "ESC_TELEMETRY_5_TO_8"
+            if arg <= 8:
+                handlers[group] = rpm(lambda m: m.rpm[(arg - 1) % 4])
+        return handlers
+
+    def _dataflash_handlers(self) -> dict:
+        def airspeed(field_name):
+            def handler(m, t):
+                value = getattr(m, field_name, None)
+                return [Event(t, AIRSPEED, float(value))] if value is not None else []
+            return handler
+        handlers = {
+            "ATT": lambda m, t: [Event(t, ATTITUDE, (math.radians(m.Roll), math.radians(m.Pitch),
+                                                   math.radians(m.Yaw)))],
+            "ARSP": airspeed("Airspeed"),
+            "CTUN": airspeed("As"),
+            "BARO": lambda m, t: [Event(t, PRESSURE, float(m.Press)),
+                                  Event(t, TEMPERATURE, float(m.Temp))],
+        }
+        kind, arg = self.flap_kind, self.flap_arg
+        if kind == "servo":
+            field_name = f"C{arg}"
+
+            def servo(m, t):
+                angle = self._servo_angle(getattr(m, field_name, 0))
+                return [Event(t, FLAP, angle)] if angle is not None else []
+            handlers["RCOU"] = servo
+        elif kind == "rpm":
+            def rpm(m, t):
+                value = getattr(m, f"rpm{arg}", None)
+                if value is None:
+                    return []
+                angle = self._rpm_angle(t, float(value))
+                return [Event(t, FLAP, angle)] if angle is not None else []
+            handlers["RPM"] = rpm
+
+            def esc(m, t):
+                if getattr(m, "Instance", -1) != arg - 1:
+                    return []
+                angle = self._rpm_angle(t, float(m.RPM))
+                return [Event(t, FLAP, angle)] if angle is not None else []
+            handlers["ESC"] = esc
+        else:
+            raise SourceError(f"{self.url}: a DataFlash log has no NAMED_VALUE_FLOAT; use "
+                              "servo:N or rpm:N")
+        return handlers
+
+    # -- reading -------------------------------------------------------------------
+
+    def _accept(self, msg, mtype: str) -> bool:
+        """Selection by system and component id (DataFlash records have none)."""
+        if self._dataflash:
+            return True
+        try:
+            system, component = msg.get_srcSystem(), msg.get_srcComponent()
+        except AttributeError:
+            return True
+        if self.counts.system_id is None:
+            if self._want_system is not None:
+                self.counts.system_id = self._want_system
+            elif mtype in VEHICLE_TYPES and system not in (0, 255) and not (
+                    mtype == "HEARTBEAT" and getattr(msg, "type", None) == MAV_TYPE_GCS):
+                self.counts.system_id = system
+            else:
+                return False
+        if system != self.counts.system_id or (
+                self._want_component is not None and component != self._want_component):
+            self.counts.other_system += 1
+            return False
+        return True
+
+    def read(self, blocking: bool = False):
+        """The next message (None at the end of a log), counted."""
+        while True:
+            try:
+                msg = self.connection.recv_msg() if self.log else self.connection.recv_match(
+                    blocking=blocking, timeout=0.1)
+            except Exception:  # a record pymavlink cannot decode: count it, go on
+                self.counts.undecodable += 1
+                if self.log and self.position() >= self._size:
+                    return None
+                continue
+            return msg
+
+    def events(self, blocking: bool = False) -> Iterator[Event]:
+        """Input events in the order of the messages. A log ends at its end; a
+        live link ends when ``stop()`` is called."""
+        counts, handlers = self.counts, self._handlers
+        while not self._stopped:
+            msg = self.read(blocking)
+            if msg is None:
+                if self.log:
+                    return
+                continue
+            mtype = msg.get_type()
+            if mtype == "BAD_DATA":
+                counts.bad_records += 1
+                continue
+            counts.messages += 1
+            counts.by_type[mtype] += 1
+            t = getattr(msg, "_timestamp", None)
+            if t is None or not math.isfinite(t):
+                continue
+            if math.isnan(counts.first_time):
+                counts.first_time = t
+            counts.last_time = t
+            handler = handlers.get(mtype)
+            if handler is None or not self._accept(msg, mtype):
+                continue
+            try:
+                produced = handler(msg, t)
+            except (AttributeError, TypeError, ValueError, IndexError):
+                counts.undecodable += 1
+                continue
+            for event in produced:
+                counts.events[event.kind] += 1
+                yield event
+
+    def stop(self) -> None:
+        self._stopped = True
+
+    def describe_contents(self) -> str:
+        """What was read, for an error about a missing source."""
+        types = ", ".join(f"{t} {n}" for t, n in self.counts.by_type.most_common(12))
+        return (f"{self.counts.messages} messages ({types or 'none'}); "
+                f"{self.counts.bad_records} bad records")
+
+    def check_flap_source(self) -> None:
+        """After reading: a log that gave no flap sample says what it has."""
+        if self.counts.events[FLAP] == 0:
+            wanted = {"servo": "SERVO_OUTPUT_RAW" if not self._dataflash else "RCOU",
+                      "named": "NAMED_VALUE_FLOAT", "rpm": "RPM or ESC telemetry"}
+            raise SourceError(
+                f"{self.url}: no flap samples for flap source "
+                f"{self.flap_kind}:{self.flap_arg} ({wanted[self.flap_kind]}); "
+                f"the log has {self.describe_contents()}")

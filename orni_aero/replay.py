@@ -1,0 +1,133 @@
+"""``orni-aero replay``: a MAVLink log through the estimator, without ROS.
+
+The same :class:`~orni_aero.estimator.AeroEstimator` as aero_node, fed from
+:class:`~orni_aero.mavlink_source.MavlinkSource`: one row per flap sample
+(the tracked kinematics, the instantaneous and cycle-mean lift, thrust and
+power, the stalled share and the status), and a summary with every count.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orni_aero.config import Config
+from orni_aero.estimator import AeroEstimator, Estimate
+from orni_aero.mavlink_source import (
+    AIRSPEED,
+    ATTITUDE,
+    FLAP,
+    PRESSURE,
+    TEMPERATURE,
+    MavlinkSource,
+)
+
+COLUMNS = ("time_s", "status", "tracker", "frequency_hz", "amplitude_deg", "mean_deg",
+           "airspeed_m_s", "body_pitch_deg", "lift_n", "thrust_n", "power_w",
+           "stall_fraction", "lift_mean_n", "thrust_mean_n", "power_mean_w",
+           "lift_to_weight", "efficiency")
+
+
+@dataclass
+class ReplayResult:
+    rows: dict[str, list] = field(default_factory=lambda: {c: [] for c in COLUMNS})
+    summary: dict = field(default_factory=dict)
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array(self.rows[name], dtype=float)
+
+
+def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
+    flap = estimator.last_flap_estimate
+    if isinstance(result, Estimate):
+        i, c = result.instant, result.cycle
+        values = ("ok", flap.state.value, flap.frequency_hz, math.degrees(flap.amplitude),
+                  math.degrees(flap.mean), result.airspeed, math.degrees(result.body_pitch),
+                  i.lift, i.thrust, i.power_mech, i.stall_fraction, c.lift, c.thrust,
+                  c.power_mech, c.lift_to_weight, c.efficiency)
+    else:
+        state = flap.state.value if flap is not None else "rejected"
+        values = ("; ".join(result.reasons), state) + (math.nan,) * (len(COLUMNS) - 3)
+        if flap is not None:
+            values = values[:2] + (flap.frequency_hz, math.degrees(flap.amplitude),
+                                   math.degrees(flap.mean)) + values[5:]
+    rows["time_s"].append(t)
+    for name, value in zip(COLUMNS[1:], values, strict=True):
+        rows[name].append(value)
+
+
+def replay(path: str, cfg: Config, flap_source: str | None = None,
+           progress: bool = False) -> ReplayResult:
+    """Replay a log through the estimator. Raises SourceError when the log
+    cannot be read or has no samples of the flap source."""
+    source = MavlinkSource(path, cfg, flap_source)
+    estimator = AeroEstimator(cfg)
+    out = ReplayResult()
+    bar = None
+    if progress and source.size > 2_000_000:
+        from tqdm import tqdm
+        bar = tqdm(total=source.size, unit="B", unit_scale=True, desc="replay",
+                   leave=False)
+    start = None
+    last_position = 0
+    for n, event in enumerate(source.events()):
+        t, kind, value = event.time, event.kind, event.value
+        if start is None:
+            start = t
+        if kind == FLAP:
+            result = estimator.flap_sample(t, value)
+            _row(out.rows, t - start, result, estimator)
+        elif kind == AIRSPEED:
+            estimator.airspeed_sample(t, value)
+        elif kind == ATTITUDE:
+            estimator.pitch_sample(t, value[1])
+        elif kind == PRESSURE:
+            estimator.air_data_sample(t, pressure_pa=value)
+        elif kind == TEMPERATURE:
+            estimator.air_data_sample(t, temperature_c=value)
+        if bar is not None and n % 2000 == 0:
+            position = source.position()
+            bar.update(position - last_position)
+            last_position = position
+    if bar is not None:
+        bar.close()
+    source.check_flap_source()
+    c, e = source.counts, estimator.counters
+    out.summary = {
+        "log": path,
+        "flap_source": f"{source.flap_kind}:{source.flap_arg}",
+        "messages": c.messages,
+        "bad_records": c.bad_records,
+        "undecodable_records": c.undecodable,
+        "other_system_messages": c.other_system,
+        "system_id": c.system_id,
+        "duration_s": c.duration_s,
+        "flap_samples": e.flap_samples,
+        "rejected_flap_samples": e.rejected_flap,
+        "tracker_restarts": estimator.tracker.restarts,
+        "invalid_airspeed_samples": e.invalid_airspeed,
+        "estimates": e.estimates,
+        "no_estimate_samples": e.refused,
+        "cycle_evaluations": e.cycle_evaluations,
+        "input_events": dict(c.events),
+        "message_types": dict(c.by_type.most_common()),
+    }
+    return out
+
+
+def write_csv(path: str, result: ReplayResult) -> None:
+    import csv
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        n = len(result.rows["time_s"])
+        for i in range(n):
+            writer.writerow([_cell(result.rows[c][i]) for c in COLUMNS])
+
+
+def _cell(value) -> str:
+    if isinstance(value, str):
+        return value
+    return "" if not math.isfinite(value) else f"{value:.7g}"
