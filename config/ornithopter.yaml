@@ -72,7 +72,7 @@
       max_frequency_hz: 20.0
       frequency_rate_hz_per_s: 0.1   # filter: how fast a frequency ramp may change
       max_gap_s: 0.25
-      cycle_tolerance: 0.01
+      cycle_tolerance: 0.005
     inputs:
       flap_joint: flap
       frame_id: base_link

@@ -210,7 +210,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                         low=0, low_open=True),
         "max_gap_s": _num(0.25, "a longer gap between flap samples restarts the "
                           "tracker", low=0, low_open=True),
-        "cycle_tolerance": _num(0.01, "relative change of the tracked kinematics that "
+        "cycle_tolerance": _num(0.005, "relative change of the tracked kinematics that "
                                 "triggers a new cycle evaluation", low=0, low_open=True),
     },
     "inputs": {

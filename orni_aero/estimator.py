@@ -118,6 +118,8 @@ class AeroEstimator:
         self._model = None
         self._cycle: CycleResult | None = None
         self._cycle_key: tuple | None = None
+        self._averaged: list[float] | None = None  # frequency, amplitude, mean
+        self._last_flap_time: float | None = None
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
         self._imu_timeout = cfg.inputs.imu_timeout_s
@@ -205,6 +207,7 @@ class AeroEstimator:
         self.last_flap_estimate = flap
         reasons = []
         if flap.state in (TrackerState.ACQUIRING, TrackerState.TRACKING):
+            self._averaged = None
             reasons.append(f"tracker {flap.state.value}: not locked on the flapping yet")
         if not self.airspeed.valid:
             reasons.append("airspeed invalid" if math.isfinite(self.airspeed.time)
@@ -244,17 +247,38 @@ class AeroEstimator:
         self.last_refusal = Refusal(time, reasons)
         return self.last_refusal
 
+    def _cycle_kinematics(self, flap: FlapEstimate, time: float) -> tuple[float, float, float]:
+        """Frequency, amplitude and mean flap angle of the current cycle: the
+        tracked values averaged over about one period (a cycle mean refers to
+        a cycle, and net thrust is steep in frequency: near Table 3's point a
+        0.3 % frequency error is a 2 % thrust error), with the average's lag
+        on a frequency ramp (one period times the rate) taken out."""
+        dt = 0.0 if self._last_flap_time is None else time - self._last_flap_time
+        self._last_flap_time = time
+        values = (flap.frequency_hz, flap.amplitude, flap.mean)
+        if self._averaged is None:
+            self._averaged = list(values)
+        else:
+            weight = min(1.0, dt * flap.frequency_hz)  # time constant: one period
+            for i, value in enumerate(values):
+                self._averaged[i] += weight * (value - self._averaged[i])
+        frequency, amplitude, mean = self._averaged
+        return frequency + flap.frequency_rate_hz_per_s / flap.frequency_hz, amplitude, mean
+
     def _cycle_at(self, model, flap: FlapEstimate, U: float, pitch: float,
                   gliding: bool) -> CycleResult:
         """The cycle at the tracked kinematics, evaluated again only when they
         have moved by more than the cycle tolerance since the last time."""
-        frequency = 0.0 if gliding else flap.frequency_hz
-        amplitude = 0.0 if gliding else flap.amplitude
-        key = (gliding, frequency, amplitude, U, pitch, flap.mean)
+        if gliding:
+            self._averaged = None
+            frequency, amplitude, mean = 0.0, 0.0, flap.mean
+        else:
+            frequency, amplitude, mean = self._cycle_kinematics(flap, flap.time)
+        key = (gliding, frequency, amplitude, U, pitch, mean)
         if self._cycle_key is not None and self._close(self._cycle_key, key):
             return self._cycle
         kinematics = CycleKinematics(frequency, U, amplitude, self._twist_amplitude, pitch,
-                                     self._twist_phase, flap_mean=flap.mean)
+                                     self._twist_phase, flap_mean=mean)
         self._cycle = model.cycle(kinematics, self._n_time_steps)
         self._cycle_key = key
         self.counters.cycle_evaluations += 1

@@ -278,8 +278,10 @@ class MavlinkSource:
             if math.isnan(counts.first_time):
                 counts.first_time = t
             counts.last_time = t
+            if not self._accept(msg, mtype):  # every message: selection, counts
+                continue
             handler = handlers.get(mtype)
-            if handler is None or not self._accept(msg, mtype):
+            if handler is None:
                 continue
             try:
                 produced = handler(msg, t)

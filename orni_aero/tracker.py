@@ -131,6 +131,7 @@ class FlapEstimate:
     flap_rate: float
     flap_accel: float
     frequency_sigma_hz: float
+    frequency_rate_hz_per_s: float = 0.0
 
     @property
     def flapping(self) -> bool:
@@ -384,11 +385,12 @@ class FlapTracker:
 
     def _estimate(self, time: float, angle: float) -> FlapEstimate:
         if self.state in (TrackerState.TRACKING, TrackerState.LOCKED):
-            m, a, theta, w, _ = self._x
+            m, a, theta, w, w_rate = self._x
             sin_t, cos_t = math.sin(theta), math.cos(theta)
             return FlapEstimate(time, self.state, m, a, w / TWO_PI, theta,
                                 m + a * sin_t, a * w * cos_t, -a * w * w * sin_t,
-                                math.sqrt(max(self._P[3][3], 0.0)) / TWO_PI)
+                                math.sqrt(max(self._P[3][3], 0.0)) / TWO_PI,
+                                w_rate / TWO_PI)
         if self.state is TrackerState.GLIDING:
             # The dihedral, averaged against the sensor noise.
             weight = min(1.0, self._last_dt / GLIDE_AVERAGE_S)

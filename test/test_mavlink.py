@@ -1,0 +1,230 @@
+"""MAVLink sources and log replay: real pymavlink on real bytes."""
+
+import json
+import math
+import struct
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from orni_aero.aircraft import model_from_config
+from orni_aero.config import load_config
+from orni_aero.flightlog import write_tlog
+from orni_aero.mavlink_source import SourceError
+from orni_aero.model import CycleKinematics
+from orni_aero.replay import replay
+from orni_aero.synthetic import Segment
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink"
+STEADY = [Segment(8.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
+
+
+def offline_cycle(cfg):
+    return model_from_config(cfg).cycle(CycleKinematics(
+        4.0, 7.0, math.radians(30), math.radians(33), math.radians(4), math.radians(90)), 100)
+
+
+def late_means(result, after_s=2.0):
+    rows = result.rows
+    return [(rows["lift_mean_n"][i], rows["thrust_mean_n"][i])
+            for i, t in enumerate(rows["time_s"]) if t > after_s and rows["status"][i] == "ok"]
+
+
+@pytest.mark.parametrize("flap_source", ["servo:1", "servo:5", "named:FLAP", "rpm:1"])
+def test_generated_log_replays_to_the_offline_model(tmp_path, flap_source):
+    cfg = load_config()
+    path = tmp_path / "steady.tlog"
+    write_tlog(str(path), cfg, STEADY, flap_source=flap_source, flap_rate_hz=200.0, seed=3)
+    result = replay(str(path), cfg, flap_source)
+    offline = offline_cycle(cfg)
+    means = late_means(result)
+    assert len(means) > 400
+    for lift, thrust in means:
+        assert lift == pytest.approx(offline.lift, rel=0.02)
+        assert thrust == pytest.approx(offline.thrust, rel=0.02)
+    summary = result.summary
+    assert summary["bad_records"] == 0 and summary["rejected_flap_samples"] == 0
+    assert summary["flap_samples"] == summary["input_events"]["flap"] == 1600
+    assert summary["duration_s"] == pytest.approx(8.0, abs=0.1)
+
+
+# --- logs damaged in known ways ------------------------------------------------------
+
+
+def split_records(data: bytes) -> list[tuple[bytes, bytes]]:
+    """(8-byte stamp, packet) of each record of a clean .tlog."""
+    out, i = [], 0
+    while i < len(data):
+        stamp, magic, length = data[i:i + 8], data[i + 8], data[i + 9]
+        size = (12 + length) if magic == 0xFD else (8 + length)
+        if magic == 0xFD and data[i + 10] & 0x01:  # signed
+            size += 13
+        out.append((stamp, data[i + 8:i + 8 + size]))
+        i += 8 + size
+    return out
+
+
+def message_id(packet: bytes) -> int:
+    if packet[0] == 0xFD:
+        return packet[7] | packet[8] << 8 | packet[9] << 16
+    return packet[5]
+
+
+def write_records(path, records):
+    path.write_bytes(b"".join(stamp + packet for stamp, packet in records))
+
+
+@pytest.fixture
+def clean_log(tmp_path):
+    cfg = load_config()
+    path = tmp_path / "clean.tlog"
+    write_tlog(str(path), cfg, STEADY, flap_source="servo:1", flap_rate_hz=200.0, seed=4)
+    return cfg, path, split_records(path.read_bytes())
+
+
+def test_corrupt_packets_and_junk_are_counted(clean_log, tmp_path):
+    cfg, _, records = clean_log
+    damaged = []
+    for k, (stamp, packet) in enumerate(records):
+        if k % 50 == 25:  # flip a payload byte: the CRC fails
+            packet = packet[:12] + bytes([packet[12] ^ 0x5A]) + packet[13:]
+        damaged.append((stamp, packet))
+        if k % 400 == 7:
+            damaged.append((stamp, b"\x00\x13junk\xfd\x02"))
+    path = tmp_path / "corrupt.tlog"
+    write_records(path, damaged)
+    result = replay(str(path), cfg)
+    n_flipped = len(range(25, len(records), 50))
+    n_junk = len(range(7, len(records), 400))
+    assert result.summary["bad_records"] >= n_flipped
+    # Junk may swallow the packet after it, too.
+    assert result.summary["messages"] >= len(records) - n_flipped - 2 * n_junk
+    assert result.summary["estimates"] > 500
+    offline = offline_cycle(cfg)
+    assert late_means(result)[-1][0] == pytest.approx(offline.lift, rel=0.02)
+
+
+def test_truncated_log_replays_what_is_there(clean_log, tmp_path):
+    cfg, path, _ = clean_log
+    data = path.read_bytes()
+    cut = tmp_path / "truncated.tlog"
+    cut.write_bytes(data[:len(data) // 2 + 7])  # in the middle of a record
+    result = replay(str(cut), cfg)
+    assert 0.45 * 1600 < result.summary["flap_samples"] < 0.55 * 1600
+    assert result.summary["estimates"] > 250
+
+
+def test_duplicate_backwards_and_gapped_stamps(clean_log, tmp_path):
+    cfg, _, records = clean_log
+    servo = 36  # SERVO_OUTPUT_RAW
+    out, servo_seen = [], 0
+    for stamp, packet in records:
+        t = struct.unpack(">Q", stamp)[0] / 1e6
+        if message_id(packet) == servo:
+            servo_seen += 1
+            if 300 <= servo_seen < 310:  # a repeated record
+                out.append((stamp, packet))
+            if 400 <= servo_seen < 410:  # stamped 50 ms back
+                stamp = struct.pack(">Q", int((t - 0.05) * 1e6))
+        if 6.0 < t - 1.8e9 < 6.6:  # a 0.6 s gap
+            continue
+        out.append((stamp, packet))
+    path = tmp_path / "stamps.tlog"
+    write_records(path, out)
+    summary = replay(str(path), cfg).summary
+    assert summary["rejected_flap_samples"] >= 15
+    assert summary["tracker_restarts"] >= 1
+    assert summary["estimates"] > 500
+
+
+def test_other_systems_and_mavlink1_packets(clean_log, tmp_path):
+    from pymavlink.dialects.v10 import ardupilotmega as mavlink1
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+    cfg, _, records = clean_log
+    intruder = mavlink2.MAVLink(None, srcSystem=7, srcComponent=1)
+    v1 = mavlink1.MAVLink(None, srcSystem=1, srcComponent=1)
+    out = []
+    for k, (stamp, packet) in enumerate(records):
+        out.append((stamp, packet))
+        if k % 20 == 0:  # another vehicle's servo outputs: must be ignored
+            msg = intruder.servo_output_raw_encode(0, 0, *([1900] * 16))
+            out.append((stamp, msg.pack(intruder)))
+        if k % 30 == 0:  # a MAVLink 1 packet from our vehicle
+            out.append((stamp, v1.heartbeat_encode(8, 3, 0, 0, 4).pack(v1)))
+    path = tmp_path / "mixed.tlog"
+    write_records(path, out)
+    result = replay(str(path), cfg)
+    assert result.summary["system_id"] == 1
+    assert result.summary["other_system_messages"] == len(range(0, len(records), 20))
+    assert result.summary["message_types"]["HEARTBEAT"] >= len(range(0, len(records), 30))
+    assert late_means(result)[-1][0] == pytest.approx(offline_cycle(cfg).lift, rel=0.02)
+
+
+def test_a_missing_flap_source_says_what_the_log_has(clean_log):
+    cfg, path, _ = clean_log
+    with pytest.raises(SourceError) as info:
+        replay(str(path), cfg, "named:FLAP")
+    message = str(info.value)
+    assert "no flap samples for flap source named:FLAP" in message
+    assert "SERVO_OUTPUT_RAW" in message and "ATTITUDE" in message
+
+
+def test_replay_cli_json_and_exit_codes(clean_log, tmp_path):
+    _, path, _ = clean_log
+    run = lambda *a: subprocess.run([sys.executable, "-m", "orni_aero", *a],  # noqa: E731
+                                    capture_output=True, text=True, timeout=120)
+    proc = run("replay", str(path), "--json", "--csv", str(tmp_path / "r.csv"),
+               "--plot", str(tmp_path / "r.png"))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert {"messages", "bad_records", "duration_s", "estimates"} <= set(summary)
+    assert (tmp_path / "r.png").read_bytes()[:4] == b"\x89PNG"
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    assert len(lines) == summary["flap_samples"] + 1
+    assert lines[0].startswith("time_s,status,tracker")
+    assert run("replay", str(tmp_path / "missing.tlog")).returncode == 2
+    proc = run("replay", str(path), "--flap-source", "named:NOPE")
+    assert proc.returncode == 2 and "the log has" in proc.stderr
+    assert run("replay", str(path), "--flap-source", "pwm:1").returncode == 2
+
+
+# --- real logs written by others ------------------------------------------------------
+
+
+REAL_LOGS = ["alfa_carbonZ_2018-07-18_engine_failure.tlog", "dronekit_flight_replay_copter.tlog",
+             "uavlogviewer_vtol_sitl.tlog", "pymavlink_test_arduplane.BIN"]
+
+
+def pymavlink_counts(path):
+    from pymavlink import mavutil
+    conn = mavutil.mavlink_connection(str(path), robust_parsing=True)
+    counts = Counter()
+    while True:
+        msg = conn.recv_msg()
+        if msg is None:
+            return counts
+        counts[msg.get_type()] += 1
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} (real logs) is absent")
+@pytest.mark.parametrize("name", REAL_LOGS)
+def test_real_logs_replay_end_to_end(name):
+    path = SHARED / name
+    cfg = load_config()
+    result = replay(str(path), cfg, "servo:1")
+    expected = pymavlink_counts(path)
+    bad = expected.pop("BAD_DATA", 0)
+    summary = result.summary
+    assert summary["messages"] == sum(expected.values())
+    assert summary["bad_records"] == bad
+    assert summary["message_types"] == dict(expected)
+    assert summary["flap_samples"] == expected.get("SERVO_OUTPUT_RAW", expected.get("RCOU"))
+    assert summary["duration_s"] > 1.0
+    if name.startswith("dronekit"):
+        assert bad == 1314 and summary["other_system_messages"] > 0
+    if name.startswith("alfa"):
+        assert bad == 13
