@@ -26,6 +26,7 @@ setup(
             "orni-aero = orni_aero.cli:main",
             "aero_node = orni_aero.nodes.aero_node:main",
             "optimizer_node = orni_aero.nodes.optimizer_node:main",
+            "mavlink_bridge = orni_aero.nodes.mavlink_bridge:main",
         ],
     },
 )

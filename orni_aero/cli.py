@@ -344,6 +344,16 @@ def cmd_make_log(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    from orni_aero.demo import run_demo
+
+    cfg = _config(args)
+    if args.config:
+        raise InputError("demo: -c is not taken (the nodes read the installed params file); "
+                         "use --set KEY=VALUE")
+    return run_demo(cfg, args.overrides, args.out, args.rate)
+
+
 # --- entry point ---------------------------------------------------------------
 
 
@@ -409,6 +419,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=100.0, help="flap samples per second (100)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_make_log)
+
+    p = sub.add_parser("demo", help="the demo flight through mavlink_bridge and aero_node")
+    _add_config_arguments(p)
+    p.add_argument("--out", metavar="DIR", default="out", help="where the files go (out/)")
+    p.add_argument("--rate", type=float, default=2.0, help="replay speed, x real time (2)")
+    p.set_defaults(func=cmd_demo)
     return parser
 
 

@@ -1,0 +1,200 @@
+"""``orni-aero demo``: the built-in demo flight through the real ROS nodes.
+
+Writes a synthetic ornithopter flight log (orni_aero.flightlog.DEMO_FLIGHT:
+steady flapping, a frequency step with an airspeed change, a glide, flapping
+again), starts the installed ``aero_node`` (on simulated time) and
+``mavlink_bridge`` (replaying the log) on a ROS domain of their own with
+discovery limited to this machine, prints live estimates as they arrive, and
+leaves a CSV and a plot of what came over ROS, next to the offline replay of
+the same log for comparison.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from orni_aero.config import Config
+from orni_aero.flightlog import write_tlog
+from orni_aero.replay import COLUMNS, ReplayResult, replay, write_csv
+
+
+def _installed():
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+    prefix = Path(get_package_prefix("orni_aero")) / "lib" / "orni_aero"
+    params = Path(get_package_share_directory("orni_aero")) / "config" / "ornithopter.yaml"
+    return prefix, params
+
+
+class _Listener:
+    """The demo's own node: what aero_node publishes, in arrival order."""
+
+    def __init__(self, domain: int):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import WrenchStamped
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("orni_aero_demo", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        self.data: dict[str, list] = {}
+        for msg_type, topic in ((WrenchStamped, "aero/wrench"), (Float64, "aero/power"),
+                                (Float64, "aero/stall_fraction"),
+                                (WrenchStamped, "aero/wrench_mean"),
+                                (Float64, "aero/power_mean"), (Float64, "aero/lift_to_weight"),
+                                (DiagnosticArray, "/diagnostics")):
+            store = self.data.setdefault(topic, [])
+            self.node.create_subscription(msg_type, topic, store.append, qos)
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        import rclpy
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def _tracker(diagnostics) -> tuple[str, float] | None:
+    """aero_node's tracker state and frequency, if the array has them (the
+    bridge publishes on /diagnostics too)."""
+    for status in diagnostics.status:
+        if status.name == "orni_aero: flap tracker":
+            values = {kv.key: kv.value for kv in status.values}
+            return values.get("state", "?"), float(values.get("frequency [Hz]", "nan"))
+    return None
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _as_result(data: dict) -> ReplayResult:
+    """The ROS outputs as replay rows: one per instantaneous wrench, with the
+    latest cycle means and tracker state received before it."""
+    out = ReplayResult()
+    wrenches = data["aero/wrench"]
+    if not wrenches:
+        return out
+    t0 = _seconds(wrenches[0].header.stamp)
+    means, powers_mean, lw = (data["aero/wrench_mean"], data["aero/power_mean"],
+                              data["aero/lift_to_weight"])
+    trackers = [(_seconds(d.header.stamp), _tracker(d)) for d in data["/diagnostics"]]
+    trackers = [(t, tr) for t, tr in trackers if tr is not None]
+    j = k = 0
+    state, frequency = "?", math.nan
+    for i, w in enumerate(wrenches):
+        t = _seconds(w.header.stamp)
+        while j < len(means) and _seconds(means[j].header.stamp) <= t:
+            j += 1
+        while k < len(trackers) and trackers[k][0] <= t:
+            state, frequency = trackers[k][1]
+            k += 1
+        mean = means[j - 1].wrench.force if j else None
+        power = data["aero/power"][i].data if i < len(data["aero/power"]) else math.nan
+        stall = (data["aero/stall_fraction"][i].data
+                 if i < len(data["aero/stall_fraction"]) else math.nan)
+        row = {"time_s": t - t0, "status": "ok", "tracker": state, "frequency_hz": frequency,
+               "lift_n": w.wrench.force.z, "thrust_n": w.wrench.force.x, "power_w": power,
+               "stall_fraction": stall,
+               "lift_mean_n": mean.z if mean else math.nan,
+               "thrust_mean_n": mean.x if mean else math.nan,
+               "power_mean_w": powers_mean[min(j, len(powers_mean)) - 1].data
+               if j and powers_mean else math.nan,
+               "lift_to_weight": lw[min(j, len(lw)) - 1].data if j and lw else math.nan}
+        for name in COLUMNS:
+            out.rows[name].append(row.get(name, math.nan))
+    return out
+
+
+def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
+             rate: float = 2.0) -> int:
+    from orni_aero.plots import plot_replay
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    log, csv_path, png_path = (out / "demo_flight.tlog", out / "demo_estimates.csv",
+                               out / "demo_estimates.png")
+    flight = write_tlog(str(log), cfg, flap_rate_hz=200.0)
+    print(f"demo flight: {flight.time[-1]:.0f} s (steady 4 Hz, a step to 5.5 Hz and 8.5 m/s, "
+          f"a glide, 4 Hz again) written to {log}")
+    exe, params = _installed()
+    domain = 1 + os.getpid() % 100
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    extra = [a for o in overrides for a in ("-p", o.replace("=", ":=", 1))]
+    aero = subprocess.Popen([str(exe / "aero_node"), "--ros-args", "--params-file", str(params),
+                             "-p", "use_sim_time:=true", *extra],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    listener = _Listener(domain)
+    bridge = None
+    try:
+        deadline = time.monotonic() + 20
+        while listener.node.count_publishers("aero/wrench") == 0:
+            if time.monotonic() > deadline or aero.poll() is not None:
+                print("aero_node did not start:", aero.stderr.read() if aero.poll() else "")
+                return 1
+            listener.spin(0.1)
+        print(f"aero_node and mavlink_bridge on ROS domain {domain}, replaying at {rate:g} x "
+              "real time:")
+        bridge = subprocess.Popen(
+            [str(exe / "mavlink_bridge"), "--ros-args", "--params-file", str(params),
+             "-p", f"mavlink.url:={log}", "-p", f"mavlink.replay_rate:={rate}", *extra],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        shown = 0
+        print(f"{'t [s]':>6s} {'tracker':>9s} {'f [Hz]':>7s} {'lift [N]':>9s} {'L/W':>5s} "
+              f"{'thrust [N]':>10s} {'power [W]':>9s} {'stall':>6s}")
+        while bridge.poll() is None:
+            listener.spin(0.05)
+            means = listener.data["aero/wrench_mean"]
+            if not means:
+                continue
+            t = means[-1].header.stamp.sec + 1e-9 * means[-1].header.stamp.nanosec
+            if t - 1.8e9 >= shown + 1:
+                shown = int(t - 1.8e9)
+                known = [_tracker(d) for d in listener.data["/diagnostics"][-3:]]
+                known = [tr for tr in known if tr is not None]
+                state, frequency = known[-1] if known else ("?", math.nan)
+                force = means[-1].wrench.force
+                lw = listener.data["aero/lift_to_weight"]
+                power = listener.data["aero/power_mean"]
+                stall = listener.data["aero/stall_fraction"]
+                print(f"{shown:6d} {state:>9s} {frequency:7.2f} {force.z:9.3f} "
+                      f"{lw[-1].data if lw else math.nan:5.2f} {force.x:10.4f} "
+                      f"{power[-1].data if power else math.nan:9.3f} "
+                      f"{stall[-1].data if stall else math.nan:6.0%}", flush=True)
+        listener.spin(0.5)
+    finally:
+        for process in (bridge, aero):
+            if process is not None and process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                process.wait(10)
+        listener.close()
+
+    ros = _as_result(listener.data)
+    write_csv(str(csv_path), ros)
+    plot_replay(ros, str(png_path), "Demo flight over ROS: mavlink_bridge -> aero_node",
+                cfg.mass.weight_kg * 9.80665)
+    offline = replay(str(log), cfg)
+    received = len(ros.rows["time_s"])
+    print(f"\nsummary: {received} estimates received over ROS for {flight.time.size} flap "
+          f"samples in the log")
+    last_ros = [v for v in ros.rows["lift_mean_n"] if math.isfinite(v)]
+    last_offline = [v for v in offline.rows["lift_mean_n"] if math.isfinite(v)]
+    if last_ros and last_offline:
+        print(f"  final cycle-mean lift: {last_ros[-1]:.4f} N over ROS, {last_offline[-1]:.4f} N "
+              f"from the offline replay (orni-aero replay {log})")
+    print(f"  wrote {csv_path} and {png_path}")
+    return 0 if received else 1

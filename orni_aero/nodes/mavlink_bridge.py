@@ -1,0 +1,198 @@
+"""mavlink_bridge: aero_node's input topics from a MAVLink link or log.
+
+``mavlink.url`` is a live link (udpin:0.0.0.0:14550, tcp:host:port,
+/dev/ttyACM0,921600) or a log (.tlog, .bin). From a live link the messages are
+stamped with this node's clock. A log is replayed in its own time: messages
+are stamped with log time, ``/clock`` is published (run aero_node with
+``use_sim_time:=true``), and the pace is ``mavlink.replay_rate`` times real
+time (0: as fast as possible; aero_node may then drop samples, for the
+fastest offline work use ``orni-aero replay``). At the end of a log the bridge
+reports its counts and exits.
+
+Published (sensor-data QoS): ``flap_state``, ``airspeed``, ``imu`` (REP 103
+orientation from ATTITUDE), ``air_pressure``, ``air_temperature``; and
+``/diagnostics`` with the counts of messages, bad records and messages from
+other systems.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
+
+from orni_aero.config import ConfigError
+from orni_aero.mavlink_source import (
+    AIRSPEED,
+    ATTITUDE,
+    FLAP,
+    PRESSURE,
+    TEMPERATURE,
+    MavlinkSource,
+    SourceError,
+)
+from orni_aero.nodes.parameters import declare_config
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def to_stamp(t: float) -> Time:
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=min(int((t - sec) * 1e9), 999_999_999))
+
+
+def quaternion_rep103(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
+    """MAVLink attitude (FRD body in NED: pitch nose up, yaw clockwise from
+    north) as an REP 103 orientation (FLU body in ENU): roll stays, pitch
+    changes sign, yaw = pi/2 - yaw. Returns (x, y, z, w), ZYX order."""
+    r, p, y = roll, -pitch, math.pi / 2 - yaw
+    cr, sr = math.cos(r / 2), math.sin(r / 2)
+    cp, sp = math.cos(p / 2), math.sin(p / 2)
+    cy, sy = math.cos(y / 2), math.sin(y / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+class MavlinkBridge(Node):
+    def __init__(self):
+        super().__init__("mavlink_bridge")
+        self.cfg = declare_config(self)
+        url = self.cfg.mavlink.url
+        if url == "-":
+            raise ConfigError("mavlink.url: not set; expected a MAVLink link "
+                              "(udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600) "
+                              "or a .tlog/.bin log")
+        self.source = MavlinkSource(url, self.cfg)
+        sensor = qos_profile_sensor_data
+        self.pub_flap = self.create_publisher(JointState, "flap_state", sensor)
+        self.pub_airspeed = self.create_publisher(TwistStamped, "airspeed", sensor)
+        self.pub_imu = self.create_publisher(Imu, "imu", sensor)
+        self.pub_pressure = self.create_publisher(FluidPressure, "air_pressure", sensor)
+        self.pub_temperature = self.create_publisher(Temperature, "air_temperature", sensor)
+        self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE) \
+            if self.source.log else None
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.finished = threading.Event()
+        self._joint = self.cfg.inputs.flap_joint
+        mode = (f"log, {self.cfg.mavlink.replay_rate:g} x real time"
+                if self.source.log else "live link")
+        self.get_logger().info(f"{url} ({mode}), flap source {self.cfg.mavlink.flap_source}")
+        self._thread = threading.Thread(target=self._run, name="mavlink", daemon=True)
+        self._thread.start()
+
+    # -- the reader ---------------------------------------------------------------
+
+    def _run(self) -> None:
+        rate = self.cfg.mavlink.replay_rate
+        log_start = wall_start = None
+        try:
+            for event in self.source.events(blocking=True):
+                if not rclpy.ok():
+                    return
+                if self.source.log:
+                    if log_start is None:
+                        log_start, wall_start = event.time, time.monotonic()
+                    if rate > 0:
+                        delay = wall_start + (event.time - log_start) / rate - time.monotonic()
+                        if delay > 0:
+                            time.sleep(delay)
+                    stamp = to_stamp(event.time)
+                    self.pub_clock.publish(Clock(clock=stamp))
+                else:
+                    stamp = self.get_clock().now().to_msg()
+                self._publish(event.kind, event.value, stamp)
+        except Exception as exc:  # never let a bad record end the node silently
+            self.get_logger().error(f"mavlink reader stopped: {exc!r}")
+        finally:
+            if self.source.log:
+                c = self.source.counts
+                self.get_logger().info(
+                    f"end of log: {c.messages} messages, {c.bad_records} bad records, "
+                    f"{c.other_system} from other systems, {c.events[FLAP]} flap samples")
+                self.finished.set()
+
+    def _publish(self, kind: str, value, stamp) -> None:
+        if kind == FLAP:
+            msg = JointState(name=[self._joint], position=[float(value)])
+            msg.header.stamp = stamp
+            self.pub_flap.publish(msg)
+        elif kind == AIRSPEED:
+            msg = TwistStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = self.cfg.inputs.frame_id
+            msg.twist.linear.x = float(value)
+            self.pub_airspeed.publish(msg)
+        elif kind == ATTITUDE:
+            msg = Imu()
+            msg.header.stamp = stamp
+            msg.header.frame_id = self.cfg.inputs.frame_id
+            q = quaternion_rep103(*value)
+            msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = q
+            msg.angular_velocity_covariance[0] = -1.0  # not given
+            msg.linear_acceleration_covariance[0] = -1.0
+            self.pub_imu.publish(msg)
+        elif kind == PRESSURE:
+            msg = FluidPressure(fluid_pressure=float(value))
+            msg.header.stamp = stamp
+            self.pub_pressure.publish(msg)
+        elif kind == TEMPERATURE:
+            msg = Temperature(temperature=float(value))
+            msg.header.stamp = stamp
+            self.pub_temperature.publish(msg)
+
+    def publish_diagnostics(self) -> None:
+        c = self.source.counts
+        level = 0 if c.messages else 1
+        status = DiagnosticStatus(
+            level=bytes([level]), name="orni_aero: mavlink bridge",
+            message=f"{c.messages} messages read" if c.messages else "no messages yet",
+            hardware_id=self.source.url)
+        values = {"messages": c.messages, "bad records": c.bad_records,
+                  "undecodable records": c.undecodable,
+                  "messages from other systems": c.other_system,
+                  "vehicle system id": c.system_id, "flap samples": c.events[FLAP],
+                  "airspeed samples": c.events[AIRSPEED]}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diagnostics.publish(array)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MavlinkBridge()
+        while rclpy.ok() and not node.finished.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if node.finished.is_set():
+            node.publish_diagnostics()
+            time.sleep(0.3)  # let the last messages go out
+    except (ConfigError, SourceError) as exc:
+        print(f"mavlink_bridge: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.source.stop()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
