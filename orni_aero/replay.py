@@ -104,6 +104,7 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         "other_system_messages": c.other_system,
         "system_id": c.system_id,
         "duration_s": c.duration_s,
+        "start_time": start,  # log time of time_s = 0
         "flap_samples": e.flap_samples,
         "rejected_flap_samples": e.rejected_flap,
         "tracker_restarts": estimator.tracker.restarts,

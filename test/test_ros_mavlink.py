@@ -1,0 +1,70 @@
+"""mavlink_bridge + aero_node as real processes, against the offline replay of
+the same log; and the demo, the README's main job, end to end."""
+
+import math
+import subprocess
+import time
+
+import pytest
+from ros_harness import PARAMS, NodeProcess, RosPeer, domain, installed  # noqa: F401
+
+from orni_aero.config import load_config
+from orni_aero.flightlog import write_tlog
+from orni_aero.replay import replay
+from orni_aero.synthetic import Segment
+
+pytest.importorskip("rclpy")
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+
+
+def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):  # noqa: F811
+    cfg = load_config()
+    log = tmp_path / "flight.tlog"
+    write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
+                               Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
+               flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
+    node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
+    peer = RosPeer(domain)
+    bridge = None
+    try:
+        wrench = peer.collect(WrenchStamped, "aero/wrench")
+        mean = peer.collect(WrenchStamped, "aero/wrench_mean")
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wrench") > 0, 20, "aero_node")
+        bridge = NodeProcess("mavlink_bridge", domain, [
+            "-p", f"mavlink.url:={log}", "-p", "mavlink.flap_source:=named:FLAP",
+            "-p", "mavlink.replay_rate:=2.0"])
+        peer.wait_for(lambda: not bridge.alive(), 30, "the end of the log")
+        peer.spin(0.5)
+        assert bridge.process.returncode == 0, bridge.output()
+    finally:
+        peer.close()
+        node.stop()
+    offline = replay(str(log), cfg, "named:FLAP")
+    rows = offline.rows
+    by_time = {round(rows["time_s"][i], 4): i for i in range(len(rows["time_s"]))
+               if rows["status"][i] == "ok"}
+    start = offline.summary["start_time"]
+    matched = 0
+    for _, msg in wrench:
+        t = msg.header.stamp.sec - start + 1e-9 * msg.header.stamp.nanosec
+        i = by_time.get(round(t, 4))
+        if i is None:
+            continue
+        matched += 1
+        # Samples may be lost over best-effort DDS, so the tracker may differ a little.
+        assert msg.wrench.force.z == pytest.approx(rows["lift_n"][i], abs=0.02)
+    assert matched > 0.8 * len(by_time), (matched, len(by_time))
+    last_offline = [v for v in rows["lift_mean_n"] if math.isfinite(v)][-1]
+    assert mean[-1][1].wrench.force.z == pytest.approx(last_offline, rel=0.01)
+
+
+def test_demo_runs_end_to_end(tmp_path):
+    start = time.monotonic()
+    proc = subprocess.run([str(installed("orni-aero")), "demo", "--rate", "4", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "locked" in proc.stdout and "gliding" in proc.stdout
+    assert "final cycle-mean lift" in proc.stdout
+    assert (tmp_path / "demo_estimates.png").read_bytes()[:4] == b"\x89PNG"
+    assert len((tmp_path / "demo_estimates.csv").read_text().splitlines()) > 1000
+    assert time.monotonic() - start < 100
