@@ -75,6 +75,15 @@ def main():
     ours = median_seconds(lambda: model.instant(state))
     plain = median_seconds(lambda: plain_instant(n_strips=20, t=i / 400.0, **table3))
     report("instant, 20 strips", ours, plain, 50e-6)
+    # The per-strip terms of U and f are kept for the last (U, f): onboard U
+    # changes at the airspeed rate and f with each cycle evaluation. With
+    # both new at every call:
+    states = [KinematicState(beta[i], betadot[i], betaddot[i], tw[i], twdot[i], twddot[i],
+                             kin.airspeed + 1e-3 * j, kin.body_pitch,
+                             kin.frequency_hz + 1e-3 * j) for j in range(64)]
+    cycle_of = iter(range(10**9))
+    ours = median_seconds(lambda: model.instant(states[next(cycle_of) % 64]))
+    report("instant, new U and f each call", ours, plain, 50e-6)
 
 
 if __name__ == "__main__":

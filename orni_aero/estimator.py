@@ -222,23 +222,25 @@ class AeroEstimator:
         density, _ = self.density_at(time)
         model = self._model_for(density)
         gliding = flap.state is TrackerState.GLIDING
-        omega = 2 * math.pi * flap.frequency_hz
+        cycle = self._cycle_at(model, flap, U, pitch, gliding)
         if gliding:
             state = KinematicState(flap.flap_angle, 0.0, 0.0, 0.0, 0.0, 0.0, U, pitch, 0.0)
         else:
             # Twist is not measured: it follows the configured twist rate and
-            # phase relative to the tracked flap phase (Eq. 3).
+            # phase relative to the tracked flap phase (Eq. 3). The reduced
+            # frequency is the flapping's: that of the current cycle.
+            omega = 2 * math.pi * flap.frequency_hz
             twist_phase = flap.phase + self._twist_phase
             sin_w, cos_w = math.sin(twist_phase), math.cos(twist_phase)
             th0 = self._twist_amplitude
             state = KinematicState(flap.flap_angle, flap.flap_rate, flap.flap_accel,
                                    th0 * sin_w, th0 * omega * cos_w,
-                                   -th0 * omega * omega * sin_w, U, pitch, flap.frequency_hz)
+                                   -th0 * omega * omega * sin_w, U, pitch,
+                                   self._cycle_key[1])
         instant = model.instant(state)
-        cycle = self._cycle_at(model, flap, U, pitch, gliding)
         self.counters.estimates += 1
         self.last_estimate = Estimate(time, flap, U, pitch, density, instant, cycle,
-                                      omega * self._root_chord / (2 * U))
+                                      math.pi * self._cycle_key[1] * self._root_chord / U)
         self.last_refusal = None
         return self.last_estimate
 

@@ -302,12 +302,39 @@ class StripModel:
         self._inertia_flap = 2.0 * m_a * float(np.sum(c * y**2)) * dy
         self._inertia_twist = 2.0 * m_a * float(np.sum(c**3 / 12.0 * y**2)) * dy
 
-    def _friction_factor(self, airspeed: float) -> np.ndarray:
-        """0.5*rho*Cdf*c*dy per strip, so that dDf = factor*Vx^2 (Eqs. 35-36),
-        with Re on the local chord and the airspeed."""
+        self._airspeed_terms: tuple | None = None
+        self._unsteady_terms: tuple | None = None
+
+    def _terms_of_airspeed(self, airspeed: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per-strip factors that depend on the airspeed alone, kept for the
+        last airspeed (onboard it changes at the airspeed sensor's rate, the
+        instants come at the flap rate):
+        U*rho*c*dy/2 (q = V times it), and 0.5*rho*Cdf*c*dy (dDf = it times
+        Vx^2, Eqs. 35-36, Re on the local chord and U)."""
+        cached = self._airspeed_terms
+        if cached is not None and cached[0] == airspeed:
+            return cached[1], cached[2]
         p = self.params
         log10_re = math.log10(p.density * airspeed / p.viscosity) + self._log10_chord
-        return self._half_rho_c_dy * skin_friction_coefficient(log10_re)
+        friction = self._half_rho_c_dy * skin_friction_coefficient(log10_re)
+        dynamic = airspeed * self._half_rho_c_dy
+        self._airspeed_terms = (airspeed, dynamic, friction)
+        return dynamic, friction
+
+    def _terms_of_frequency(self, airspeed: float, frequency_hz: float):
+        """The finite-wing unsteady gains of Eq. 14, AR/(2+AR)*F' and
+        AR/(2+AR)*c/(2U)*G'/k per strip, kept for the last (U, f): they depend
+        on the reduced frequency k = w*c/(2U) alone (Eq. 9)."""
+        cached = self._unsteady_terms
+        if cached is not None and cached[0] == airspeed and cached[1] == frequency_hz:
+            return cached[2], cached[3]
+        k_squared = (np.pi * frequency_hz / airspeed) ** 2 * self._c_squared
+        f_prime, g_over_k = theodorsen_jones_scherer(k_squared, self._jones_c1,
+                                                     self._jones_c2)
+        in_phase = self._jones_factor * f_prime
+        out_of_phase = (0.5 / airspeed) * self._jones_c * g_over_k
+        self._unsteady_terms = (airspeed, frequency_hz, in_phase, out_of_phase)
+        return in_phase, out_of_phase
 
     # -- the strips at any set of instants ----------------------------------
 
@@ -353,13 +380,9 @@ class StripModel:
 
         # Finite-wing unsteady correction (Eqs. 6-15); k = w*c/(2U) on the
         # local chord (Eq. 9).
-        k_squared = (np.pi * frequency_hz * inv_u) ** 2 * self._c_squared
-        f_prime, g_over_k = theodorsen_jones_scherer(k_squared, self._jones_c1,
-                                                     self._jones_c2)
+        in_phase, out_of_phase = self._terms_of_frequency(U, frequency_hz)
         w0_over_u = downwash_ratio(p.alpha0, theta_bar, self.wing.aspect_ratio)
-        alpha_eff = (self._jones_factor * f_prime * alpha
-                     + (0.5 * inv_u) * self._jones_c * g_over_k * alphadot
-                     - w0_over_u)                                            # Eq. 14
+        alpha_eff = in_phase * alpha + out_of_phase * alphadot - w0_over_u  # Eq. 14
         alpha_total = alpha_eff + theta_bar
 
         # Velocities at mid and quarter chord (Eqs. 17-22) and the flow angle
@@ -389,7 +412,8 @@ class StripModel:
                         & (stall_test <= p.alpha_stall_max))
 
         # Attached-flow forces (Eqs. 26-29, 33-36), q = rho*U*V/2*c*dy.
-        q = v_quarter * (U * self._half_rho_c_dy)
+        dynamic, friction = self._terms_of_airspeed(U)
+        q = v_quarter * dynamic
         normal_coefficient = TWO_PI * (alpha_total + p.alpha0)       # Cn, Eq. 27
         normal_apparent_mass = self._apparent_mass * (
             U * alphadot - 0.25 * c_thetaddot)                       # Eqs. 28-29
@@ -407,7 +431,7 @@ class StripModel:
             camber_drag = (-TWO_PI * p.alpha0) * alpha_total * q
         chordwise = leading_edge_suction - camber_drag                        # Eq. 32
         if p.skin_friction:
-            chordwise -= self._friction_factor(U) * vel_x2                     # Eq. 35
+            chordwise -= friction * vel_x2                                     # Eq. 35
 
         # Separated flow: a bluff plate (Eqs. 30-31; the paper's rho*Vndot/2 is
         # a misprint of rho*Vhat*Vn/2), no chordwise force. Most instants have

@@ -61,7 +61,6 @@ class AeroNode(Node):
         self._lock = threading.Lock()
         watch_config(self, lambda: self.cfg, self._reconfigure)
         self.missing_joint = 0
-        self._last_flap_received = -math.inf
         self._last_stamp = self.get_clock().now().to_msg()
 
         sensor = qos_profile_sensor_data
@@ -135,7 +134,6 @@ class AeroNode(Node):
         except (ValueError, IndexError):
             self.missing_joint += 1
             return
-        self._last_flap_received = self._now()
         with self._lock:
             result = self.estimator.flap_sample(self._time_of(msg.header), angle)
         if isinstance(result, Estimate):
@@ -190,11 +188,11 @@ class AeroNode(Node):
         self._last_stamp = stamp
 
     def _estimating(self) -> bool:
-        """Estimates are being made: the latest flap sample gave one, and it
-        is not older than the flap error timeout (by the node's clock)."""
+        """Estimates are being made: the latest flap sample gave one, and its
+        stamp is not older than the flap error timeout by the node's clock."""
         return (self.estimator.last_estimate is not None
                 and self.estimator.last_refusal is None
-                and self._now() - self._last_flap_received
+                and self._now() - self.estimator.flap.time
                 <= self.cfg.inputs.flap_error_timeout_s)
 
     def publish_means(self) -> None:

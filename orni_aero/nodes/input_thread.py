@@ -52,8 +52,10 @@ class InputThread:
                         wait_set.add_subscription(handle)
                     wait_set.add_guard_condition(guard)
                     wait_set.wait(200_000_000)  # 0.2 s, so that shutdown is seen
+                    ready = wait_set.get_ready_entities("subscription")
                     for handle, msg_type, callback in handles:
-                        self._drain(handle, msg_type, callback)
+                        if handle.pointer in ready:  # an empty take costs too
+                            self._drain(handle, msg_type, callback)
             finally:
                 for handle, _, _ in handles:
                     handle.__exit__(None, None, None)
