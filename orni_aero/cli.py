@@ -351,7 +351,7 @@ def cmd_demo(args) -> int:
     if args.config:
         raise InputError("demo: -c is not taken (the nodes read the installed params file); "
                          "use --set KEY=VALUE")
-    return run_demo(cfg, args.overrides, args.out, args.rate)
+    return run_demo(cfg, args.overrides, args.out, args.rate, args.domain)
 
 
 # --- entry point ---------------------------------------------------------------
@@ -424,6 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_arguments(p)
     p.add_argument("--out", metavar="DIR", default="out", help="where the files go (out/)")
     p.add_argument("--rate", type=float, default=2.0, help="replay speed, x real time (2)")
+    p.add_argument("--domain", type=int, choices=range(0, 102), metavar="ID",
+                   help="ROS domain (default: ROS_DOMAIN_ID, else one from the process id)")
     p.set_defaults(func=cmd_demo)
     return parser
 

@@ -121,7 +121,7 @@ def _as_result(data: dict) -> ReplayResult:
 
 
 def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
-             rate: float = 2.0) -> int:
+             rate: float = 2.0, domain: int | None = None) -> int:
     from orni_aero.plots import plot_replay
 
     out = Path(out_dir)
@@ -132,7 +132,8 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     print(f"demo flight: {flight.time[-1]:.0f} s (steady 4 Hz, a step to 5.5 Hz and 8.5 m/s, "
           f"a glide, 4 Hz again) written to {log}")
     exe, params = _installed()
-    domain = 1 + os.getpid() % 100
+    if domain is None:
+        domain = int(os.environ.get("ROS_DOMAIN_ID") or 1 + os.getpid() % 100)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     extra = [a for o in overrides for a in ("-p", o.replace("=", ":=", 1))]
     aero = subprocess.Popen([str(exe / "aero_node"), "--ros-args", "--params-file", str(params),

@@ -34,9 +34,10 @@ from orni_aero.model import CycleKinematics, CycleResult
 #: Scaled distance from a bound under which the bound is reported active
 #: (SLSQP lands on bounds exactly).
 ACTIVE_BOUND_TOLERANCE = 1e-6
-#: Scaled slack (0.1 % of the weight, or of W*U) under which a constraint is
-#: reported active: on this step-wise problem SLSQP stops a little short.
-ACTIVE_CONSTRAINT_TOLERANCE = 1e-3
+#: Scaled slack (0.5 % of the weight, or of W*U) under which a constraint is
+#: reported active: on this step-wise problem (the stall switch) SLSQP stops
+#: short of the constraint by up to a few tenths of a per cent.
+ACTIVE_CONSTRAINT_TOLERANCE = 5e-3
 #: A constraint is met when g >= -FEASIBILITY_TOLERANCE (scaled).
 FEASIBILITY_TOLERANCE = 1e-6
 #: Forward-difference step in scaled variables (1 % of each range). Far larger

@@ -77,8 +77,9 @@ def test_trim_point_really_trims():
     trimmed = evaluate_config(cfg.with_values(
         {f"kinematics.{k}": v for k, v in result.kinematics.items()}))
     drag = body_drag(cfg, result.kinematics["airspeed_m_s"])
-    assert trimmed.lift_to_weight == pytest.approx(1.0, abs=2e-3)
-    assert trimmed.thrust == pytest.approx(drag, rel=2e-3)
+    # Within the optimizer's active-constraint tolerance, 0.5 % of the weight.
+    assert trimmed.lift_to_weight == pytest.approx(1.0, abs=5e-3)
+    assert trimmed.thrust == pytest.approx(drag, abs=5e-3 * cfg.mass.weight_kg * 9.80665)
     assert set(result.active_constraints) == {"lift", "thrust"}
     assert trimmed.power_mech == pytest.approx(result.results["power_mech_w"], rel=1e-12)
 

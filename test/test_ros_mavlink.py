@@ -58,10 +58,11 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):  # noq
     assert mean[-1][1].wrench.force.z == pytest.approx(last_offline, rel=0.01)
 
 
-def test_demo_runs_end_to_end(tmp_path):
+def test_demo_runs_end_to_end(tmp_path, domain):  # noqa: F811
     start = time.monotonic()
     proc = subprocess.run([str(installed("orni-aero")), "demo", "--rate", "4", "--out",
-                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+                           str(tmp_path), "--domain", str(domain)],
+                          capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "locked" in proc.stdout and "gliding" in proc.stdout
     assert "final cycle-mean lift" in proc.stdout
