@@ -69,3 +69,56 @@ def test_demo_runs_end_to_end(tmp_path, domain):  # noqa: F811
     assert (tmp_path / "demo_estimates.png").read_bytes()[:4] == b"\x89PNG"
     assert len((tmp_path / "demo_estimates.csv").read_text().splitlines()) > 1000
     assert time.monotonic() - start < 100
+
+
+def test_bridge_on_a_live_udp_link(domain):  # noqa: F811
+    """pymavlink sends over UDP on loopback; the bridge publishes the inputs,
+    stamped with its own clock: servo PWM through the calibration, airspeed,
+    and the attitude as an REP 103 orientation."""
+    import socket
+
+    from pymavlink import mavutil
+    from sensor_msgs.msg import Imu, JointState
+
+    from orni_aero.nodes.aero_node import pitch_from_quaternion
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    bridge = NodeProcess("mavlink_bridge", domain, [
+        "-p", f"mavlink.url:=udpin:127.0.0.1:{port}", "-p", "mavlink.flap_source:=servo:3"])
+    peer = RosPeer(domain)
+    try:
+        from geometry_msgs.msg import TwistStamped
+        from rclpy.qos import qos_profile_sensor_data
+        got = {"flap": [], "airspeed": [], "imu": []}
+        peer.node.create_subscription(JointState, "flap_state", got["flap"].append,
+                                      qos_profile_sensor_data)
+        peer.node.create_subscription(TwistStamped, "airspeed", got["airspeed"].append,
+                                      qos_profile_sensor_data)
+        peer.node.create_subscription(Imu, "imu", got["imu"].append, qos_profile_sensor_data)
+        peer.wait_for(lambda: peer.node.count_publishers("flap_state") > 0, 20, "the bridge")
+        sender = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
+                                            source_component=1)
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end and not (got["flap"] and got["imu"] and got["airspeed"]):
+            sender.mav.heartbeat_send(8, 3, 0, 0, 4)  # a flapping wing
+            sender.mav.servo_output_raw_send(0, 0, 1500, 1500, 1750, 1500, 1500, 1500, 1500,
+                                             1500)
+            sender.mav.attitude_send(0, 0.0, math.radians(5.0), 0.0, 0.0, 0.0, 0.0)
+            sender.mav.vfr_hud_send(7.5, 7.5, 0, 50, 10.0, 0.0)
+            peer.spin(0.05)
+        sender.close()
+    finally:
+        peer.close()
+        bridge.stop()
+    assert got["flap"], bridge.output()
+    flap = got["flap"][-1]
+    assert flap.name == ["flap"]
+    # 1750 us on the default calibration (1000..2000 us -> -45..45 deg): 22.5 deg.
+    assert math.degrees(flap.position[0]) == pytest.approx(22.5, abs=1e-6)
+    assert got["airspeed"][-1].twist.linear.x == pytest.approx(7.5)
+    q = got["imu"][-1].orientation
+    assert math.degrees(pitch_from_quaternion(q.x, q.y, q.z, q.w)) == pytest.approx(5.0,
+                                                                                  abs=1e-4)
+    assert abs(flap.header.stamp.sec - time.time()) < 10  # stamped on arrival
