@@ -47,11 +47,17 @@ class _Listener:
         self.node = rclpy.create_node("orni_aero_demo", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        from orni_aero.nodes.input_thread import InputThread
+
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         self.data: dict[str, list] = {}
-        for msg_type, topic in ((WrenchStamped, "aero/wrench"), (Float64, "aero/power"),
-                                (Float64, "aero/stall_fraction"),
-                                (WrenchStamped, "aero/wrench_mean"),
+        # The per-sample outputs (hundreds a second at a fast replay) on a
+        # thread of their own, so that the executor keeps up with the rest.
+        fast = [(WrenchStamped, "aero/wrench"), (Float64, "aero/power"),
+                (Float64, "aero/stall_fraction")]
+        self.fast = InputThread(self.node, [(t, topic, self.data.setdefault(topic, []).append)
+                                            for t, topic in fast], qos, name="outputs")
+        for msg_type, topic in ((WrenchStamped, "aero/wrench_mean"),
                                 (Float64, "aero/power_mean"), (Float64, "aero/lift_to_weight"),
                                 (DiagnosticArray, "/diagnostics")):
             store = self.data.setdefault(topic, [])
@@ -64,6 +70,7 @@ class _Listener:
 
     def close(self) -> None:
         import rclpy
+        self.fast.stop()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
 
