@@ -21,16 +21,16 @@ import threading
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, TwistStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
-from orni_aero.config import Config, ConfigError
+from orni_aero.config import Config
 from orni_aero.estimator import ERROR, WARN, AeroEstimator, Estimate
 from orni_aero.nodes.input_thread import InputThread
+from orni_aero.nodes.lifecycle import run_node
 from orni_aero.nodes.parameters import declare_config, watch_config
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -252,6 +252,10 @@ class AeroNode(Node):
                 tip.z = z + ARROW_SCALE * float(strips.lift[i])
         return self._marker_array
 
+    def close(self) -> None:
+        if self.input_thread is not None:
+            self.input_thread.stop()
+
     def publish_diagnostics(self) -> None:
         now = self._now()
         array = DiagnosticArray()
@@ -276,28 +280,15 @@ class AeroNode(Node):
         self.pub_diagnostics.publish(array)
 
 
+def _spin(node: AeroNode) -> None:
+    # Everything built so far lives as long as the node: keep the garbage
+    # collector's frequent passes (hundreds of allocations a sample) off it.
+    gc.freeze()
+    rclpy.spin(node)
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AeroNode()
-        # Everything built so far lives as long as the node: keep the garbage
-        # collector's frequent passes (hundreds of allocations a sample) off it.
-        gc.freeze()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        print(f"aero_node: bad parameter: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            if node.input_thread is not None:
-                node.input_thread.stop()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("aero_node", AeroNode, _spin, args)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,6 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -40,8 +39,8 @@ from orni_aero.mavlink_source import (
     PRESSURE,
     TEMPERATURE,
     MavlinkSource,
-    SourceError,
 )
+from orni_aero.nodes.lifecycle import run_node
 from orni_aero.nodes.parameters import declare_config
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -152,6 +151,9 @@ class MavlinkBridge(Node):
             msg.header.stamp = stamp
             self.pub_temperature.publish(msg)
 
+    def close(self) -> None:
+        self.source.stop()
+
     def publish_diagnostics(self) -> None:
         c = self.source.counts
         level = 0 if c.messages else 1
@@ -170,28 +172,17 @@ class MavlinkBridge(Node):
         self.pub_diagnostics.publish(array)
 
 
+def _spin(node: MavlinkBridge) -> None:
+    """Until the end of the log (or of the process, on a live link)."""
+    while rclpy.ok() and not node.finished.is_set():
+        rclpy.spin_once(node, timeout_sec=0.1)
+    if node.finished.is_set():
+        node.publish_diagnostics()
+        time.sleep(0.3)  # let the last messages go out
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MavlinkBridge()
-        while rclpy.ok() and not node.finished.is_set():
-            rclpy.spin_once(node, timeout_sec=0.1)
-        if node.finished.is_set():
-            node.publish_diagnostics()
-            time.sleep(0.3)  # let the last messages go out
-    except (ConfigError, SourceError) as exc:
-        print(f"mavlink_bridge: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.source.stop()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("mavlink_bridge", MavlinkBridge, _spin, args)
 
 
 if __name__ == "__main__":

@@ -12,14 +12,13 @@ from __future__ import annotations
 import sys
 import time
 
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from orni_aero.cli import json_text
-from orni_aero.config import ConfigError
+from orni_aero.nodes.lifecycle import run_node
 from orni_aero.nodes.parameters import declare_config, watch_config
 from orni_aero.optimizer import optimize
 
@@ -50,25 +49,14 @@ class OptimizerNode(Node):
         return response
 
 
+def _spin(node: OptimizerNode) -> None:
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    executor.spin()
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = OptimizerNode()
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        executor.spin()
-    except ConfigError as exc:
-        print(f"optimizer_node: bad parameter: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("optimizer_node", OptimizerNode, _spin, args)
 
 
 if __name__ == "__main__":
