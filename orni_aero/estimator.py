@@ -340,6 +340,7 @@ class AeroEstimator:
         if flap is None:
             return ("orni_aero: flap tracker", STALE, "no flap samples", {})
         values = {"state": flap.state.value, "frequency [Hz]": f"{flap.frequency_hz:.3f}",
+                  "frequency 1-sigma [Hz]": f"{flap.frequency_sigma_hz:.4f}",
                   "amplitude [deg]": f"{math.degrees(flap.amplitude):.2f}",
                   "mean [deg]": f"{math.degrees(flap.mean):.2f}",
                   "phase [deg]": f"{math.degrees(flap.phase):.1f}"}

@@ -21,7 +21,7 @@ W*U (powers) so that all are of order one:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
@@ -99,7 +99,6 @@ class OptimizationResult:
     evaluations: int
     iterations: int
     starts: int
-    start_points: list[dict[str, float]] = field(default_factory=list)
 
     def to_json(self) -> dict:
         """The object of ``orni-aero optimize --json``."""
@@ -293,8 +292,7 @@ def _report(problem: KinematicProblem, z: np.ndarray, feasible: bool, message: s
         kinematics=values, results=performance(problem.cfg, result, airspeed),
         constraints=slack, active_bounds=active_bounds, active_constraints=active,
         free_variables=list(problem.free), evaluations=problem.evaluations,
-        iterations=iterations, starts=len(starts),
-        start_points=[problem.kinematics_at(s) for s in starts])
+        iterations=iterations, starts=len(starts))
 
 
 def _violation(problem: KinematicProblem, name: str, slack: float, result: CycleResult,

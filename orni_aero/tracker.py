@@ -133,10 +133,6 @@ class FlapEstimate:
     frequency_sigma_hz: float
     frequency_rate_hz_per_s: float = 0.0
 
-    @property
-    def flapping(self) -> bool:
-        return self.state in (TrackerState.TRACKING, TrackerState.LOCKED)
-
 
 class FlapTracker:
     """Tracks mean, amplitude, frequency and phase of the flap angle."""
