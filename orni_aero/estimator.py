@@ -287,14 +287,15 @@ class AeroEstimator:
         return self._cycle
 
     def _close(self, old: tuple, new: tuple) -> bool:
+        """Within the cycle tolerance: relative for frequency, amplitude and
+        airspeed; absolute, in radians (0.29 deg at 0.005), for the angles."""
         tol = self._cycle_tolerance
-        if old[0] != new[0]:
-            return False
-        relative = all(abs(n - o) <= tol * abs(o) for o, n in zip(old[1:4], new[1:4],
-                                                                   strict=True))
-        # Angles: an absolute tolerance of `tol` radians (0.57 deg at 0.01).
-        angles = all(abs(n - o) <= tol for o, n in zip(old[4:], new[4:], strict=True))
-        return relative and angles
+        gliding, frequency, amplitude, airspeed, pitch, mean = new
+        return (gliding == old[0]
+                and abs(frequency - old[1]) <= tol * old[1]
+                and abs(amplitude - old[2]) <= tol * old[2]
+                and abs(airspeed - old[3]) <= tol * old[3]
+                and abs(pitch - old[4]) <= tol and abs(mean - old[5]) <= tol)
 
     # -- diagnostics -----------------------------------------------------------
 

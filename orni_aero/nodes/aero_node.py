@@ -89,6 +89,7 @@ class AeroNode(Node):
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                      RELIABLE)
         self._instant_wrench = WrenchStamped()
+        self._instant_wrench.header.frame_id = self.cfg.inputs.frame_id
         self._instant_power, self._instant_stall = Float64(), Float64()
         self._build_markers()
         self._timers = []
@@ -112,6 +113,7 @@ class AeroNode(Node):
         self.cfg = cfg
         with self._lock:
             self.estimator.configure(cfg)
+            self._instant_wrench.header.frame_id = cfg.inputs.frame_id
         self._build_markers()
         if rates_changed:
             self._start_timers()
@@ -177,7 +179,6 @@ class AeroNode(Node):
         # serializes on publish, so reusing them is safe, and cheaper at 500 Hz.
         wrench = self._instant_wrench
         wrench.header.stamp = stamp
-        wrench.header.frame_id = self.cfg.inputs.frame_id
         wrench.wrench.force.x = est.instant.thrust
         wrench.wrench.force.z = est.instant.lift
         self.pub_wrench.publish(wrench)
