@@ -20,8 +20,9 @@ from scipy.optimize import minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from orni_aero.aircraft import kinematics_from_values  # noqa: E402
 from orni_aero.config import load_config  # noqa: E402
-from orni_aero.optimizer import KinematicProblem, kinematics_to_model, optimize  # noqa: E402
+from orni_aero.optimizer import KinematicProblem, optimize  # noqa: E402
 from orni_aero.sweep import paper_figure_sweeps  # noqa: E402
 
 
@@ -43,7 +44,7 @@ def naive_optimize(cfg):
     def cycle(z):
         calls[0] += 1
         values = problem.kinematics_at(z)
-        return model.cycle(kinematics_to_model(values), steps), values["airspeed_m_s"]
+        return model.cycle(kinematics_from_values(values), steps), values["airspeed_m_s"]
 
     def thrust(z):
         return -cycle(z)[0].thrust / W

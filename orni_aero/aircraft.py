@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from orni_aero.config import Config
@@ -41,16 +43,21 @@ def model_from_config(cfg: Config) -> StripModel:
                       cfg.mass.weight_kg)
 
 
-def kinematics_from_config(cfg: Config) -> CycleKinematics:
-    k = cfg.kinematics
+def kinematics_from_values(k) -> CycleKinematics:
+    """The six kinematics keys, in edge units (a ``kinematics`` section or a
+    dict with its key names), as the model's SI kinematics."""
     return CycleKinematics(
-        frequency_hz=k.frequency_hz,
-        airspeed=k.airspeed_m_s,
-        flap_amplitude=np.radians(k.flap_amplitude_deg),
-        twist_amplitude=np.radians(k.twist_rate_deg_per_m),
-        body_pitch=np.radians(k.body_pitch_deg),
-        twist_phase=np.radians(k.twist_phase_deg),
+        frequency_hz=k["frequency_hz"],
+        airspeed=k["airspeed_m_s"],
+        flap_amplitude=math.radians(k["flap_amplitude_deg"]),
+        twist_amplitude=math.radians(k["twist_rate_deg_per_m"]),
+        body_pitch=math.radians(k["body_pitch_deg"]),
+        twist_phase=math.radians(k["twist_phase_deg"]),
     )
+
+
+def kinematics_from_config(cfg: Config) -> CycleKinematics:
+    return kinematics_from_values(cfg.kinematics)
 
 
 def evaluate_config(cfg: Config) -> CycleResult:

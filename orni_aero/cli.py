@@ -63,6 +63,12 @@ RESULT_LABELS = {
 }
 
 
+def say_written(*paths) -> None:
+    for path in paths:
+        if path:
+            print(f"wrote {path}")
+
+
 def print_table(results: dict, title: str | None = None) -> None:
     if title:
         print(title)
@@ -96,13 +102,7 @@ def write_timeseries(path: str, result) -> None:
     rows = zip(result.time, np.degrees(result.flap_angle), result.lift_t,
                result.thrust_t, result.power_aero_t, result.power_mech_t,
                result.stall_fraction_t, strict=True)
-    try:
-        with open(path, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(columns)
-            writer.writerows([f"{v:.9g}" for v in row] for row in rows)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
+    write_csv(path, list(columns), ([f"{v:.9g}" for v in row] for row in rows))
 
 
 def cmd_evaluate(args) -> int:
@@ -122,8 +122,7 @@ def cmd_evaluate(args) -> int:
                     f"beta0 = {k.flap_amplitude_deg:g} deg, "
                     f"theta0 = {k.twist_rate_deg_per_m:g} deg/m, "
                     f"theta_a = {k.body_pitch_deg:g} deg, phi = {k.twist_phase_deg:g} deg")
-        if args.timeseries:
-            print(f"time series: {args.timeseries}")
+        say_written(args.timeseries)
     return 0
 
 
@@ -213,9 +212,7 @@ def cmd_sweep(args) -> int:
     print(f"{args.key:>28s} " + " ".join(f"{c:>17s}" for c in shown))
     for i, v in enumerate(result.values):
         print(f"{v:28.6g} " + " ".join(f"{result.columns[c][i]:17.5g}" for c in shown))
-    for path in (args.csv, args.plot):
-        if path:
-            print(f"wrote {path}")
+    say_written(args.csv, args.plot)
     return 0
 
 
@@ -236,7 +233,7 @@ def cmd_figures(args) -> int:
                    title=f"{label}: the other kinematics at the design point "
                    f"(red: f = {cfg.kinematics.frequency_hz:g} Hz, "
                    f"U = {cfg.kinematics.airspeed_m_s:g} m/s)")
-        print(f"wrote {path}")
+        say_written(path)
     return 0
 
 
@@ -279,9 +276,7 @@ def cmd_power_curve(args) -> int:
                   f"{r['frequency_hz']:8.3g} {r['flap_amplitude_deg']:12.3g}")
         else:
             print(f"{r['airspeed_m_s']:8.3g}  no trim: {r['message']}")
-    for path in (args.csv, args.plot):
-        if path:
-            print(f"wrote {path}")
+    say_written(args.csv, args.plot)
     return 0
 
 
@@ -324,9 +319,7 @@ def cmd_replay(args) -> int:
         lw = [v for v in result.rows["lift_to_weight"] if math.isfinite(v)]
         print(f"  mean lift {min(mean_lift):.3f}..{max(mean_lift):.3f} N, "
               f"L/W {min(lw):.2f}..{max(lw):.2f}")
-    for path in (args.csv, args.plot):
-        if path:
-            print(f"wrote {path}")
+    say_written(args.csv, args.plot)
     return 0
 
 

@@ -22,6 +22,8 @@ from typing import Any
 
 import yaml
 
+from orni_aero.model import VARIANTS
+
 
 class ConfigError(ValueError):
     """A configuration key is unknown, of the wrong type or out of range."""
@@ -87,7 +89,6 @@ def _num(default, help, **bounds) -> Key:
 
 
 PLANFORMS = ("semi_elliptical", "rectangular", "tapered", "table")
-VARIANTS = ("seed", "delaurier1993")
 OBJECTIVES = ("max_thrust", "min_power", "max_efficiency")
 #: The six design variables of the paper's Table 3, named as in `kinematics`.
 DESIGN_VARIABLES = ("frequency_hz", "airspeed_m_s", "flap_amplitude_deg",

@@ -119,7 +119,6 @@ class AeroEstimator:
         self._cycle: CycleResult | None = None
         self._cycle_key: tuple | None = None
         self._averaged: list[float] | None = None  # frequency, amplitude, mean
-        self._last_flap_time: float | None = None
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
         self._imu_timeout = cfg.inputs.imu_timeout_s
@@ -203,6 +202,7 @@ class AeroEstimator:
             self.counters.rejected_flap += 1
             return self._refuse(time, ["flap sample rejected (not finite, or its time "
                                        "stamp does not advance)"])
+        interval = time - self.flap.time  # since the last accepted sample
         self.flap = Sample(angle, time, True)
         self.last_flap_estimate = flap
         reasons = []
@@ -222,7 +222,7 @@ class AeroEstimator:
         density, _ = self.density_at(time)
         model = self._model_for(density)
         gliding = flap.state is TrackerState.GLIDING
-        cycle = self._cycle_at(model, flap, U, pitch, gliding)
+        cycle = self._cycle_at(model, flap, interval, U, pitch, gliding)
         if gliding:
             state = KinematicState(flap.flap_angle, 0.0, 0.0, 0.0, 0.0, 0.0, U, pitch, 0.0)
         else:
@@ -249,25 +249,23 @@ class AeroEstimator:
         self.last_refusal = Refusal(time, reasons)
         return self.last_refusal
 
-    def _cycle_kinematics(self, flap: FlapEstimate, time: float) -> tuple[float, float, float]:
+    def _cycle_kinematics(self, flap: FlapEstimate, interval: float) -> tuple[float, float, float]:
         """Frequency, amplitude and mean flap angle of the current cycle: the
         tracked values averaged over about one period (a cycle mean refers to
         a cycle, and net thrust is steep in frequency: near Table 3's point a
         0.3 % frequency error is a 2 % thrust error), with the average's lag
         on a frequency ramp (one period times the rate) taken out."""
-        dt = 0.0 if self._last_flap_time is None else time - self._last_flap_time
-        self._last_flap_time = time
         values = (flap.frequency_hz, flap.amplitude, flap.mean)
         if self._averaged is None:
             self._averaged = list(values)
         else:
-            weight = min(1.0, dt * flap.frequency_hz)  # time constant: one period
+            weight = min(1.0, interval * flap.frequency_hz)  # time constant: one period
             for i, value in enumerate(values):
                 self._averaged[i] += weight * (value - self._averaged[i])
         frequency, amplitude, mean = self._averaged
         return frequency + flap.frequency_rate_hz_per_s / flap.frequency_hz, amplitude, mean
 
-    def _cycle_at(self, model, flap: FlapEstimate, U: float, pitch: float,
+    def _cycle_at(self, model, flap: FlapEstimate, interval: float, U: float, pitch: float,
                   gliding: bool) -> CycleResult:
         """The cycle at the tracked kinematics, evaluated again only when they
         have moved by more than the cycle tolerance since the last time."""
@@ -275,7 +273,7 @@ class AeroEstimator:
             self._averaged = None
             frequency, amplitude, mean = 0.0, 0.0, flap.mean
         else:
-            frequency, amplitude, mean = self._cycle_kinematics(flap, flap.time)
+            frequency, amplitude, mean = self._cycle_kinematics(flap, interval)
         key = (gliding, frequency, amplitude, U, pitch, mean)
         if self._cycle_key is not None and self._close(self._cycle_key, key):
             return self._cycle

@@ -108,7 +108,7 @@ class MavlinkSource:
         except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
             raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
-        self._handlers = self._dataflash_handlers() if self._dataflash else self._handlers_()
+        self._handlers = self._dataflash_handlers() if self._dataflash else self._mavlink_handlers()
 
     # -- progress (logs) ------------------------------------------------------------
 
@@ -142,7 +142,27 @@ class MavlinkSource:
         self._last_rpm = (t, rpm)
         return self._crank_mean + self._crank_amplitude * math.sin(self._crank_phase)
 
-    def _handlers_(self) -> dict:
+    @staticmethod
+    def _flap_handler(angle_of):
+        """A handler giving a flap event where ``angle_of(msg, t)`` gives an
+        angle (None: not this channel, or not set)."""
+        def handler(m, t):
+            angle = angle_of(m, t)
+            return [] if angle is None else [Event(t, FLAP, angle)]
+        return handler
+
+    def _servo_handler(self, field_name: str):
+        return self._flap_handler(lambda m, t: self._servo_angle(getattr(m, field_name, 0)))
+
+    def _rpm_handler(self, rpm_of):
+        """``rpm_of(msg)`` gives the motor's rpm, or None where the message is
+        another motor's."""
+        def angle_of(m, t):
+            rpm = rpm_of(m)
+            return None if rpm is None else self._rpm_angle(t, float(rpm))
+        return self._flap_handler(angle_of)
+
+    def _mavlink_handlers(self) -> dict:
         """MAVLink message type -> function(msg, t) returning events."""
         handlers = {
             "ATTITUDE": lambda m, t: [Event(t, ATTITUDE, (m.roll, m.pitch, m.yaw))],
@@ -153,28 +173,18 @@ class MavlinkSource:
         }
         kind, arg = self.flap_kind, self.flap_arg
         if kind == "servo":
-            field_name = f"servo{arg}_raw"
-
-            def servo(m, t):
-                angle = self._servo_angle(getattr(m, field_name, 0))
-                return [Event(t, FLAP, angle)] if angle is not None else []
-            handlers["SERVO_OUTPUT_RAW"] = servo
+            handlers["SERVO_OUTPUT_RAW"] = self._servo_handler(f"servo{arg}_raw")
         elif kind == "named":
             def named(m, t):
                 name = m.name.decode(errors="replace") if isinstance(m.name, bytes) else m.name
-                return [Event(t, FLAP, m.value)] if name.rstrip("\x00") == arg else []
-            handlers["NAMED_VALUE_FLOAT"] = named
+                return m.value if name.rstrip("\x00") == arg else None
+            handlers["NAMED_VALUE_FLOAT"] = self._flap_handler(named)
         else:
-            def rpm(value):
-                def handler(m, t):
-                    angle = self._rpm_angle(t, float(value(m)))
-                    return [Event(t, FLAP, angle)] if angle is not None else []
-                return handler
             if arg <= 2:
-                handlers["RPM"] = rpm(lambda m: getattr(m, f"rpm{arg}"))
-            group = "ESC_TELEMETRY_1_TO_4" if arg <= 4 else "ESC_TELEMETRY_5_TO_8"
+                handlers["RPM"] = self._rpm_handler(lambda m: getattr(m, f"rpm{arg}"))
             if arg <= 8:
-                handlers[group] = rpm(lambda m: m.rpm[(arg - 1) % 4])
+                group = "ESC_TELEMETRY_1_TO_4" if arg <= 4 else "ESC_TELEMETRY_5_TO_8"
+                handlers[group] = self._rpm_handler(lambda m: m.rpm[(arg - 1) % 4])
         return handlers
 
     def _dataflash_handlers(self) -> dict:
@@ -193,27 +203,11 @@ class MavlinkSource:
         }
         kind, arg = self.flap_kind, self.flap_arg
         if kind == "servo":
-            field_name = f"C{arg}"
-
-            def servo(m, t):
-                angle = self._servo_angle(getattr(m, field_name, 0))
-                return [Event(t, FLAP, angle)] if angle is not None else []
-            handlers["RCOU"] = servo
+            handlers["RCOU"] = self._servo_handler(f"C{arg}")
         elif kind == "rpm":
-            def rpm(m, t):
-                value = getattr(m, f"rpm{arg}", None)
-                if value is None:
-                    return []
-                angle = self._rpm_angle(t, float(value))
-                return [Event(t, FLAP, angle)] if angle is not None else []
-            handlers["RPM"] = rpm
-
-            def esc(m, t):
-                if getattr(m, "Instance", -1) != arg - 1:
-                    return []
-                angle = self._rpm_angle(t, float(m.RPM))
-                return [Event(t, FLAP, angle)] if angle is not None else []
-            handlers["ESC"] = esc
+            handlers["RPM"] = self._rpm_handler(lambda m: getattr(m, f"rpm{arg}", None))
+            handlers["ESC"] = self._rpm_handler(
+                lambda m: m.RPM if getattr(m, "Instance", -1) == arg - 1 else None)
         else:
             raise SourceError(f"{self.url}: a DataFlash log has no NAMED_VALUE_FLOAT; use "
                               "servo:N or rpm:N")

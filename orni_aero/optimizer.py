@@ -20,16 +20,15 @@ W*U (powers) so that all are of order one:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from orni_aero.aircraft import model_from_config
+from orni_aero.aircraft import kinematics_from_values, model_from_config
 from orni_aero.config import DESIGN_VARIABLES, Config
-from orni_aero.model import CycleKinematics, CycleResult
+from orni_aero.model import CycleResult
 
 #: Scaled distance from a bound under which the bound is reported active
 #: (SLSQP lands on bounds exactly).
@@ -50,18 +49,6 @@ DIFFERENCE_STEP = 1e-2
 def body_drag(cfg: Config, airspeed: float) -> float:
     """Drag of the body without wings, 0.5*rho*U^2*CdA [N]."""
     return 0.5 * cfg.air.density_kg_m3 * airspeed**2 * cfg.body.drag_area_m2
-
-
-def kinematics_to_model(values: dict[str, float]) -> CycleKinematics:
-    """The six kinematics in edge units (degrees) to the model's SI form."""
-    return CycleKinematics(
-        frequency_hz=values["frequency_hz"],
-        airspeed=values["airspeed_m_s"],
-        flap_amplitude=math.radians(values["flap_amplitude_deg"]),
-        twist_amplitude=math.radians(values["twist_rate_deg_per_m"]),
-        body_pitch=math.radians(values["body_pitch_deg"]),
-        twist_phase=math.radians(values["twist_phase_deg"]),
-    )
 
 
 def performance(cfg: Config, result: CycleResult, airspeed: float) -> dict[str, float]:
@@ -167,7 +154,7 @@ class KinematicProblem:
         if hit is not None:
             return hit
         values = self.kinematics_at(z)
-        result = self.model.cycle(kinematics_to_model(values), self.n_time_steps)
+        result = self.model.cycle(kinematics_from_values(values), self.n_time_steps)
         vector = self._objective_and_constraints(result, values["airspeed_m_s"])
         self.evaluations += 1
         self._track(np.array(z, dtype=float), vector)

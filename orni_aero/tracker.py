@@ -174,7 +174,8 @@ class FlapTracker:
         (t1, _), (t2, _) = self._turns[-2], self._turns[-1]
         guess = math.pi / (t2 - t1)  # half a period between a max and a min
         since = t1 - (t2 - t1)
-        window = np.array([sample for sample in self._recent if sample[0] >= since])
+        kept = [sample for sample in self._recent if sample[0] >= since]
+        window = np.array(kept)
         mean, amplitude, phase, omega = fit_sinusoid(window[:, 0], window[:, 1], guess)
         s = self.settings
         omega = min(max(omega, TWO_PI * s.min_frequency_hz), TWO_PI * s.max_frequency_hz)
@@ -186,8 +187,7 @@ class FlapTracker:
                             math.radians(3.0) ** 2, (FIT_FREQUENCY_SIGMA * omega) ** 2,
                             (TWO_PI * FIT_RATE_SIGMA_HZ_PER_S) ** 2])
         self.state = TrackerState.TRACKING
-        self._recent = deque((sample for sample in self._recent if sample[0] >= since),
-                             maxlen=ACQUISITION_BUFFER)
+        self._recent = deque(kept, maxlen=ACQUISITION_BUFFER)
 
     def _lock_fit(self) -> None:
         """Re-seed the filter from a fit over the 1.5 periods buffered since
@@ -240,9 +240,6 @@ class FlapTracker:
         if self.state in (TrackerState.ACQUIRING, TrackerState.GLIDING):
             if len(self._turns) >= 2 and self._turns_are_flapping():
                 self._start_filter(time)
-            else:
-                self._check_glide(time)
-                return self._estimate(time, angle)
         elif dt > 0.0:
             self._filter(dt, angle)
             if (self.state is TrackerState.TRACKING and self._recent
