@@ -65,6 +65,7 @@
       max_iterations: 100
       multistart: 4                 # extra Latin-hypercube starts
       seed: 0
+      niceness: 10                  # optimizer_node yields the CPU to aero_node
     tracker:                        # the onboard flap tracker (aero_node, replay)
       angle_noise_deg: 0.5
       min_amplitude_deg: 3.0

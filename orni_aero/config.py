@@ -124,6 +124,9 @@ def _optimizer_section() -> dict[str, Key]:
         "multistart": Key(4, "extra starts from a Latin hypercube over the bounds, "
                           "against local optima (0: the initial guess only)", low=0),
         "seed": Key(0, "seed of the Latin hypercube (results are deterministic)", low=0),
+        "niceness": Key(10, "CPU niceness optimizer_node optimizes at (0 normal, 19 "
+                        "lowest), so that an optimization yields the CPU to aero_node",
+                        low=0, high=19),
     })
     return keys
 

@@ -4,6 +4,7 @@ rclpy / Fast DDS, against the offline model at the same kinematics."""
 import json
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -276,6 +277,12 @@ def test_use_sim_time(domain):  # noqa: F811
     assert len(mean) > 5
 
 
+def thread_niceness(pid: int) -> list[int]:
+    """The niceness of each thread of a process (proc(5): field 19 of stat)."""
+    return [int(Path(task, "stat").read_text().rsplit(")", 1)[1].split()[16])
+            for task in Path(f"/proc/{pid}/task").iterdir()]
+
+
 def test_optimizer_service_returns_a_feasible_optimum(domain):  # noqa: F811
     node = NodeProcess("optimizer_node", domain, ["-p", "optimizer.multistart:=1"])
     peer = RosPeer(domain)
@@ -285,9 +292,13 @@ def test_optimizer_service_returns_a_feasible_optimum(domain):  # noqa: F811
         future = client.call_async(Trigger.Request())
         peer.wait_for(future.done, 60.0, "the optimization")
         response = future.result()
+        niceness = thread_niceness(node.process.pid)
     finally:
         peer.close()
         node.stop()
+    # The optimization ran at the shipped optimizer.niceness, and only it.
+    assert load_config().optimizer.niceness == 10
+    assert niceness.count(10) == 1 and set(niceness) == {0, 10}, niceness
     assert response.success, response.message
     result = json.loads(response.message)
     assert result["success"] is True

@@ -4,12 +4,16 @@
 node's parameters (the same schema as the YAML file); ``message`` is the JSON
 object of ``orni-aero optimize --json``. The service runs in its own callback
 group on a multi-threaded executor, so that parameter requests are answered
-while an optimization runs; estimation is unaffected, as it runs in aero_node.
+while an optimization runs. Optimizations run at the CPU niceness
+``optimizer.niceness`` (10 by default): on a flight computer they share the
+cores with aero_node, whose samples must not wait for them.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
 import time
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -34,7 +38,22 @@ class OptimizerNode(Node):
     def _reconfigure(self, cfg) -> None:
         self.cfg = cfg
 
+    def _yield_cpu(self) -> None:
+        """Give this thread (the one the optimization runs on) the configured
+        niceness; Linux keeps one per thread. Raising it needs no privilege,
+        lowering it does: then the higher one stays, with a warning."""
+        wanted, thread = self.cfg.optimizer.niceness, threading.get_native_id()
+        current = os.getpriority(os.PRIO_PROCESS, thread)
+        if current == wanted:
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, thread, wanted)
+        except PermissionError:
+            self.get_logger().warning(f"optimizer.niceness {wanted}: lowering the niceness "
+                                      f"needs privilege; optimizing at {current}")
+
     def on_optimize(self, request, response):
+        self._yield_cpu()
         start = time.perf_counter()
         try:
             result = optimize(self.cfg)
