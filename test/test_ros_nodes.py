@@ -24,7 +24,9 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
-from visualization_msgs.msg import MarkerArray  # noqa: E402
+from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+
+from orni_aero.nodes.aero_node import ARROW_SCALE  # noqa: E402
 
 F, A, U, PITCH = 4.0, math.radians(30.0), 7.0, math.radians(4.0)
 OMEGA = 2 * math.pi * F
@@ -140,8 +142,11 @@ def test_estimates_match_the_offline_model(domain):  # noqa: F811
     assert np.mean(late_power) == pytest.approx(offline.power_mech, rel=0.05)
     assert np.mean([m.data for _, m in stall[-400:]]) == pytest.approx(
         offline.stall_fraction, abs=0.03)
-    markers = strips[-1][1].markers
-    assert len(markers) == 4 * cfg.wing.n_strips
+    # The last two seconds of strip markers (about 5 % of the span stalls
+    # over a cycle here, so some of them show separated strips).
+    red = [check_strip_markers(array, model.wing, flight, wrench, stall)
+           for _, array in strips[-20:]]
+    assert max(red) > 0
     # Diagnostics: tracker locked at the true frequency, inputs OK.
     last = {s.name: s for s in diagnostics[-1][1].status}
     tracker = last["orni_aero: flap tracker"]
@@ -149,6 +154,41 @@ def test_estimates_match_the_offline_model(domain):  # noqa: F811
     values = {kv.key: kv.value for kv in tracker.values}
     assert float(values["frequency [Hz]"]) == pytest.approx(F, rel=0.01)
     assert last["orni_aero: inputs"].level == b"\x00"
+
+
+def check_strip_markers(array, wing, flight, wrench, stall):
+    """A quad per strip on both wings, rolled up by the flap angle of the
+    marker's instant, coloured by flow state, and force lines that add up
+    to the wrench published at that instant. Returns the number of strips
+    shown separated."""
+    strip_marker, force_marker = array.markers
+    assert (strip_marker.type, force_marker.type) == (Marker.TRIANGLE_LIST, Marker.LINE_LIST)
+    n, half = wing.n_strips, 6 * wing.n_strips
+    vertices = np.array([(p.x, p.y, p.z) for p in strip_marker.points])
+    assert vertices.shape == (12 * n, 3) and len(strip_marker.colors) == 12 * n
+    triangles = vertices.reshape(-1, 3, 3)
+    areas = 0.5 * np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0],
+                                          triangles[:, 2] - triangles[:, 0]), axis=1)
+    assert areas.sum() == pytest.approx(2 * wing.width * np.sum(wing.chord), rel=1e-9)
+    np.testing.assert_allclose(vertices[half:], vertices[:half] * [1, -1, 1], atol=1e-12)
+    off_root = np.abs(vertices[:, 1]) > 1e-6
+    roll = np.arctan2(vertices[off_root, 2], np.abs(vertices[off_root, 1]))
+    assert np.ptp(roll) < 1e-9
+    t = seconds_of(strip_marker.header)
+    assert roll[0] == pytest.approx(flight.true_angle(t), abs=math.radians(2.0))
+    # The instant of the markers, and the stall share published with it.
+    back = next(k for k in range(1, len(wrench) + 1)
+                if wrench[-k][1].header.stamp == strip_marker.header.stamp)
+    force = wrench[-back][1].wrench.force
+    colors = [(c.r, c.g, c.b) for c in strip_marker.colors]
+    assert colors[:half] == colors[half:]
+    assert all(len(set(colors[6 * i:6 * i + 6])) == 1 for i in range(n))
+    red = sum(color[0] > color[1] for color in colors[:half:6])
+    assert red / n == pytest.approx(stall[-back][1].data, abs=1e-12)
+    lines = np.array([(p.x, p.z) for p in force_marker.points]).reshape(-1, 2, 2)
+    total = (lines[:, 1] - lines[:, 0]).sum(axis=0) / ARROW_SCALE
+    assert total == pytest.approx([force.x, force.z], rel=1e-9, abs=1e-12)
+    return red
 
 
 def test_bad_inputs_give_diagnostics_and_no_made_up_numbers(domain):  # noqa: F811

@@ -18,26 +18,34 @@ import math
 import sys
 import threading
 
+import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, TwistStamped, WrenchStamped
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
 from orni_aero.config import Config
 from orni_aero.estimator import ERROR, WARN, AeroEstimator, Estimate
+from orni_aero.nodes.cdr import joint_position
 from orni_aero.nodes.input_thread import InputThread
 from orni_aero.nodes.lifecycle import run_node
 from orni_aero.nodes.parameters import declare_config, watch_config
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 #: Length of a force arrow per newton of strip force [m/N].
 ARROW_SCALE = 2.0
 GREEN = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9)
 RED = ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9)
+BLUE = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
+#: The colours of one strip's six vertices (two triangles).
+GREEN_QUAD, RED_QUAD = (GREEN,) * 6, (RED,) * 6
 
 
 def stamp_seconds(stamp) -> float:
@@ -57,23 +65,29 @@ class AeroNode(Node):
         super().__init__("aero_node")
         self.cfg = declare_config(self)
         self.estimator = AeroEstimator(self.cfg)
+        self._flap_joint = self.cfg.inputs.flap_joint.encode()
         # The inputs may arrive on a thread of their own; the estimator is shared.
         self._lock = threading.Lock()
         watch_config(self, lambda: self.cfg, self._reconfigure)
         self.missing_joint = 0
-        self._last_stamp = self.get_clock().now().to_msg()
+        # The latest published instant and its stamp, one tuple so that the
+        # timer thread reads a matching pair.
+        self._published: tuple[Estimate, int, int] | None = None
 
         sensor = qos_profile_sensor_data
-        inputs = [(JointState, "flap_state", self.on_flap),
-                  (TwistStamped, "airspeed", self.on_airspeed),
+        inputs = [(TwistStamped, "airspeed", self.on_airspeed),
                   (Imu, "imu", self.on_imu),
                   (FluidPressure, "air_pressure", self.on_pressure),
                   (Temperature, "air_temperature", self.on_temperature)]
         self.input_thread = None
         if self.cfg.inputs.input_thread:
-            self.input_thread = InputThread(self, inputs, sensor)
+            # The flap samples (hundreds a second) are read serialized.
+            self.input_thread = InputThread(
+                self, [(JointState, "flap_state", self.on_flap_serialized, True), *inputs],
+                sensor)
         else:
-            for msg_type, topic, callback in inputs:
+            for msg_type, topic, callback in [(JointState, "flap_state", self.on_flap),
+                                              *inputs]:
                 self.create_subscription(msg_type, topic, callback, sensor)
 
         self.pub_wrench = self.create_publisher(WrenchStamped, "aero/wrench", RELIABLE)
@@ -111,6 +125,7 @@ class AeroNode(Node):
         rates_changed = (cfg.diagnostics.rate_hz != self.cfg.diagnostics.rate_hz
                          or cfg.diagnostics.mean_rate_hz != self.cfg.diagnostics.mean_rate_hz)
         self.cfg = cfg
+        self._flap_joint = cfg.inputs.flap_joint.encode()
         with self._lock:
             self.estimator.configure(cfg)
             self._instant_wrench.header.frame_id = cfg.inputs.frame_id
@@ -136,10 +151,30 @@ class AeroNode(Node):
         except (ValueError, IndexError):
             self.missing_joint += 1
             return
+        self._flap_sample(msg.header.stamp.sec, msg.header.stamp.nanosec, angle)
+
+    def on_flap_serialized(self, buffer: bytes) -> None:
+        try:
+            sample = joint_position(buffer, self._flap_joint)
+        except ValueError:  # cut short: no flap joint to be read
+            self.missing_joint += 1
+            return
+        if sample is None:  # not plain little-endian CDR: let rclpy read it
+            self.on_flap(deserialize_message(buffer, JointState))
+        elif sample.position is None:
+            self.missing_joint += 1
+        else:
+            self._flap_sample(sample.sec, sample.nanosec, sample.position)
+
+    def _flap_sample(self, sec: int, nanosec: int, angle: float) -> None:
+        t = sec + 1e-9 * nanosec
+        if not t > 0.0:  # unset: the receive time stands in (as in _time_of)
+            sec, nanosec = self.get_clock().now().seconds_nanoseconds()
+            t = sec + 1e-9 * nanosec
         with self._lock:
-            result = self.estimator.flap_sample(self._time_of(msg.header), angle)
+            result = self.estimator.flap_sample(t, angle)
         if isinstance(result, Estimate):
-            self._publish_instant(result, msg.header.stamp)
+            self._publish_instant(result, sec, nanosec)
 
     def on_airspeed(self, msg: TwistStamped) -> None:
         with self._lock:
@@ -174,19 +209,25 @@ class AeroNode(Node):
         msg.wrench.force.z = lift
         return msg
 
-    def _publish_instant(self, est: Estimate, stamp) -> None:
+    def _publish_instant(self, est: Estimate, sec: int, nanosec: int) -> None:
         # The per-sample messages are built once and filled in: rclpy
         # serializes on publish, so reusing them is safe, and cheaper at 500 Hz.
-        wrench = self._instant_wrench
-        wrench.header.stamp = stamp
-        wrench.wrench.force.x = est.instant.thrust
-        wrench.wrench.force.z = est.instant.lift
-        self.pub_wrench.publish(wrench)
-        self._instant_power.data = est.instant.power_mech
-        self.pub_power.publish(self._instant_power)
-        self._instant_stall.data = est.instant.stall_fraction
-        self.pub_stall.publish(self._instant_stall)
-        self._last_stamp = stamp
+        # A topic nobody subscribes to is skipped: its publish would still
+        # serialize and write (10-15 us a sample here), and with volatile
+        # durability no subscriber could ever receive that sample.
+        if self.pub_wrench.get_subscription_count():
+            wrench = self._instant_wrench
+            wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
+            wrench.wrench.force.x = est.instant.thrust
+            wrench.wrench.force.z = est.instant.lift
+            self.pub_wrench.publish(wrench)
+        if self.pub_power.get_subscription_count():
+            self._instant_power.data = est.instant.power_mech
+            self.pub_power.publish(self._instant_power)
+        if self.pub_stall.get_subscription_count():
+            self._instant_stall.data = est.instant.stall_fraction
+            self.pub_stall.publish(self._instant_stall)
+        self._published = (est, sec, nanosec)
 
     def _estimating(self) -> bool:
         """Estimates are being made: the latest flap sample gave one, and its
@@ -197,60 +238,81 @@ class AeroNode(Node):
                 <= self.cfg.inputs.flap_error_timeout_s)
 
     def publish_means(self) -> None:
-        if not self._estimating():
+        published = self._published
+        if published is None or not self._estimating():
             return
-        est = self.estimator.last_estimate
+        est, sec, nanosec = published
+        stamp = Time(sec=sec, nanosec=nanosec)
         cycle = est.cycle
-        self.pub_wrench_mean.publish(self._wrench(self._last_stamp, cycle.thrust, cycle.lift))
+        self.pub_wrench_mean.publish(self._wrench(stamp, cycle.thrust, cycle.lift))
         self.pub_power_mean.publish(Float64(data=cycle.power_mech))
         if math.isfinite(cycle.efficiency):
             self.pub_efficiency.publish(Float64(data=cycle.efficiency))
         self.pub_lift_to_weight.publish(Float64(data=cycle.lift_to_weight))
-        self.pub_strips.publish(self._markers(est))
+        if self.pub_strips.get_subscription_count():  # building them costs 0.7 ms
+            self.pub_strips.publish(self._markers(est, stamp))
 
     def _build_markers(self) -> None:
-        """The marker array for this wing, built once per configuration:
-        a box per strip (green attached, red separated) and an arrow of its
-        force (thrust x, lift z), on both wings."""
-        wing, frame = self.estimator.wing, self.cfg.inputs.frame_id
-        array = MarkerArray()
-        for side in (0, 1):
-            for i, chord in enumerate(wing.chord):
-                strip = Marker(type=Marker.CUBE, action=Marker.ADD, ns="strips",
-                               id=side * wing.n_strips + i)
-                strip.header.frame_id = frame
-                strip.scale.x, strip.scale.y, strip.scale.z = float(chord), wing.width, 0.002
-                arrow = Marker(type=Marker.ARROW, action=Marker.ADD, ns="forces",
-                               id=side * wing.n_strips + i)
-                arrow.header.frame_id = frame
-                arrow.points = [Point(), Point()]
-                arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.002, 0.004, 0.004
-                arrow.color = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
-                array.markers += [strip, arrow]
-        self._marker_array = array
+        """The strip markers for this wing, built once per configuration and
+        filled in at each publish: a TRIANGLE_LIST with a flat quad per strip
+        of both wings, coloured per vertex (green attached, red separated),
+        and a LINE_LIST with a line per strip from its mid-chord point along
+        its force (thrust x, lift z), ARROW_SCALE m per N.
 
-    def _markers(self, est: Estimate) -> MarkerArray:
-        """The strips at the current flap angle and flow state."""
-        wing, strips = self.estimator.wing, est.instant.strips
+        Two list markers rather than a marker per strip: rclpy converts a
+        Marker to C field by field, nested texture and mesh fields included,
+        and 4 x n_strips of them at 10 Hz took 8 % of a core (measured)."""
+        wing, frame = self.estimator.wing, self.cfg.inputs.frame_id
+        n = wing.n_strips
+        # Each strip in the unrolled wing: x from the leading edge (0) to the
+        # trailing edge (-chord), span coordinate s from y - dy/2 to y + dy/2.
+        chord = wing.chord.astype(float)
+        corner_x = np.stack([np.zeros(n), np.zeros(n), -chord, -chord], axis=1)
+        corner_s = wing.y[:, None] + 0.5 * wing.width * np.array([-1.0, 1.0, 1.0, -1.0])
+        self._corner_span = np.tile(corner_s.ravel(), 2)  # left wing, then right
+        self._corner_side = np.repeat([1.0, -1.0], 4 * n)
+        self._corners = [Point(x=x) for x in np.tile(corner_x.ravel(), 2).tolist()]
+        quads = [self._corners[4 * i:4 * i + 4] for i in range(2 * n)]
+        strips = Marker(type=Marker.TRIANGLE_LIST, action=Marker.ADD, ns="strips", id=0,
+                        color=GREEN, points=[corner for a, b, c, d in quads
+                                             for corner in (a, b, c, a, c, d)])
+        strips.scale.x = strips.scale.y = strips.scale.z = 1.0
+        # Force lines start at each strip's mid-chord, mid-span point.
+        self._line_x = np.tile(-0.5 * chord, 2)
+        self._line_span = np.tile(wing.y, 2)
+        self._line_side = np.repeat([1.0, -1.0], n)
+        forces = Marker(type=Marker.LINE_LIST, action=Marker.ADD, ns="forces", id=0,
+                        color=BLUE, points=[Point() for _ in range(4 * n)])
+        forces.scale.x = 0.002  # line width [m]
+        for marker in (strips, forces):
+            marker.header.frame_id = frame
+        self._strip_marker, self._force_marker = strips, forces
+        self._marker_array = MarkerArray(markers=[strips, forces])
+
+    def _markers(self, est: Estimate, stamp) -> MarkerArray:
+        """The strips at the estimate's flap angle and flow state."""
+        strips = est.instant.strips
         beta = est.flap.flap_angle
         cos_b, sin_b = math.cos(beta), math.sin(beta)
-        markers = iter(self._marker_array.markers)
-        for sign in (1.0, -1.0):
-            half = 0.5 * sign * beta  # roll about x by the flap angle, left wing up +beta
-            roll_x, roll_w = math.sin(half), math.cos(half)
-            for i, y in enumerate(wing.y):
-                strip, arrow = next(markers), next(markers)
-                x, yy, z = -0.5 * float(wing.chord[i]), sign * float(y) * cos_b, float(y) * sin_b
-                strip.header.stamp = arrow.header.stamp = self._last_stamp
-                position = strip.pose.position
-                position.x, position.y, position.z = x, yy, z
-                strip.pose.orientation.x, strip.pose.orientation.w = roll_x, roll_w
-                strip.color = GREEN if strips.attached[i] else RED
-                start, tip = arrow.points
-                start.x, start.y, start.z = x, yy, z
-                tip.x = x + ARROW_SCALE * float(strips.thrust[i])
-                tip.y = yy
-                tip.z = z + ARROW_SCALE * float(strips.lift[i])
+        # Roll each half-wing about x by the flap angle (both tips up for beta > 0).
+        ys = (self._corner_side * self._corner_span * cos_b).tolist()
+        zs = (self._corner_span * sin_b).tolist()
+        for corner, y, z in zip(self._corners, ys, zs, strict=True):
+            corner.y, corner.z = y, z
+        per_strip = [GREEN_QUAD if attached else RED_QUAD
+                     for attached in strips.attached.tolist()]
+        self._strip_marker.colors = [c for quad in per_strip for c in quad] * 2
+        start_y = self._line_side * self._line_span * cos_b
+        start_z = self._line_span * sin_b
+        end_x = self._line_x + ARROW_SCALE * np.tile(strips.thrust, 2)
+        end_z = start_z + ARROW_SCALE * np.tile(strips.lift, 2)
+        points = self._force_marker.points
+        for start, end, x, y, z0, x1, z1 in zip(
+                points[0::2], points[1::2], self._line_x.tolist(), start_y.tolist(),
+                start_z.tolist(), end_x.tolist(), end_z.tolist(), strict=True):
+            start.x, start.y, start.z = x, y, z0
+            end.x, end.y, end.z = x1, y, z1
+        self._strip_marker.header.stamp = self._force_marker.header.stamp = stamp
         return self._marker_array
 
     def close(self) -> None:

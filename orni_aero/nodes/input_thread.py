@@ -4,8 +4,11 @@ rclpy's executor rebuilds its wait set from every entity of the node (our
 subscriptions and timers, and six parameter services) on each wake-up; at
 500 flap samples a second that alone took 15-20 % of a core before any work
 was done. The sensor inputs get a minimal loop instead: one wait set, for
-their subscriptions and a guard condition, that takes every waiting message
-at each wake-up (measured: 5 % of a core at 500 Hz with nothing to do).
+their subscriptions and a guard condition, that takes one message of each
+ready subscription per wake-up (measured: 5 % of a core at 500 Hz with
+nothing to do). The wait set is level-triggered, so a subscription with more
+messages waiting is ready again at once; draining each instead would pay an
+empty take (5 us here) at every sample to find the end.
 
 The subscriptions belong to a second node that no executor spins (otherwise
 the executor would take their messages too); it has no parameter services.
@@ -14,7 +17,6 @@ the executor would take their messages too); it has no parameter services.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -22,16 +24,22 @@ from rclpy.node import Node
 
 class InputThread:
     """Calls each ``callback(msg)`` for the messages of its topic, in order of
-    arrival per topic, on one thread of its own."""
+    arrival per topic, on one thread of its own.
 
-    def __init__(self, owner: Node, inputs: list[tuple[type, str, Callable]], qos,
-                 name: str = "inputs"):
+    ``inputs`` holds (message type, topic, callback) or (message type, topic,
+    callback, raw): with raw true the callback gets the serialized message
+    (bytes), as with rclpy's ``create_subscription(..., raw=True)``."""
+
+    def __init__(self, owner: Node, inputs: list[tuple], qos, name: str = "inputs"):
         self._owner = owner
         self._node = Node(f"{owner.get_name()}_{name}", namespace=owner.get_namespace(),
                           context=owner.context, start_parameter_services=False,
                           enable_rosout=False)
-        self._inputs = [(self._node.create_subscription(msg_type, topic, lambda m: None, qos),
-                         msg_type, callback) for msg_type, topic, callback in inputs]
+        self._inputs = []
+        for msg_type, topic, callback, *raw in inputs:
+            subscription = self._node.create_subscription(msg_type, topic, lambda m: None, qos,
+                                                          raw=bool(raw and raw[0]))
+            self._inputs.append((subscription, msg_type, callback))
         self._guard = self._node.create_guard_condition(lambda: None)
         self._running = True
         self._thread = threading.Thread(target=self._run, name=f"{name} thread", daemon=True)
@@ -39,36 +47,36 @@ class InputThread:
 
     def _run(self) -> None:
         context = self._owner.context
-        handles = [(sub.handle, msg_type, callback) for sub, msg_type, callback in self._inputs]
+        handles = [(sub.handle, msg_type, callback, sub.raw)
+                   for sub, msg_type, callback in self._inputs]
         guard = self._guard.handle
         with guard, context.handle:
-            for handle, _, _ in handles:
+            for handle, *_ in handles:
                 handle.__enter__()
             try:
                 wait_set = _rclpy.WaitSet(len(handles), 1, 0, 0, 0, 0, context.handle)
                 while self._running and context.ok():
                     wait_set.clear_entities()
-                    for handle, _, _ in handles:
+                    for handle, *_ in handles:
                         wait_set.add_subscription(handle)
                     wait_set.add_guard_condition(guard)
                     wait_set.wait(200_000_000)  # 0.2 s, so that shutdown is seen
                     ready = wait_set.get_ready_entities("subscription")
-                    for handle, msg_type, callback in handles:
+                    for handle, msg_type, callback, raw in handles:
                         if handle.pointer in ready:  # an empty take costs too
-                            self._drain(handle, msg_type, callback)
+                            self._take(handle, msg_type, callback, raw)
             finally:
-                for handle, _, _ in handles:
+                for handle, *_ in handles:
                     handle.__exit__(None, None, None)
 
-    def _drain(self, handle, msg_type, callback) -> None:
-        while self._running:
-            taken = handle.take_message(msg_type, False)
-            if taken is None:
-                return
-            try:
-                callback(taken[0])
-            except Exception as exc:  # a bad message must not end the inputs
-                self._owner.get_logger().error(f"{self._thread.name}: {exc!r}")
+    def _take(self, handle, msg_type, callback, raw: bool) -> None:
+        taken = handle.take_message(msg_type, raw)
+        if taken is None:
+            return
+        try:
+            callback(taken[0])
+        except Exception as exc:  # a bad message must not end the inputs
+            self._owner.get_logger().error(f"{self._thread.name}: {exc!r}")
 
     def stop(self) -> None:
         self._running = False

@@ -1,0 +1,77 @@
+"""The JointState reader of aero_node against rclpy's own serialization:
+real messages serialized by rclpy (through the rmw's type support), read back
+by orni_aero.nodes.cdr."""
+
+import random
+import struct
+
+import pytest
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from orni_aero.nodes.cdr import joint_position
+
+
+def joint_state(rng: random.Random) -> JointState:
+    """A JointState whose string and array lengths move every field's
+    alignment: frame ids and names of 0..9 characters, 0..5 joints, arrays
+    as long as the names or shorter."""
+    n = rng.randint(0, 5)
+    names = ["".join(rng.choice("abcxyz_") for _ in range(rng.randint(0, 9)))
+             for _ in range(n)]
+    msg = JointState(name=names, position=[rng.uniform(-2, 2) for _ in range(rng.randint(0, n))],
+                     velocity=[rng.uniform(-9, 9) for _ in range(rng.randint(0, n))],
+                     effort=[rng.uniform(-1, 1) for _ in range(rng.randint(0, n))])
+    msg.header.frame_id = "f" * rng.randint(0, 9)
+    msg.header.stamp.sec = rng.randint(0, 2**31 - 1)
+    msg.header.stamp.nanosec = rng.randint(0, 999_999_999)
+    return msg
+
+
+def test_reads_stamp_and_position_of_every_layout():
+    rng = random.Random(7)
+    found = missing = 0
+    for _ in range(2000):
+        msg = joint_state(rng)
+        buffer = serialize_message(msg)
+        for joint in {*msg.name, "flap"}:
+            sample = joint_position(buffer, joint.encode())
+            assert (sample.sec, sample.nanosec) == (msg.header.stamp.sec,
+                                                    msg.header.stamp.nanosec)
+            index = msg.name.index(joint) if joint in msg.name else None
+            if index is not None and index < len(msg.position):
+                assert sample.position == msg.position[index]  # bit for bit
+                found += 1
+            else:
+                assert sample.position is None
+                missing += 1
+    assert found > 1000 and missing > 1000  # both branches well exercised
+
+
+def test_the_first_of_repeated_names_counts():
+    msg = JointState(name=["flap", "flap"], position=[0.25, -0.5])
+    assert joint_position(serialize_message(msg), b"flap").position == 0.25
+
+
+def test_other_encodings_are_left_to_rclpy():
+    buffer = bytearray(serialize_message(JointState(name=["flap"], position=[0.1])))
+    buffer[1] = 0x00  # CDR big endian
+    assert joint_position(bytes(buffer), b"flap") is None
+    buffer[1] = 0x07  # XCDR2 little endian: 8-byte values aligned to 4
+    assert joint_position(bytes(buffer), b"flap") is None
+
+
+def test_truncated_buffers_are_errors_not_numbers():
+    buffer = serialize_message(JointState(name=["left", "flap"], position=[0.1, 0.2]))
+    for end in range(len(buffer) - 1):
+        cut = buffer[:end]
+        try:
+            sample = joint_position(cut, b"flap")
+        except ValueError:
+            continue
+        # Enough left to say what it says: only ever the true values.
+        assert sample is None or sample.position in (None, 0.2)
+    # The position itself cut off: an error, not a guess.
+    end = buffer.index(struct.pack("<d", 0.2)) + 4
+    with pytest.raises(ValueError):
+        joint_position(buffer[:end], b"flap")
