@@ -1,6 +1,8 @@
 """aero_node end to end: latency from a flap sample published to the
 ``aero/wrench`` it gives received, at 500 Hz, and aero_node's CPU share; then
-the same while optimizer_node runs optimizations back to back.
+the same with aero/power and aero/stall_fraction subscribed as well (as a
+logger of every topic would), and while optimizer_node runs optimizations
+back to back.
 
 Both nodes run as the installed executables (scripts/setup first), on a
 domain of their own, discovery limited to localhost.
@@ -22,7 +24,11 @@ from test_ros_nodes import Flight, seconds_of  # noqa: E402
 RATE_HZ = 500.0
 #: Airspeed and imu with every 10th flap sample (50 Hz), as such sensors run.
 AIR_EVERY = 10
-SECONDS = 8.0
+#: CPU is read over windows of this length; the median of them is reported
+#: (on this 2-core virtual machine a single window's share varies by a few
+#: points from run to run).
+WINDOW_S = 3.0
+WINDOWS = 5
 
 
 def cpu_seconds(pid: int) -> float:
@@ -53,26 +59,31 @@ def paced_flight(flight, seconds, between=None):
 
 def measure(peer, flight, node, received, label, between=None):
     received.clear()
-    cpu0, wall0 = cpu_seconds(node.process.pid), time.monotonic()
-    sent = paced_flight(flight, SECONDS, between)
-    cpu = (cpu_seconds(node.process.pid) - cpu0) / (time.monotonic() - wall0)
+    sent, cpu = {}, []
+    for _ in range(WINDOWS):
+        cpu0, wall0 = cpu_seconds(node.process.pid), time.monotonic()
+        sent.update(paced_flight(flight, WINDOW_S, between))
+        cpu.append((cpu_seconds(node.process.pid) - cpu0) / (time.monotonic() - wall0))
     time.sleep(0.2)
     latencies = []
     for received_at, msg in list(received):
         t = round(seconds_of(msg.header), 6)
         if t in sent:
             latencies.append(received_at - sent[t])
-    latencies = sorted(latencies[len(latencies) // 4:])  # after lock-in
-    median = statistics.median(latencies)
+    latencies.sort()
+    median, cpu_median = statistics.median(latencies), statistics.median(cpu)
     p99 = latencies[int(0.99 * (len(latencies) - 1))]
-    print(f"{label:<44s} median {median * 1e3:5.2f} ms   p99 {p99 * 1e3:5.2f} ms   "
-          f"aero_node CPU {cpu * 100:4.1f} % of a core   ({len(latencies)} samples)")
-    return median, p99, cpu
+    print(f"{label:<32s} median {median * 1e3:5.2f} ms   p99 {p99 * 1e3:5.2f} ms   "
+          f"aero_node CPU {cpu_median * 100:4.1f} % of a core (median of {WINDOWS} x "
+          f"{WINDOW_S:g} s, {min(cpu) * 100:.1f}-{max(cpu) * 100:.1f})   "
+          f"({len(latencies)} samples)")
+    return median, p99, cpu_median
 
 
 def main():
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64
     from std_srvs.srv import Trigger
 
     from orni_aero.nodes.input_thread import InputThread
@@ -90,13 +101,27 @@ def main():
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), name="receiver")
         peer.wait_for(lambda: flight.flap.get_subscription_count() > 0
                       and peer.node.count_publishers("aero/wrench") > 0, 20, "aero_node")
-        paced_flight(flight, 2.0)  # lock on
+        paced_flight(flight, 3.0)  # lock on
         print(f"aero_node latency benchmark: flap input at {RATE_HZ:g} Hz, airspeed and imu "
-              f"at {RATE_HZ / AIR_EVERY:g} Hz, {SECONDS:g} s")
+              f"at {RATE_HZ / AIR_EVERY:g} Hz, {WINDOWS * WINDOW_S:g} s")
         median, p99, cpu = measure(peer, flight, node, received, "aero_node alone")
         print(f"  targets: median <= 1.5 ms {'ok' if median <= 1.5e-3 else 'MISSED'}, "
               f"p99 <= 5 ms {'ok' if p99 <= 5e-3 else 'MISSED'}, "
               f"CPU <= 25 % {'ok' if cpu <= 0.25 else 'MISSED'}")
+
+        # The issue's set-up listens to aero/wrench; a logger recording every
+        # topic listens to the other per-sample outputs too.
+        counted = []
+        others = InputThread(
+            peer.node, [(Float64, topic, counted.append)
+                        for topic in ("aero/power", "aero/stall_fraction")],
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), name="others")
+        peer.wait_for(lambda: peer.node.count_publishers("aero/power") > 0
+                      and peer.node.count_publishers("aero/stall_fraction") > 0, 20, "outputs")
+        paced_flight(flight, 1.0)  # matched
+        measure(peer, flight, node, received, "power and stall subscribed too")
+        others.stop()
+        print(f"  ({len(counted)} power and stall messages received)")
 
         optimizer = NodeProcess("optimizer_node", domain)
         client = peer.node.create_client(Trigger, "optimize_kinematics")
