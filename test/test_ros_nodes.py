@@ -225,6 +225,19 @@ def test_bad_inputs_give_diagnostics_and_no_made_up_numbers(domain):  # noqa: F8
         assert int(values["rejected flap samples"]) >= 80
         flight.fly(1.0)  # back to normal (the tracker never lost the flapping)
 
+        # Joint states without the flap joint: counted, never published.
+        def other_joint_only(seconds):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                msg = JointState(name=["elbow"], position=[0.3])
+                msg.header.stamp = stamp(peer.node.get_clock().now().nanoseconds * 1e-9)
+                flight.flap.publish(msg)
+                peer.spin(0.005)
+        assert outputs_during(other_joint_only, 0.2) == []
+        values = {kv.key: kv.value for kv in status("orni_aero: inputs").values}
+        assert int(values["samples without the flap joint"]) >= 20
+        flight.fly(1.0)
+
         # Zero and negative airspeed: no estimates, an error that says why.
         for bad in (0.0, -3.0, math.nan):
             got = outputs_during(flight.fly, 0.4, airspeed=bad)
