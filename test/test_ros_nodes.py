@@ -205,6 +205,7 @@ def test_bad_inputs_give_diagnostics_and_no_made_up_numbers(domain):  # noqa: F8
         assert len(wrench) > 200, node.output()
 
         def outputs_during(action, seconds, **kwargs):
+            peer.spin(0.05)  # the estimates of good samples still in flight
             before = len(wrench)
             action(seconds, **kwargs)
             peer.spin(0.05)
