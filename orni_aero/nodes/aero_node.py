@@ -260,8 +260,9 @@ class AeroNode(Node):
         its force (thrust x, lift z), ARROW_SCALE m per N.
 
         Two list markers rather than a marker per strip: rclpy converts a
-        Marker to C field by field, nested texture and mesh fields included,
-        and 4 x n_strips of them at 10 Hz took 8 % of a core (measured)."""
+        Marker to C field by field, nested texture and mesh fields included;
+        4 x n_strips of them at 10 Hz took about twice the 0.7 % of a core
+        these take (measured on the node's main thread)."""
         wing, frame = self.estimator.wing, self.cfg.inputs.frame_id
         n = wing.n_strips
         # Each strip in the unrolled wing: x from the leading edge (0) to the
