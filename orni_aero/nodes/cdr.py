@@ -6,12 +6,12 @@ a Python JointState (header, time, name list, three arrays) for every sample:
 on this machine the full take cost about 60 us of a core per sample, the raw
 take and this reading about 15 us.
 
-Only the plain little-endian CDR encoding (XCDR1, what rmw_fastrtps and
-rmw_cyclonedds send for ROS messages) is read here; for any other encoding
-:func:`joint_position` returns None and the caller deserializes the message
-with rclpy. Layout (OMG CDR: each primitive aligned to its size, counted from
-the end of the 4-byte encapsulation header; a string is a uint32 length that
-includes the terminating NUL, then its bytes)::
+Only the plain little-endian CDR encoding (XCDR1, what rmw_fastrtps sends
+for ROS messages) is read here; for any other encoding :func:`joint_position`
+returns None and the caller deserializes the message with rclpy. Layout
+(OMG CDR: each primitive aligned to its size, counted from the end of the
+4-byte encapsulation header; a string is a uint32 length that includes the
+terminating NUL, then its bytes)::
 
     int32 sec, uint32 nanosec, string frame_id,
     sequence<string> name, sequence<double> position, velocity, effort
