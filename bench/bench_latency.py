@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
-from ros_harness import NodeProcess, RosPeer, next_domain  # noqa: E402
+from ros_harness import NodeProcess, RosPeer, next_domain, proc_stat  # noqa: E402
 from test_ros_nodes import Flight, seconds_of  # noqa: E402
 
 RATE_HZ = 500.0
@@ -32,7 +32,7 @@ WINDOWS = 5
 
 
 def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    fields = proc_stat(f"/proc/{pid}")  # utime and stime: fields 14 and 15
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 

@@ -110,6 +110,12 @@ class RosPeer:
         rclpy.shutdown(context=self.context)
 
 
+def proc_stat(path) -> list[str]:
+    """The fields of a /proc/PID[/task/TID]/stat file after the command name
+    (proc(5): the first is field 3, state), so field N is at index N - 3."""
+    return Path(path, "stat").read_text().rsplit(")", 1)[1].split()
+
+
 def stamp(t: float):
     from builtin_interfaces.msg import Time
     sec = math.floor(t)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_harness import NodeProcess, RosPeer, domain, stamp  # noqa: F401
+from ros_harness import NodeProcess, RosPeer, domain, proc_stat, stamp  # noqa: F401
 
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
@@ -333,8 +333,7 @@ def test_use_sim_time(domain):  # noqa: F811
 
 def thread_niceness(pid: int) -> list[int]:
     """The niceness of each thread of a process (proc(5): field 19 of stat)."""
-    return [int(Path(task, "stat").read_text().rsplit(")", 1)[1].split()[16])
-            for task in Path(f"/proc/{pid}/task").iterdir()]
+    return [int(proc_stat(task)[16]) for task in Path(f"/proc/{pid}/task").iterdir()]
 
 
 def test_optimizer_service_returns_a_feasible_optimum(domain):  # noqa: F811

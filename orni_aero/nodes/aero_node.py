@@ -48,10 +48,6 @@ BLUE = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
 GREEN_QUAD, RED_QUAD = (GREEN,) * 6, (RED,) * 6
 
 
-def stamp_seconds(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 def pitch_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     """Body pitch, nose up positive, from an orientation in REP 103 (FLU body,
     ENU world): a positive rotation about +y (left) puts the nose down, so the
@@ -65,7 +61,6 @@ class AeroNode(Node):
         super().__init__("aero_node")
         self.cfg = declare_config(self)
         self.estimator = AeroEstimator(self.cfg)
-        self._flap_joint = self.cfg.inputs.flap_joint.encode()
         # The inputs may arrive on a thread of their own; the estimator is shared.
         self._lock = threading.Lock()
         watch_config(self, lambda: self.cfg, self._reconfigure)
@@ -103,9 +98,8 @@ class AeroNode(Node):
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                      RELIABLE)
         self._instant_wrench = WrenchStamped()
-        self._instant_wrench.header.frame_id = self.cfg.inputs.frame_id
         self._instant_power, self._instant_stall = Float64(), Float64()
-        self._build_markers()
+        self._apply_to_outputs(self.cfg)
         self._timers = []
         self._start_timers()
         self.get_logger().info(
@@ -125,24 +119,34 @@ class AeroNode(Node):
         rates_changed = (cfg.diagnostics.rate_hz != self.cfg.diagnostics.rate_hz
                          or cfg.diagnostics.mean_rate_hz != self.cfg.diagnostics.mean_rate_hz)
         self.cfg = cfg
-        self._flap_joint = cfg.inputs.flap_joint.encode()
         with self._lock:
             self.estimator.configure(cfg)
-            self._instant_wrench.header.frame_id = cfg.inputs.frame_id
-        self._build_markers()
+            self._apply_to_outputs(cfg)
         if rates_changed:
             self._start_timers()
         self.get_logger().info("parameters changed: configuration applied")
+
+    def _apply_to_outputs(self, cfg: Config) -> None:
+        """What the per-sample path keeps of the configuration: the flap joint
+        as the bytes it is matched against, the frame, the strip markers."""
+        self._flap_joint = cfg.inputs.flap_joint.encode()
+        self._instant_wrench.header.frame_id = cfg.inputs.frame_id
+        self._build_markers()
 
     # -- inputs ----------------------------------------------------------------
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _stamp_or_now(self, sec: int, nanosec: int) -> tuple[int, int]:
+        """A message's stamp; the receive time where the stamp is unset."""
+        if sec + 1e-9 * nanosec > 0.0:
+            return sec, nanosec
+        return self.get_clock().now().seconds_nanoseconds()
+
     def _time_of(self, header) -> float:
-        """The message's stamp; the receive time where the stamp is unset."""
-        t = stamp_seconds(header.stamp)
-        return t if t > 0.0 else self._now()
+        sec, nanosec = self._stamp_or_now(header.stamp.sec, header.stamp.nanosec)
+        return sec + 1e-9 * nanosec
 
     def on_flap(self, msg: JointState) -> None:
         try:
@@ -167,12 +171,9 @@ class AeroNode(Node):
             self._flap_sample(sample.sec, sample.nanosec, sample.position)
 
     def _flap_sample(self, sec: int, nanosec: int, angle: float) -> None:
-        t = sec + 1e-9 * nanosec
-        if not t > 0.0:  # unset: the receive time stands in (as in _time_of)
-            sec, nanosec = self.get_clock().now().seconds_nanoseconds()
-            t = sec + 1e-9 * nanosec
+        sec, nanosec = self._stamp_or_now(sec, nanosec)
         with self._lock:
-            result = self.estimator.flap_sample(t, angle)
+            result = self.estimator.flap_sample(sec + 1e-9 * nanosec, angle)
         if isinstance(result, Estimate):
             self._publish_instant(result, sec, nanosec)
 
