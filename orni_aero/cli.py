@@ -1,54 +1,24 @@
 """``orni-aero``: the command line.
 
 Exit status: 0 success, 1 a failure (say, an optimization that found no
-feasible point), 2 bad input (unknown key, value out of range, unreadable
-file), with the reason on stderr.
+feasible point: the command returns 1), 2 bad input (unknown key, value out of
+range, unreadable file: :class:`~orni_aero.errors.InputError`), with the
+reason on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from orni_aero.config import ConfigError, load_config
-
-
-class InputError(Exception):
-    """Bad input from the user: exit status 2."""
-
-
-class JobFailedError(Exception):
-    """The job ran but failed: exit status 1."""
-
-
-def _json_value(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None  # JSON has no NaN; null says "undefined here"
-    if isinstance(value, np.generic):
-        return _json_value(value.item())
-    return value
-
-
-def json_text(obj, indent: int | None = 2) -> str:
-    """JSON of results: numpy scalars as numbers, NaN and infinities as null."""
-    def clean(o):
-        if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        return _json_value(o)
-    return json.dumps(clean(obj), indent=indent)
-
-
-def print_json(obj) -> None:
-    print(json_text(obj))
-
+from orni_aero.aero.model import STANDARD_GRAVITY
+from orni_aero.config import load_config
+from orni_aero.errors import InputError
+from orni_aero.report import cell, json_text, write_csv
 
 RESULT_LABELS = {
     "lift_n": ("mean lift", "N"),
@@ -61,6 +31,10 @@ RESULT_LABELS = {
     "power_coefficient": ("power coefficient C_P", ""),
     "stall_fraction": ("stalled share", ""),
 }
+
+
+def print_json(obj) -> None:
+    print(json_text(obj))
 
 
 def say_written(*paths) -> None:
@@ -79,39 +53,43 @@ def print_table(results: dict, title: str | None = None) -> None:
         print(f"  {label:<24s} {text:>12s} {unit}")
 
 
-def _add_config_arguments(parser: argparse.ArgumentParser) -> None:
+def _add_config_arguments(parser: argparse.ArgumentParser, node: str) -> None:
     parser.add_argument("-c", "--config", metavar="FILE",
                         help="YAML configuration (plain or a ROS params file); "
                         "default: the paper's ornithopter")
+    parser.add_argument("--node", default=node, metavar="NAME",
+                        help="of a ROS params file, the sections of this node (after the "
+                        f"/** ones), as rcl reads them (default: {node})")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE",
                         help="override one key, e.g. --set kinematics.frequency_hz=5")
 
 
 def _config(args):
-    return load_config(args.config, args.overrides)
+    return load_config(args.config, args.overrides, args.node)
 
 
 # --- evaluate ----------------------------------------------------------------
 
 
-def write_timeseries(path: str, result) -> None:
-    """One row per time step of the cycle."""
+def write_timeseries(path: str, result, flapping: bool) -> None:
+    """One row per time step of the cycle; without flapping the wing has one
+    state, and one row."""
     columns = ("time_s", "flap_angle_deg", "lift_n", "thrust_n", "power_aero_w",
                "power_mech_w", "stall_fraction")
-    rows = zip(result.time, np.degrees(result.flap_angle), result.lift_t,
-               result.thrust_t, result.power_aero_t, result.power_mech_t,
-               result.stall_fraction_t, strict=True)
-    write_csv(path, list(columns), ([f"{v:.9g}" for v in row] for row in rows))
+    rows = list(zip(result.time, np.degrees(result.flap_angle), result.lift_t,
+                    result.thrust_t, result.power_aero_t, result.power_mech_t,
+                    result.stall_fraction_t, strict=True))
+    write_csv(path, columns, ([cell(v) for v in row] for row in rows[:None if flapping else 1]))
 
 
 def cmd_evaluate(args) -> int:
-    from orni_aero.aircraft import evaluate_config
+    from orni_aero.aero.build import evaluate_config
 
     cfg = _config(args)
     result = evaluate_config(cfg)
     if args.timeseries:
-        write_timeseries(args.timeseries, result)
+        write_timeseries(args.timeseries, result, cfg.kinematics.frequency_hz > 0)
     if args.json:
         print_json(result.summary())
     else:
@@ -154,7 +132,7 @@ def print_optimization(result) -> None:
 
 
 def cmd_optimize(args) -> int:
-    from orni_aero.optimizer import optimize
+    from orni_aero.design.optimizer import optimize
 
     cfg = _config(args)
     try:
@@ -171,33 +149,15 @@ def cmd_optimize(args) -> int:
 # --- sweeps, the paper's figures, the power curve --------------------------------
 
 
-def write_csv(path: str, header: list[str], rows) -> None:
-    try:
-        with open(path, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(header)
-            writer.writerows(rows)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
-
-
-def _fmt(value) -> str:
-    if isinstance(value, str):
-        return value
-    if isinstance(value, (bool, np.bool_)):
-        return "1" if value else "0"
-    return "" if not math.isfinite(value) else f"{value:.9g}"
-
-
 def cmd_sweep(args) -> int:
-    from orni_aero.plots import plot_sweep
-    from orni_aero.sweep import COLUMNS, design_point, sweep, sweep_values
+    from orni_aero.design.plots import plot_sweep
+    from orni_aero.design.sweep import COLUMNS, design_point, sweep, sweep_values
 
     cfg = _config(args)
     values = sweep_values(args.key, args.start, args.stop, args.n)
     result = sweep(cfg, args.key, values)
     header = [args.key, *COLUMNS]
-    rows = [[_fmt(v), *(_fmt(result.columns[c][i]) for c in COLUMNS)]
+    rows = [[cell(v), *(cell(result.columns[c][i]) for c in COLUMNS)]
             for i, v in enumerate(result.values)]
     if args.csv:
         write_csv(args.csv, header, rows)
@@ -217,8 +177,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_figures(args) -> int:
-    from orni_aero.plots import plot_sweep
-    from orni_aero.sweep import design_point, paper_figure_sweeps
+    from orni_aero.design.plots import plot_sweep
+    from orni_aero.design.sweep import design_point, paper_figure_sweeps
 
     cfg = _config(args)
     out = Path(args.out)
@@ -238,8 +198,8 @@ def cmd_figures(args) -> int:
 
 
 def cmd_power_curve(args) -> int:
-    from orni_aero.optimizer import power_required
-    from orni_aero.plots import plot_power_curve
+    from orni_aero.design.optimizer import power_required
+    from orni_aero.design.plots import plot_power_curve
 
     cfg = _config(args)
     if not 0 < args.from_speed < args.to_speed:
@@ -262,7 +222,7 @@ def cmd_power_curve(args) -> int:
               "thrust_to_drag"] + [n for n in names if n != "airspeed_m_s"] + ["message"]
     if args.csv:
         # Where there is no trim the numeric columns stay empty: no made-up number.
-        write_csv(args.csv, header, [[_fmt(r[h]) if (r["trimmed"] or h in
+        write_csv(args.csv, header, [[cell(r[h]) if (r["trimmed"] or h in
                                      ("airspeed_m_s", "trimmed", "message")) else ""
                                      for h in header] for r in rows])
     if args.plot:
@@ -284,24 +244,17 @@ def cmd_power_curve(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from orni_aero.mavlink_source import SourceError
-    from orni_aero.replay import replay, write_csv
+    from orni_aero.mavlink.replay import replay, write_replay_csv
 
     cfg = _config(args)
-    try:
-        result = replay(args.log, cfg, args.flap_source, progress=not args.json)
-    except SourceError as exc:
-        raise InputError(str(exc)) from None
+    result = replay(args.log, cfg, args.flap_source, progress=not args.json)
     if args.csv:
-        try:
-            write_csv(args.csv, result)
-        except OSError as exc:
-            raise InputError(f"{args.csv}: cannot write: {exc.strerror}") from None
+        write_replay_csv(args.csv, result)
     if args.plot:
-        from orni_aero.plots import plot_replay
+        from orni_aero.design.plots import plot_replay
         plot_replay(result, args.plot, f"Replay of {Path(args.log).name} "
                     f"(flap source {result.summary['flap_source']})",
-                    cfg.mass.weight_kg * 9.80665)
+                    cfg.mass.weight_kg * STANDARD_GRAVITY)
     summary = dict(result.summary)
     if args.json:
         print_json(summary)
@@ -324,7 +277,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_make_log(args) -> int:
-    from orni_aero.flightlog import write_tlog
+    from orni_aero.mavlink.flightlog import write_tlog
 
     cfg = _config(args)
     try:
@@ -338,12 +291,12 @@ def cmd_make_log(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from orni_aero.demo import run_demo
+    from orni_aero.nodes.demo import run_demo
 
-    cfg = _config(args)
     if args.config:
         raise InputError("demo: -c is not taken (the nodes read the installed params file); "
                          "use --set KEY=VALUE")
+    cfg = _config(args)
     return run_demo(cfg, args.overrides, args.out, args.rate, args.domain)
 
 
@@ -357,14 +310,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("evaluate", help="cycle results at the configured kinematics")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "optimizer_node")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--timeseries", metavar="FILE.csv",
                    help="write one row per time step of the cycle")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("optimize", help="the kinematic optimization (SLSQP)")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "optimizer_node")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_optimize)
 
@@ -373,19 +326,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("start", metavar="START", type=float)
     p.add_argument("stop", metavar="STOP", type=float)
     p.add_argument("n", metavar="N", type=int, help="number of points")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "optimizer_node")
     p.add_argument("--csv", metavar="FILE", help="write every result column")
     p.add_argument("--plot", metavar="FILE.png", help="L/W, T/D, C_P and eta against KEY")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figures", help="the paper's Figures 4-7 as PNG files")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "optimizer_node")
     p.add_argument("--out", metavar="DIR", default="figures", help="default: figures/")
     p.add_argument("--points", type=int, default=50, help="points per sweep (50)")
     p.set_defaults(func=cmd_figures)
 
     p = sub.add_parser("power-curve", help="minimum-power trim against airspeed")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "optimizer_node")
     p.add_argument("--from", dest="from_speed", type=float, default=4.0,
                    metavar="U0", help="first airspeed, m/s (4)")
     p.add_argument("--to", dest="to_speed", type=float, default=15.0,
@@ -397,7 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("replay", help="a MAVLink log (.tlog, .bin) through the estimator")
     p.add_argument("log", metavar="LOG")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "aero_node")
     p.add_argument("--flap-source", metavar="SPEC",
                    help="servo:N, named:NAME or rpm:N (default: mavlink.flap_source)")
     p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
@@ -407,14 +360,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("make-log", help="write the synthetic demo flight as a .tlog")
     p.add_argument("out", metavar="OUT.tlog")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "aero_node")
     p.add_argument("--flap-source", metavar="SPEC", help="servo:N, named:NAME or rpm:N")
     p.add_argument("--rate", type=float, default=100.0, help="flap samples per second (100)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_make_log)
 
     p = sub.add_parser("demo", help="the demo flight through mavlink_bridge and aero_node")
-    _add_config_arguments(p)
+    _add_config_arguments(p, "aero_node")
     p.add_argument("--out", metavar="DIR", default="out", help="where the files go (out/)")
     p.add_argument("--rate", type=float, default=2.0, help="replay speed, x real time (2)")
     p.add_argument("--domain", type=int, choices=range(0, 102), metavar="ID",
@@ -428,12 +381,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, InputError) as exc:
+    except InputError as exc:
         print(f"orni-aero: error: {exc}", file=sys.stderr)
         return 2
-    except JobFailedError as exc:
-        print(f"orni-aero: {exc}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         return 130
 

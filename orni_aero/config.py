@@ -2,7 +2,7 @@
 
 Keys are nested ``section.key`` names with the unit in the name (``_m``,
 ``_deg``, ``_hz``...). Degrees appear only here, at the edge; the model takes
-SI radians (see :mod:`orni_aero.aircraft`).
+SI radians (see :mod:`orni_aero.aero.build`).
 
 Every key is declared once in :data:`SCHEMA` with its type, default, range and
 meaning. Loading a YAML file, applying ``--set section.key=value`` overrides
@@ -22,10 +22,11 @@ from typing import Any
 
 import yaml
 
-from orni_aero.model import VARIANTS
+from orni_aero.aero.model import VARIANTS
+from orni_aero.errors import InputError
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A configuration key is unknown, of the wrong type or out of range."""
 
 
@@ -45,6 +46,7 @@ class Key:
     high_open: bool = False
     choices: tuple[str, ...] | None = None
     length: int | None = None  # lists: exact number of items
+    read_only: bool = False  # taken at start only: a ROS node refuses changes
 
     @property
     def kind(self) -> type:
@@ -221,7 +223,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "flap_joint": Key("flap", "JointState joint whose position is the flap angle"),
         "frame_id": Key("base_link", "frame of the published wrenches"),
         "input_thread": Key(True, "aero_node serves its sensor inputs on a thread of their "
-                            "own, off the executor (saves a quarter of a core at 500 Hz)"),
+                            "own, off the executor (saves a quarter of a core at 500 Hz); "
+                            "read at start", read_only=True),
         "flap_warn_timeout_s": _num(0.05, "flap input age that warns", low=0, low_open=True),
         "flap_error_timeout_s": _num(0.2, "flap input age that stops estimates", low=0,
                                      low_open=True),
@@ -508,10 +511,17 @@ class Config(Mapping[str, Section]):
         return f"Config({self._values!r})"
 
 
+#: Node names in a ROS params file that apply to every node (rcl's wildcards).
+WILDCARD_NODES = ("/**", "/*", "**", "*")
+
+
 def load_config(path: str | Path | None = None,
-                overrides: list[str] | tuple[str, ...] = ()) -> Config:
+                overrides: list[str] | tuple[str, ...] = (),
+                node: str | None = None) -> Config:
     """Read a YAML file (or the defaults when ``path`` is None), then apply
-    ``section.key=value`` overrides in order."""
+    ``section.key=value`` overrides in order. A ROS params file is read as
+    rcl reads it for the node named ``node``: the wildcard sections
+    (``/**``), then the node's own (``node``, ``/node``, ``/**/node``)."""
     values: dict[str, Any] = {}
     if path is not None:
         try:
@@ -526,28 +536,41 @@ def load_config(path: str | Path | None = None,
             loaded = {}
         if not isinstance(loaded, dict):
             raise ConfigError(f"{path}: expected a mapping of sections at the top level")
-        values = _strip_ros_wrapper(loaded)
+        values = _node_parameters(loaded, node, path) if _is_params_file(loaded) else loaded
     cfg = Config(values)
     if overrides:
         cfg = cfg.with_values(dict(parse_override(o) for o in overrides))
     return cfg
 
 
-def _strip_ros_wrapper(loaded: dict) -> dict:
-    """Accept a ROS params file (``node: {ros__parameters: {...}}``) too, so that
-    one file serves ``--params-file`` and ``-c``. The ``/**`` wildcard node or
-    the first node found is used."""
-    for node_values in loaded.values():
-        if isinstance(node_values, dict) and "ros__parameters" in node_values:
-            nested: dict = {}
-            params = node_values["ros__parameters"]
-            for name, value in params.items():
+def _is_params_file(loaded: dict) -> bool:
+    return any(isinstance(v, dict) and "ros__parameters" in v for v in loaded.values())
+
+
+def _node_parameters(loaded: dict, node: str | None, path) -> dict:
+    """The sections a ROS params file gives one node, merged key by key as
+    rcl merges them: wildcard nodes first, then the node's own section."""
+    own = () if node is None else (node, f"/{node}", f"/**/{node}")
+    nested: dict = {}
+    for names in (WILDCARD_NODES, own):
+        for name in names:
+            section = loaded.get(name)
+            if not isinstance(section, dict) or "ros__parameters" not in section:
+                continue
+            params = section["ros__parameters"]
+            if not isinstance(params, dict):
+                raise ConfigError(f"{path}: {name}: ros__parameters must be a mapping of "
+                                  f"parameters, got {type(params).__name__}")
+            for key, value in params.items():
+                if not isinstance(key, str):
+                    raise ConfigError(f"{path}: {name}: parameter names are text, got "
+                                      f"{key!r}")
                 if isinstance(value, dict):  # nested YAML form
-                    nested.setdefault(name, {}).update(value)
-                elif "." in name:  # flat dotted form
-                    section, _, leaf = name.partition(".")
-                    nested.setdefault(section, {})[leaf] = value
-                elif name != "use_sim_time":
-                    raise ConfigError(f"{name}: unknown parameter")
-            return nested
-    return loaded
+                    for leaf, leaf_value in value.items():
+                        nested.setdefault(key, {})[str(leaf)] = leaf_value
+                elif "." in key:  # flat dotted form
+                    section_name, _, leaf = key.partition(".")
+                    nested.setdefault(section_name, {})[leaf] = value
+                elif key not in ("use_sim_time",):
+                    raise ConfigError(f"{key}: unknown parameter")
+    return nested

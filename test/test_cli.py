@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from orni_aero.aircraft import evaluate_config
+from orni_aero.aero.build import evaluate_config
 from orni_aero.config import load_config
 
 JSON_KEYS = {"lift_n", "thrust_n", "power_aero_w", "power_mech_w", "efficiency",

@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from orni_aero.aircraft import model_from_config
+from orni_aero.aero.build import model_from_config
+from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
-from orni_aero.estimator import AeroEstimator, Estimate, Refusal, density_from_air_data
-from orni_aero.model import CycleKinematics
-from orni_aero.synthetic import Segment, synthesize
-from orni_aero.tracker import FlapTracker, TrackerState
+from orni_aero.mavlink.synthetic import Segment, synthesize
+from orni_aero.onboard.estimator import AeroEstimator, Estimate, Refusal, density_from_air_data
+from orni_aero.onboard.tracker import FlapTracker, TrackerState
 
 
 def wrap(angle):
@@ -41,7 +41,7 @@ def test_locks_within_two_cycles_and_tracks_accurately(seed, frequency):
     np.testing.assert_array_less(np.abs(f / frequency - 1), 0.01)
     np.testing.assert_array_less(np.abs(a / math.radians(30) - 1), 0.02)
     np.testing.assert_array_less(np.abs(np.degrees(wrap(phase - flight.phase[after]))), 5.0)
-    assert np.degrees(estimates[-1].mean) == pytest.approx(2.0, abs=0.3)
+    assert np.degrees(estimates[-1].mean_angle) == pytest.approx(2.0, abs=0.3)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -145,11 +145,11 @@ def test_gliding_wing_is_the_steady_wing_at_the_measured_dihedral():
     assert isinstance(last, Estimate) and last.flap.state is TrackerState.GLIDING
     steady = model_from_config(cfg).cycle(
         CycleKinematics(0.0, 7.0, 0.0, 0.0, math.radians(4), 0.0,
-                        flap_mean=last.flap.mean), 100)
+                        flap_mean=last.flap.mean_angle), 100)
     # Within what the cycle cache allows (the dihedral may move 0.57 deg).
     assert last.cycle.lift == pytest.approx(steady.lift, rel=1e-3)
     assert last.instant.lift == pytest.approx(steady.lift, rel=0.01)
-    assert abs(math.degrees(last.flap.mean) - 6.0) < 0.5
+    assert abs(math.degrees(last.flap.mean_angle) - 6.0) < 0.5
 
 
 @pytest.mark.parametrize("airspeed, reason", [(0.0, "airspeed invalid"),

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from orni_aero.aircraft import model_from_config
+from orni_aero.aero.build import model_from_config
+from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
-from orni_aero.flightlog import write_tlog
-from orni_aero.mavlink_source import SourceError
-from orni_aero.model import CycleKinematics
-from orni_aero.replay import replay
-from orni_aero.synthetic import Segment
+from orni_aero.mavlink.flightlog import write_tlog
+from orni_aero.mavlink.replay import replay
+from orni_aero.mavlink.source import SourceError
+from orni_aero.mavlink.synthetic import Segment
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink"
 STEADY = [Segment(8.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]

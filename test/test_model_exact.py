@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 from scipy.special import hankel2
 
-from orni_aero.aircraft import evaluate_config, kinematics_from_config, model_from_config
-from orni_aero.config import load_config
-from orni_aero.model import (
+from orni_aero.aero.build import evaluate_config, kinematics_from_config, model_from_config
+from orni_aero.aero.model import (
     AeroParameters,
     CycleKinematics,
     KinematicState,
     StripModel,
 )
-from orni_aero.wing import make_wing
+from orni_aero.aero.wing import make_wing
+from orni_aero.config import load_config
 
 VARIANTS = ("seed", "delaurier1993")
 
@@ -223,7 +223,7 @@ def test_inertial_power_matches_eqs_44_and_48():
 
 
 def test_kurdi_negative_power_share():
-    from orni_aero.model import kurdi_power
+    from orni_aero.aero.model import kurdi_power
     p = np.array([-2.0, 0.0, 3.0])
     np.testing.assert_allclose(kurdi_power(p, 0.0, 0.0), [0.0, 0.0, 3.0])
     np.testing.assert_allclose(kurdi_power(p, 0.25, 0.5), [2 * (-0.25 + 0.5 * 0.75), 0, 3])

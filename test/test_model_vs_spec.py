@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from spec_transcription import plain_cycle, plain_instant
 
-from orni_aero.aircraft import kinematics_from_config, model_from_config
+from orni_aero.aero.build import kinematics_from_config, model_from_config
+from orni_aero.aero.model import KinematicState
 from orni_aero.config import load_config
-from orni_aero.model import KinematicState
 
 rng = np.random.default_rng(20261213)
 POINTS = [dict(f=rng.uniform(0.5, 10), U=rng.uniform(2, 15), beta0=rng.uniform(10, 50),

@@ -9,10 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from orni_aero.aircraft import evaluate_config
+from orni_aero.aero.build import evaluate_config
+from orni_aero.aero.performance import body_drag
 from orni_aero.config import load_config
-from orni_aero.optimizer import KinematicProblem, body_drag, optimize, power_required
-from orni_aero.sweep import paper_figure_sweeps, sweep, sweep_values
+from orni_aero.design.optimizer import KinematicProblem, optimize, power_required
+from orni_aero.design.sweep import paper_figure_sweeps, sweep, sweep_values
 
 REDUCED = ["optimizer.free_variables=[frequency_hz, body_pitch_deg]",
            "kinematics.airspeed_m_s=10", "kinematics.twist_rate_deg_per_m=20"]

@@ -9,9 +9,9 @@ import pytest
 from ros_harness import PARAMS, NodeProcess, RosPeer, domain, installed  # noqa: F401
 
 from orni_aero.config import load_config
-from orni_aero.flightlog import write_tlog
-from orni_aero.replay import replay
-from orni_aero.synthetic import Segment
+from orni_aero.mavlink.flightlog import write_tlog
+from orni_aero.mavlink.replay import replay
+from orni_aero.mavlink.synthetic import Segment
 
 pytest.importorskip("rclpy")
 from geometry_msgs.msg import WrenchStamped  # noqa: E402

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from ros_harness import NodeProcess, RosPeer, domain, proc_stat, stamp  # noqa: F401
 
-from orni_aero.aircraft import model_from_config
+from orni_aero.aero.build import model_from_config
+from orni_aero.aero.model import CycleKinematics, KinematicState
 from orni_aero.config import load_config
-from orni_aero.model import CycleKinematics, KinematicState
 
 pytest.importorskip("rclpy")
 

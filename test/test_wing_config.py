@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
+from orni_aero.aero.wing import make_wing
 from orni_aero.config import SCHEMA, Config, ConfigError, load_config, parse_override
-from orni_aero.wing import make_wing
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,5 +1,5 @@
 """aero_node: live lift, thrust, power and stall state from flap angle and
-airspeed. A thin adapter over :class:`orni_aero.estimator.AeroEstimator`.
+airspeed. A thin adapter over :class:`orni_aero.onboard.estimator.AeroEstimator`.
 
 Inputs (sensor-data QoS): ``flap_state`` (sensor_msgs/JointState, joint
 ``inputs.flap_joint``), ``airspeed`` (geometry_msgs/TwistStamped,
@@ -18,7 +18,6 @@ import math
 import sys
 import threading
 
-import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -31,11 +30,14 @@ from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
 from orni_aero.config import Config
-from orni_aero.estimator import ERROR, WARN, AeroEstimator, Estimate
 from orni_aero.nodes.cdr import joint_position
 from orni_aero.nodes.input_thread import InputThread
-from orni_aero.nodes.lifecycle import run_node
 from orni_aero.nodes.parameters import declare_config, watch_config
+from orni_aero.nodes.run import run_node
+from orni_aero.onboard.diagnostics import with_estimate_policy
+from orni_aero.onboard.estimator import AeroEstimator, Estimate
+from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
+from orni_aero.report import stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -136,17 +138,16 @@ class AeroNode(Node):
     # -- inputs ----------------------------------------------------------------
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return stamp_seconds(*self.get_clock().now().seconds_nanoseconds())
 
     def _stamp_or_now(self, sec: int, nanosec: int) -> tuple[int, int]:
         """A message's stamp; the receive time where the stamp is unset."""
-        if sec + 1e-9 * nanosec > 0.0:
+        if stamp_seconds(sec, nanosec) > 0.0:
             return sec, nanosec
         return self.get_clock().now().seconds_nanoseconds()
 
     def _time_of(self, header) -> float:
-        sec, nanosec = self._stamp_or_now(header.stamp.sec, header.stamp.nanosec)
-        return sec + 1e-9 * nanosec
+        return stamp_seconds(*self._stamp_or_now(header.stamp.sec, header.stamp.nanosec))
 
     def on_flap(self, msg: JointState) -> None:
         try:
@@ -173,7 +174,7 @@ class AeroNode(Node):
     def _flap_sample(self, sec: int, nanosec: int, angle: float) -> None:
         sec, nanosec = self._stamp_or_now(sec, nanosec)
         with self._lock:
-            result = self.estimator.flap_sample(sec + 1e-9 * nanosec, angle)
+            result = self.estimator.flap_sample(stamp_seconds(sec, nanosec), angle)
         if isinstance(result, Estimate):
             self._publish_instant(result, sec, nanosec)
 
@@ -230,17 +231,9 @@ class AeroNode(Node):
             self.pub_stall.publish(self._instant_stall)
         self._published = (est, sec, nanosec)
 
-    def _estimating(self) -> bool:
-        """Estimates are being made: the latest flap sample gave one, and its
-        stamp is not older than the flap error timeout by the node's clock."""
-        return (self.estimator.last_estimate is not None
-                and self.estimator.last_refusal is None
-                and self._now() - self.estimator.flap.time
-                <= self.cfg.inputs.flap_error_timeout_s)
-
     def publish_means(self) -> None:
         published = self._published
-        if published is None or not self._estimating():
+        if published is None or not self.estimator.estimating(self._now()):
             return
         est, sec, nanosec = published
         stamp = Time(sec=sec, nanosec=nanosec)
@@ -257,37 +250,25 @@ class AeroNode(Node):
         """The strip markers for this wing, built once per configuration and
         filled in at each publish: a TRIANGLE_LIST with a flat quad per strip
         of both wings, coloured per vertex (green attached, red separated),
-        and a LINE_LIST with a line per strip from its mid-chord point along
-        its force (thrust x, lift z), ARROW_SCALE m per N.
+        and a LINE_LIST with a line per strip along its force (thrust x, lift
+        z), ARROW_SCALE m per N. The geometry is
+        :class:`~orni_aero.onboard.markers.StripGeometry`'s.
 
         Two list markers rather than a marker per strip: rclpy converts a
-        Marker to C field by field, nested texture and mesh fields included;
-        4 x n_strips of them at 10 Hz took about twice the 0.7 % of a core
-        these take (measured on the node's main thread)."""
-        wing, frame = self.estimator.wing, self.cfg.inputs.frame_id
-        n = wing.n_strips
-        # Each strip in the unrolled wing: x from the leading edge (0) to the
-        # trailing edge (-chord), span coordinate s from y - dy/2 to y + dy/2.
-        chord = wing.chord.astype(float)
-        corner_x = np.stack([np.zeros(n), np.zeros(n), -chord, -chord], axis=1)
-        corner_s = wing.y[:, None] + 0.5 * wing.width * np.array([-1.0, 1.0, 1.0, -1.0])
-        self._corner_span = np.tile(corner_s.ravel(), 2)  # left wing, then right
-        self._corner_side = np.repeat([1.0, -1.0], 4 * n)
-        self._corners = [Point(x=x) for x in np.tile(corner_x.ravel(), 2).tolist()]
-        quads = [self._corners[4 * i:4 * i + 4] for i in range(2 * n)]
+        Marker to C field by field, nested fields included, and 4 x n_strips
+        of them cost about twice what these do."""
+        self._geometry = geometry = StripGeometry(self.estimator.wing)
+        self._corners = [Point(x=x) for x in geometry.corner_x.tolist()]
         strips = Marker(type=Marker.TRIANGLE_LIST, action=Marker.ADD, ns="strips", id=0,
-                        color=GREEN, points=[corner for a, b, c, d in quads
-                                             for corner in (a, b, c, a, c, d)])
+                        color=GREEN, points=[self._corners[4 * quad + corner]
+                                             for quad in range(2 * geometry.n_strips)
+                                             for corner in TRIANGLE_CORNERS])
         strips.scale.x = strips.scale.y = strips.scale.z = 1.0
-        # Force lines start at each strip's mid-chord, mid-span point.
-        self._line_x = np.tile(-0.5 * chord, 2)
-        self._line_span = np.tile(wing.y, 2)
-        self._line_side = np.repeat([1.0, -1.0], n)
         forces = Marker(type=Marker.LINE_LIST, action=Marker.ADD, ns="forces", id=0,
-                        color=BLUE, points=[Point() for _ in range(4 * n)])
+                        color=BLUE, points=[Point() for _ in range(4 * geometry.n_strips)])
         forces.scale.x = 0.002  # line width [m]
         for marker in (strips, forces):
-            marker.header.frame_id = frame
+            marker.header.frame_id = self.cfg.inputs.frame_id
         self._strip_marker, self._force_marker = strips, forces
         self._marker_array = MarkerArray(markers=[strips, forces])
 
@@ -295,22 +276,17 @@ class AeroNode(Node):
         """The strips at the estimate's flap angle and flow state."""
         strips = est.instant.strips
         beta = est.flap.flap_angle
-        cos_b, sin_b = math.cos(beta), math.sin(beta)
-        # Roll each half-wing about x by the flap angle (both tips up for beta > 0).
-        ys = (self._corner_side * self._corner_span * cos_b).tolist()
-        zs = (self._corner_span * sin_b).tolist()
-        for corner, y, z in zip(self._corners, ys, zs, strict=True):
+        ys, zs = self._geometry.corners(beta)
+        for corner, y, z in zip(self._corners, ys.tolist(), zs.tolist(), strict=True):
             corner.y, corner.z = y, z
         per_strip = [GREEN_QUAD if attached else RED_QUAD
                      for attached in strips.attached.tolist()]
         self._strip_marker.colors = [c for quad in per_strip for c in quad] * 2
-        start_y = self._line_side * self._line_span * cos_b
-        start_z = self._line_span * sin_b
-        end_x = self._line_x + ARROW_SCALE * np.tile(strips.thrust, 2)
-        end_z = start_z + ARROW_SCALE * np.tile(strips.lift, 2)
+        start_y, start_z, end_x, end_z = self._geometry.force_lines(
+            beta, strips.thrust, strips.lift, ARROW_SCALE)
         points = self._force_marker.points
         for start, end, x, y, z0, x1, z1 in zip(
-                points[0::2], points[1::2], self._line_x.tolist(), start_y.tolist(),
+                points[0::2], points[1::2], self._geometry.line_x.tolist(), start_y.tolist(),
                 start_z.tolist(), end_x.tolist(), end_z.tolist(), strict=True):
             start.x, start.y, start.z = x, y, z0
             end.x, end.y, end.z = x1, y, z1
@@ -326,18 +302,9 @@ class AeroNode(Node):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
         with self._lock:
-            statuses = self.estimator.diagnostics(now)
-        refusal = self.estimator.last_refusal
+            statuses = with_estimate_policy(self.estimator.diagnostics(now), self.estimator,
+                                            now, self.missing_joint)
         for name, level, message, values in statuses:
-            if name == "orni_aero: inputs":
-                if self.missing_joint:
-                    values["samples without the flap joint"] = str(self.missing_joint)
-                if refusal is not None and level < ERROR:
-                    level = max(level, WARN)
-                    message = "no estimates: " + "; ".join(refusal.reasons)
-                elif not self._estimating() and refusal is None:
-                    level = ERROR
-                    message = "no estimates: no recent flap sample"
             status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
                                       hardware_id=self.get_fully_qualified_name())
             status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

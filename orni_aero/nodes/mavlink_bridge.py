@@ -32,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 
 from orni_aero.config import ConfigError
-from orni_aero.mavlink_source import (
+from orni_aero.mavlink.source import (
     AIRSPEED,
     ATTITUDE,
     FLAP,
@@ -40,15 +40,16 @@ from orni_aero.mavlink_source import (
     TEMPERATURE,
     MavlinkSource,
 )
-from orni_aero.nodes.lifecycle import run_node
 from orni_aero.nodes.parameters import declare_config
+from orni_aero.nodes.run import run_node
+from orni_aero.report import seconds_stamp
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def to_stamp(t: float) -> Time:
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=min(int((t - sec) * 1e9), 999_999_999))
+    sec, nanosec = seconds_stamp(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def quaternion_rep103(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
@@ -66,7 +67,7 @@ def quaternion_rep103(roll: float, pitch: float, yaw: float) -> tuple[float, ...
 class MavlinkBridge(Node):
     def __init__(self):
         super().__init__("mavlink_bridge")
-        self.cfg = declare_config(self)
+        self.cfg = declare_config(self, read_only=True)  # the link is opened once
         url = self.cfg.mavlink.url
         if url == "-":
             raise ConfigError("mavlink.url: not set; expected a MAVLink link "

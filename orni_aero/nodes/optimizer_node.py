@@ -21,10 +21,10 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from orni_aero.cli import json_text
-from orni_aero.nodes.lifecycle import run_node
+from orni_aero.design.optimizer import optimize
 from orni_aero.nodes.parameters import declare_config, watch_config
-from orni_aero.optimizer import optimize
+from orni_aero.nodes.run import run_node
+from orni_aero.report import json_text
 
 
 class OptimizerNode(Node):

@@ -1,7 +1,7 @@
 """``orni-aero replay``: a MAVLink log through the estimator, without ROS.
 
-The same :class:`~orni_aero.estimator.AeroEstimator` as aero_node, fed from
-:class:`~orni_aero.mavlink_source.MavlinkSource`: one row per flap sample
+The same :class:`~orni_aero.onboard.estimator.AeroEstimator` as aero_node, fed from
+:class:`~orni_aero.mavlink.source.MavlinkSource`: one row per flap sample
 (the tracked kinematics, the instantaneous and cycle-mean lift, thrust and
 power, the stalled share and the status), and a summary with every count.
 """
@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orni_aero.config import Config
-from orni_aero.estimator import AeroEstimator, Estimate
-from orni_aero.mavlink_source import (
+from orni_aero.mavlink.source import (
     AIRSPEED,
     ATTITUDE,
     FLAP,
@@ -23,6 +22,8 @@ from orni_aero.mavlink_source import (
     TEMPERATURE,
     MavlinkSource,
 )
+from orni_aero.onboard.estimator import AeroEstimator, Estimate
+from orni_aero.report import cell, write_csv
 
 COLUMNS = ("time_s", "status", "tracker", "frequency_hz", "amplitude_deg", "mean_deg",
            "airspeed_m_s", "body_pitch_deg", "lift_n", "thrust_n", "power_w",
@@ -44,7 +45,7 @@ def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
     if isinstance(result, Estimate):
         i, c = result.instant, result.cycle
         values = ("ok", flap.state.value, flap.frequency_hz, math.degrees(flap.amplitude),
-                  math.degrees(flap.mean), result.airspeed, math.degrees(result.body_pitch),
+                  math.degrees(flap.mean_angle), result.airspeed, math.degrees(result.body_pitch),
                   i.lift, i.thrust, i.power_mech, i.stall_fraction, c.lift, c.thrust,
                   c.power_mech, c.lift_to_weight, c.efficiency)
     else:
@@ -52,7 +53,7 @@ def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
         values = ("; ".join(result.reasons), state) + (math.nan,) * (len(COLUMNS) - 3)
         if flap is not None:
             values = values[:2] + (flap.frequency_hz, math.degrees(flap.amplitude),
-                                   math.degrees(flap.mean)) + values[5:]
+                                   math.degrees(flap.mean_angle)) + values[5:]
     rows["time_s"].append(t)
     for name, value in zip(COLUMNS[1:], values, strict=True):
         rows[name].append(value)
@@ -118,17 +119,8 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
     return out
 
 
-def write_csv(path: str, result: ReplayResult) -> None:
-    import csv
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(COLUMNS)
-        n = len(result.rows["time_s"])
-        for i in range(n):
-            writer.writerow([_cell(result.rows[c][i]) for c in COLUMNS])
-
-
-def _cell(value) -> str:
-    if isinstance(value, str):
-        return value
-    return "" if not math.isfinite(value) else f"{value:.7g}"
+def write_replay_csv(path: str, result: ReplayResult) -> None:
+    """One row per flap sample, numbers to 7 significant digits."""
+    rows = result.rows
+    write_csv(path, COLUMNS, ([cell(rows[c][i], 7) for c in COLUMNS]
+                              for i in range(len(rows["time_s"]))))

@@ -26,9 +26,10 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from orni_aero.aircraft import kinematics_from_values, model_from_config
+from orni_aero.aero.build import kinematics_from_values, model_from_config
+from orni_aero.aero.model import CycleResult
+from orni_aero.aero.performance import body_drag, performance
 from orni_aero.config import DESIGN_VARIABLES, Config
-from orni_aero.model import CycleResult
 
 #: Scaled distance from a bound under which the bound is reported active
 #: (SLSQP lands on bounds exactly).
@@ -44,20 +45,6 @@ FEASIBILITY_TOLERANCE = 1e-6
 #: scale of one strip-instant, and a smaller step reads those steps as slopes
 #: (at 0.1 % SLSQP fails to trim the paper's aircraft; at 1 % it trims).
 DIFFERENCE_STEP = 1e-2
-
-
-def body_drag(cfg: Config, airspeed: float) -> float:
-    """Drag of the body without wings, 0.5*rho*U^2*CdA [N]."""
-    return 0.5 * cfg.air.density_kg_m3 * airspeed**2 * cfg.body.drag_area_m2
-
-
-def performance(cfg: Config, result: CycleResult, airspeed: float) -> dict[str, float]:
-    """The cycle summary plus the body drag and thrust-to-drag ratio T/D."""
-    out = result.summary()
-    drag = body_drag(cfg, airspeed)
-    out["body_drag_n"] = drag
-    out["thrust_to_drag"] = result.thrust / drag if drag > 0 else float("nan")
-    return out
 
 
 @dataclass

@@ -123,7 +123,7 @@ class FlapEstimate:
 
     time: float
     state: TrackerState
-    mean: float
+    mean_angle: float
     amplitude: float
     frequency_hz: float
     phase: float
@@ -168,7 +168,7 @@ class FlapTracker:
         self._x = [0.0] * 5  # m, A, theta, w, wdot
         self._P = diagonal([1.0] * 5)
 
-    def _start_filter(self, now: float) -> None:
+    def _start_filter(self) -> None:
         """Hand over to the Kalman filter, seeded by a sinusoid fit over the
         samples since a half period before the first of the turning points."""
         (t1, _), (t2, _) = self._turns[-2], self._turns[-1]
@@ -239,7 +239,7 @@ class FlapTracker:
             self._recent.append((time, angle))
         if self.state in (TrackerState.ACQUIRING, TrackerState.GLIDING):
             if len(self._turns) >= 2 and self._turns_are_flapping():
-                self._start_filter(time)
+                self._start_filter()
         elif dt > 0.0:
             self._filter(dt, angle)
             if (self.state is TrackerState.TRACKING and self._recent

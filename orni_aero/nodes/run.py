@@ -10,8 +10,7 @@ from collections.abc import Callable
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from orni_aero.config import ConfigError
-from orni_aero.mavlink_source import SourceError
+from orni_aero.errors import InputError
 
 
 def run_node(name: str, make_node: Callable, spin: Callable, args=None) -> int:
@@ -22,7 +21,7 @@ def run_node(name: str, make_node: Callable, spin: Callable, args=None) -> int:
     try:
         node = make_node()
         spin(node)
-    except (ConfigError, SourceError) as exc:
+    except InputError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
+from orni_aero.aero.model import AeroParameters, CycleKinematics, CycleResult, StripModel
+from orni_aero.aero.wing import Wing, make_wing
 from orni_aero.config import Config
-from orni_aero.model import AeroParameters, CycleKinematics, CycleResult, StripModel
-from orni_aero.wing import Wing, make_wing
 
 
 def wing_from_config(cfg: Config) -> Wing:

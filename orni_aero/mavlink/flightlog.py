@@ -16,7 +16,7 @@ import struct
 import numpy as np
 
 from orni_aero.config import Config, parse_flap_source
-from orni_aero.synthetic import Segment, SyntheticFlight, synthesize
+from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, synthesize
 
 #: The built-in demo flight: steady flapping at Table 3's point, a frequency
 #: step with an airspeed change, a glide, and flapping again.

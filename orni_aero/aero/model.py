@@ -12,7 +12,7 @@ Conventions (REP 103 body frame, SI, radians):
     * plunge velocity hdot = -y*betadot: the *downward* velocity of a strip
       normal to the wing plane, so the downstroke raises the angle of attack.
     * strip pitch theta = theta_a + theta_w + dtheta, nose up positive; dynamic
-      twist dtheta = theta0*y*sin(w t + phi) with theta0 a twist rate [rad/m].
+      twist dtheta = theta0*y*sin(w t + phi) with theta0 a twist gradient [rad/m].
     * lift +z, thrust +x; power is the power the wing puts into the air.
 
 References:
@@ -30,9 +30,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orni_aero.wing import Wing
+from orni_aero.aero.wing import Wing
 
 TWO_PI = 2.0 * np.pi
+#: Standard gravity [m/s^2], for weights.
+STANDARD_GRAVITY = 9.80665
 VARIANTS = ("seed", "delaurier1993")
 
 
@@ -79,7 +81,7 @@ class KinematicState:
     Attributes:
         flap_angle, flap_rate, flap_accel: beta [rad], betadot [rad/s],
             betaddot [rad/s^2]; tip up positive.
-        twist_rate, twist_rate_dot, twist_rate_ddot: dynamic twist per metre of
+        twist_gradient, twist_gradient_dot, twist_gradient_ddot: dynamic twist per metre of
             span dtheta/y [rad/m] and its first two time derivatives.
         airspeed: true airspeed U [m/s], > 0.
         body_pitch: theta_a [rad].
@@ -89,9 +91,9 @@ class KinematicState:
     flap_angle: float
     flap_rate: float
     flap_accel: float
-    twist_rate: float
-    twist_rate_dot: float
-    twist_rate_ddot: float
+    twist_gradient: float
+    twist_gradient_dot: float
+    twist_gradient_ddot: float
     airspeed: float
     body_pitch: float
     frequency_hz: float
@@ -105,7 +107,7 @@ class CycleKinematics:
         frequency_hz: f [Hz]; 0 means no flapping (the steady wing).
         airspeed: U [m/s].
         flap_amplitude: beta0 [rad].
-        twist_amplitude: theta0 [rad/m] (a twist rate per metre of span).
+        twist_amplitude: theta0 [rad/m] (a twist gradient: twist per metre of span).
         body_pitch: theta_a [rad].
         twist_phase: phi [rad]; +pi/2 is feathering.
         flap_mean: a mean flap angle [rad] added to beta (0 in the paper; a
@@ -168,12 +170,17 @@ def skin_friction_coefficient(log10_reynolds):
     return 0.89 * log10_reynolds ** -2.58
 
 
-def kurdi_power(power, alpha_e: float, beta_e: float):
+def kurdi_negative_factor(alpha_e: float, beta_e: float) -> float:
     """Kurdi et al.'s treatment of negative mechanical power: a share alpha_e
     is stored elastically and returned, a share beta_e of the rest costs
-    dissipation."""
-    negative_factor = -alpha_e + beta_e * (1.0 - alpha_e)
-    return np.where(power >= 0.0, power, negative_factor * np.abs(power))
+    dissipation, so that a negative power P counts as this factor times |P|."""
+    return -alpha_e + beta_e * (1.0 - alpha_e)
+
+
+def kurdi_power(power, alpha_e: float, beta_e: float):
+    """Mechanical power after Kurdi's treatment of its negative part."""
+    return np.where(power >= 0.0, power,
+                    kurdi_negative_factor(alpha_e, beta_e) * np.abs(power))
 
 
 @dataclass(slots=True)
@@ -273,14 +280,14 @@ class StripModel:
                              + ", ".join(VARIANTS))
         self.wing = wing
         self.params = params
-        self.weight_n = weight_kg * 9.80665
+        self.weight_n = weight_kg * STANDARD_GRAVITY
         y, c, dy = wing.y, wing.chord, wing.width
         rho = params.density
         self._seed = params.variant == "seed"
         self._y = y
         self._neg_y = -y
         self._c = c
-        # The twist is linear in y, so c*thetadot = twist_rate_dot*(c*y).
+        # The twist is linear in y, so c*thetadot = twist_gradient_dot*(c*y).
         self._c_y = c * y
         self._jones_factor = wing.aspect_ratio / (2.0 + wing.aspect_ratio)  # Eqs. 6, 14
         self._jones_c1, self._jones_c2 = jones_scherer_coefficients(wing.aspect_ratio)
@@ -297,10 +304,12 @@ class StripModel:
         self._moment_rate_y2 = rho * np.pi * c**3 / 16.0 * dy * y**2
         self._moment_accel_y2 = rho * np.pi * c**4 / 128.0 * dy * y**2
         # Inertia of both wings (Eqs. 46-47): Ix, and 2*sum(m_a*c^3/12*y^2*dy)
-        # for P_theta (y^2 because thetadot = twist_rate_dot*y).
+        # for P_theta (y^2 because thetadot = twist_gradient_dot*y).
         m_a = params.wing_areal_density
         self._inertia_flap = 2.0 * m_a * float(np.sum(c * y**2)) * dy
         self._inertia_twist = 2.0 * m_a * float(np.sum(c**3 / 12.0 * y**2)) * dy
+
+        self._kurdi_factor = kurdi_negative_factor(params.alpha_e, params.beta_e)
 
         self._airspeed_terms: tuple | None = None
         self._unsteady_terms: tuple | None = None
@@ -338,8 +347,8 @@ class StripModel:
 
     # -- the strips at any set of instants ----------------------------------
 
-    def strip_loads(self, flap_angle, flap_rate, flap_accel, twist_rate,
-                    twist_rate_dot, twist_rate_ddot, airspeed: float,
+    def strip_loads(self, flap_angle, flap_rate, flap_accel, twist_gradient,
+                    twist_gradient_dot, twist_gradient_ddot, airspeed: float,
                     body_pitch: float, frequency_hz: float) -> StripLoads:
         """Loads on the strips of one half-wing.
 
@@ -356,13 +365,13 @@ class StripModel:
         # Kinematics of each strip (Eqs. 1-3), exact for a rigid wing rotating
         # about its root: hdot is the downward velocity normal to the wing.
         hdot = flap_rate * self._neg_y
-        dtheta = twist_rate * y
-        thetadot = twist_rate_dot * y
-        c_thetadot = twist_rate_dot * self._c_y
-        c_thetaddot = twist_rate_ddot * self._c_y
+        dtheta = twist_gradient * y
+        thetadot = twist_gradient_dot * y
+        c_thetadot = twist_gradient_dot * self._c_y
+        c_thetaddot = twist_gradient_ddot * self._c_y
         pitch_rel = dtheta + p.wing_pitch  # theta - theta_a
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
-        one_instant = isinstance(twist_rate, (float, int))  # np.float64 is a float
+        one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
         if one_instant:  # two calls beat four products on a single row
             theta = pitch_rel + body_pitch
             cos_theta, sin_theta = np.cos(theta), np.sin(theta)
@@ -454,12 +463,12 @@ class StripModel:
         # dN*(hdot*cos + c*thetadot/4) and dFx*hdot*sin (zero when separated);
         # separated flow adds dN*c*thetadot/4 to reach the mid chord of Eq. 41,
         # attached flow the apparent-mass and moment terms of Eq. 39. With
-        # thetadot = twist_rate_dot*y, the moment powers are
-        #   dMac*thetadot = q * cmac*c*y * twist_rate_dot
+        # thetadot = twist_gradient_dot*y, the moment powers are
+        #   dMac*thetadot = q * cmac*c*y * twist_gradient_dot
         #   dMa*thetadot = -(rho*pi*c^3*U/16*thetadot^2 + rho*pi*c^4/128*thetaddot*thetadot)*dy
-        moment_power = (q * (twist_rate_dot * self._cmac_c_y)
-                        - (twist_rate_dot * twist_rate_dot * U) * self._moment_rate_y2
-                        - (twist_rate_dot * twist_rate_ddot) * self._moment_accel_y2)
+        moment_power = (q * (twist_gradient_dot * self._cmac_c_y)
+                        - (twist_gradient_dot * twist_gradient_dot * U) * self._moment_rate_y2
+                        - (twist_gradient_dot * twist_gradient_ddot) * self._moment_accel_y2)
         power = (normal * (plunge_normal + quarter_c_thetadot)
                  + chordwise * plunge_chordwise)
         attached_extra = normal_apparent_mass * quarter_c_thetadot - moment_power
@@ -474,10 +483,10 @@ class StripModel:
                           normal_apparent_mass=normal_apparent_mass, normal=normal,
                           chordwise=chordwise, lift=lift, thrust=thrust, power=power)
 
-    def inertial_power(self, flap_rate, flap_accel, twist_rate_dot, twist_rate_ddot):
+    def inertial_power(self, flap_rate, flap_accel, twist_gradient_dot, twist_gradient_ddot):
         """P_beta + P_theta of both wings (Eqs. 43-45)."""
         return (self._inertia_flap * flap_rate * flap_accel
-                + self._inertia_twist * twist_rate_dot * twist_rate_ddot)
+                + self._inertia_twist * twist_gradient_dot * twist_gradient_ddot)
 
     # -- public entry points ------------------------------------------------
 
@@ -486,18 +495,17 @@ class StripModel:
         if not state.airspeed > 0.0:
             raise ValueError(f"airspeed must be > 0 m/s, got {state.airspeed!r}")
         strips = self.strip_loads(state.flap_angle, state.flap_rate, state.flap_accel,
-                                  state.twist_rate, state.twist_rate_dot,
-                                  state.twist_rate_ddot, state.airspeed, state.body_pitch,
+                                  state.twist_gradient, state.twist_gradient_dot,
+                                  state.twist_gradient_ddot, state.airspeed, state.body_pitch,
                                   state.frequency_hz)
         # Python's sum of a list beats numpy's reduction machinery on 20 strips.
         power_aero = 2.0 * sum(strips.power.tolist())
         power_inertial = float(self.inertial_power(state.flap_rate, state.flap_accel,
-                                                   state.twist_rate_dot,
-                                                   state.twist_rate_ddot))
-        p = self.params
+                                                   state.twist_gradient_dot,
+                                                   state.twist_gradient_ddot))
         power_mech = power_aero + power_inertial
         if power_mech < 0.0:  # Kurdi, on a scalar
-            power_mech = (-p.alpha_e + p.beta_e * (1.0 - p.alpha_e)) * -power_mech
+            power_mech = self._kurdi_factor * -power_mech
         n_strips = strips.attached.size
         return InstantResult(
             lift=2.0 * sum(strips.lift.tolist()),

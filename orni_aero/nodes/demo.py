@@ -1,6 +1,6 @@
 """``orni-aero demo``: the built-in demo flight through the real ROS nodes.
 
-Writes a synthetic ornithopter flight log (orni_aero.flightlog.DEMO_FLIGHT:
+Writes a synthetic ornithopter flight log (orni_aero.mavlink.flightlog.DEMO_FLIGHT:
 steady flapping, a frequency step with an airspeed change, a glide, flapping
 again), starts the installed ``aero_node`` (on simulated time) and
 ``mavlink_bridge`` (replaying the log) on a ROS domain of their own with
@@ -18,9 +18,11 @@ import subprocess
 import time
 from pathlib import Path
 
+from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.config import Config
-from orni_aero.flightlog import write_tlog
-from orni_aero.replay import COLUMNS, ReplayResult, replay, write_csv
+from orni_aero.mavlink.flightlog import START_TIME, write_tlog
+from orni_aero.mavlink.replay import COLUMNS, ReplayResult, replay, write_replay_csv
+from orni_aero.report import stamp_seconds
 
 
 def _installed():
@@ -86,7 +88,7 @@ def _tracker(diagnostics) -> tuple[str, float] | None:
 
 
 def _seconds(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
+    return stamp_seconds(stamp.sec, stamp.nanosec)
 
 
 def _as_result(data: dict) -> ReplayResult:
@@ -129,7 +131,7 @@ def _as_result(data: dict) -> ReplayResult:
 
 def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
              rate: float = 2.0, domain: int | None = None) -> int:
-    from orni_aero.plots import plot_replay
+    from orni_aero.design.plots import plot_replay
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -143,16 +145,21 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
         domain = int(os.environ.get("ROS_DOMAIN_ID") or 1 + os.getpid() % 100)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     extra = [a for o in overrides for a in ("-p", o.replace("=", ":=", 1))]
+    # The nodes' output goes to files, not to pipes: a pipe nobody reads while
+    # they run fills up and blocks the node that writes to it.
+    logs = {name: open(out / f"{name}.log", "w") for name in ("aero_node", "mavlink_bridge")}
     aero = subprocess.Popen([str(exe / "aero_node"), "--ros-args", "--params-file", str(params),
                              "-p", "use_sim_time:=true", *extra],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            env=env, stdout=logs["aero_node"], stderr=subprocess.STDOUT)
     listener = _Listener(domain)
     bridge = None
     try:
         deadline = time.monotonic() + 20
         while listener.node.count_publishers("aero/wrench") == 0:
             if time.monotonic() > deadline or aero.poll() is not None:
-                print("aero_node did not start:", aero.stderr.read() if aero.poll() else "")
+                logs["aero_node"].flush()
+                print(f"aero_node did not start (see {out / 'aero_node.log'}):",
+                      (out / "aero_node.log").read_text()[-2000:])
                 return 1
             listener.spin(0.1)
         print(f"aero_node and mavlink_bridge on ROS domain {domain}, replaying at {rate:g} x "
@@ -160,7 +167,7 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
         bridge = subprocess.Popen(
             [str(exe / "mavlink_bridge"), "--ros-args", "--params-file", str(params),
              "-p", f"mavlink.url:={log}", "-p", f"mavlink.replay_rate:={rate}", *extra],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            env=env, stdout=logs["mavlink_bridge"], stderr=subprocess.STDOUT)
         shown = 0
         print(f"{'t [s]':>6s} {'tracker':>9s} {'f [Hz]':>7s} {'lift [N]':>9s} {'L/W':>5s} "
               f"{'thrust [N]':>10s} {'power [W]':>9s} {'stall':>6s}")
@@ -169,9 +176,9 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
             means = listener.data["aero/wrench_mean"]
             if not means:
                 continue
-            t = means[-1].header.stamp.sec + 1e-9 * means[-1].header.stamp.nanosec
-            if t - 1.8e9 >= shown + 1:
-                shown = int(t - 1.8e9)
+            t = _seconds(means[-1].header.stamp) - START_TIME
+            if t >= shown + 1:
+                shown = int(t)
                 known = [_tracker(d) for d in listener.data["/diagnostics"][-3:]]
                 known = [tr for tr in known if tr is not None]
                 state, frequency = known[-1] if known else ("?", math.nan)
@@ -190,11 +197,13 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
                 process.send_signal(signal.SIGINT)
                 process.wait(10)
         listener.close()
+        for log_file in logs.values():
+            log_file.close()
 
     ros = _as_result(listener.data)
-    write_csv(str(csv_path), ros)
+    write_replay_csv(str(csv_path), ros)
     plot_replay(ros, str(png_path), "Demo flight over ROS: mavlink_bridge -> aero_node",
-                cfg.mass.weight_kg * 9.80665)
+                cfg.mass.weight_kg * STANDARD_GRAVITY)
     offline = replay(str(log), cfg)
     received = len(ros.rows["time_s"])
     print(f"\nsummary: {received} estimates received over ROS for {flight.time.size} flap "

@@ -31,6 +31,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from orni_aero.config import Config, parse_flap_source
+from orni_aero.errors import InputError
 
 # The kinds of event a source yields.
 FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",
@@ -42,7 +43,7 @@ VEHICLE_TYPES = {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED
 MAV_TYPE_GCS = 6
 
 
-class SourceError(Exception):
+class SourceError(InputError):
     """The log or link cannot give what was asked (with what it does have)."""
 
 

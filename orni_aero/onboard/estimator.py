@@ -15,15 +15,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from orni_aero.aircraft import model_from_config, wing_from_config
+from orni_aero.aero.build import model_from_config, wing_from_config
+from orni_aero.aero.model import CycleKinematics, CycleResult, InstantResult, KinematicState
 from orni_aero.config import Config
-from orni_aero.model import CycleKinematics, CycleResult, InstantResult, KinematicState
-from orni_aero.tracker import FlapEstimate, FlapTracker, TrackerSettings, TrackerState
+from orni_aero.onboard.diagnostics import Status, estimator_statuses
+from orni_aero.onboard.tracker import FlapEstimate, FlapTracker, TrackerSettings, TrackerState
 
 GAS_CONSTANT_AIR = 287.05  # J/(kg K), dry air
-
-# Diagnostic levels, as diagnostic_msgs/DiagnosticStatus has them.
-OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
 
 def density_from_air_data(pressure_pa: float, temperature_c: float) -> float:
@@ -121,6 +119,7 @@ class AeroEstimator:
         self._averaged: list[float] | None = None  # frequency, amplitude, mean
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
+        self._flap_error_timeout = cfg.inputs.flap_error_timeout_s
         self._imu_timeout = cfg.inputs.imu_timeout_s
         self._air_data_timeout = cfg.inputs.air_data_timeout_s
         self._cycle_tolerance = cfg.tracker.cycle_tolerance
@@ -226,7 +225,7 @@ class AeroEstimator:
         if gliding:
             state = KinematicState(flap.flap_angle, 0.0, 0.0, 0.0, 0.0, 0.0, U, pitch, 0.0)
         else:
-            # Twist is not measured: it follows the configured twist rate and
+            # Twist is not measured: it follows the configured twist gradient and
             # phase relative to the tracked flap phase (Eq. 3). The reduced
             # frequency is the flapping's: that of the current cycle.
             omega = 2 * math.pi * flap.frequency_hz
@@ -255,7 +254,7 @@ class AeroEstimator:
         a cycle, and net thrust is steep in frequency: near Table 3's point a
         0.3 % frequency error is a 2 % thrust error), with the average's lag
         on a frequency ramp (one period times the rate) taken out."""
-        values = (flap.frequency_hz, flap.amplitude, flap.mean)
+        values = (flap.frequency_hz, flap.amplitude, flap.mean_angle)
         if self._averaged is None:
             self._averaged = list(values)
         else:
@@ -271,7 +270,7 @@ class AeroEstimator:
         have moved by more than the cycle tolerance since the last time."""
         if gliding:
             self._averaged = None
-            frequency, amplitude, mean = 0.0, 0.0, flap.mean
+            frequency, amplitude, mean = 0.0, 0.0, flap.mean_angle
         else:
             frequency, amplitude, mean = self._cycle_kinematics(flap, interval)
         key = (gliding, frequency, amplitude, U, pitch, mean)
@@ -297,101 +296,13 @@ class AeroEstimator:
 
     # -- diagnostics -----------------------------------------------------------
 
-    def diagnostics(self, now: float) -> list[tuple[str, int, str, dict[str, str]]]:
-        """(name, level, message, values) of each diagnostic status at ``now``."""
-        return [self._inputs_status(now), self._tracker_status(),
-                self._envelope_status(), self._performance_status()]
+    def estimating(self, now: float) -> bool:
+        """Estimates are being made: the latest flap sample gave one, and its
+        stamp is not older than the flap error timeout at ``now``."""
+        return (self.last_estimate is not None and self.last_refusal is None
+                and now - self.flap.time <= self._flap_error_timeout)
 
-    def _inputs_status(self, now):
-        inputs = self.cfg.inputs
-        values, level, problems = {}, OK, []
-        for name, sample, warn, error in (
-                ("flap", self.flap, inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s),
-                ("airspeed", self.airspeed, inputs.airspeed_warn_timeout_s,
-                 inputs.airspeed_error_timeout_s)):
-            age = sample.age(now)
-            values[f"{name} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
-            if math.isinf(age):
-                level, problems = max(level, ERROR), problems + [f"no {name} input"]
-            elif name == "airspeed" and not sample.valid:
-                level = max(level, ERROR)
-                problems.append(f"airspeed invalid ({sample.value!r})")
-            elif age > error:
-                level, problems = max(level, ERROR), problems + [f"{name} stale"]
-            elif age > warn:
-                level, problems = max(level, WARN), problems + [f"{name} late"]
-        _, imu_fresh = self.body_pitch_at(now)
-        _, air_fresh = self.density_at(now)
-        values["body pitch source"] = "imu" if imu_fresh else "parameter"
-        values["density source"] = "air data" if air_fresh else "parameter"
-        c = self.counters
-        values.update({"rejected flap samples": str(c.rejected_flap),
-                       "invalid airspeed samples": str(c.invalid_airspeed),
-                       "invalid imu samples": str(c.invalid_imu),
-                       "tracker restarts": str(self.tracker.restarts)})
-        if not imu_fresh and level == OK:
-            problems.append("no fresh imu: body pitch from kinematics.body_pitch_deg")
-        message = "; ".join(problems) if problems else "all inputs fresh"
-        return ("orni_aero: inputs", level, message, values)
-
-    def _tracker_status(self):
-        flap = self.last_flap_estimate
-        if flap is None:
-            return ("orni_aero: flap tracker", STALE, "no flap samples", {})
-        values = {"state": flap.state.value, "frequency [Hz]": f"{flap.frequency_hz:.3f}",
-                  "frequency 1-sigma [Hz]": f"{flap.frequency_sigma_hz:.4f}",
-                  "amplitude [deg]": f"{math.degrees(flap.amplitude):.2f}",
-                  "mean [deg]": f"{math.degrees(flap.mean):.2f}",
-                  "phase [deg]": f"{math.degrees(flap.phase):.1f}"}
-        if flap.state is TrackerState.LOCKED:
-            return ("orni_aero: flap tracker", OK, "locked", values)
-        if flap.state is TrackerState.GLIDING:
-            return ("orni_aero: flap tracker", OK, "gliding (no flapping)", values)
-        return ("orni_aero: flap tracker", WARN, f"{flap.state.value}: not locked", values)
-
-    def _envelope_status(self):
-        d = self.cfg.diagnostics
-        est = self.last_estimate
-        if est is None:
-            return ("orni_aero: flight envelope", STALE, "no estimate yet", {})
-        values = {"airspeed [m/s]": f"{est.airspeed:.2f}",
-                  "reduced frequency k": f"{est.reduced_frequency:.3f}",
-                  "flap amplitude [deg]": f"{math.degrees(est.flap.amplitude):.1f}",
-                  "body pitch [deg]": f"{math.degrees(est.body_pitch):.1f}",
-                  "density [kg/m^3]": f"{est.density:.4f}"}
-        problems, level = [], OK
-        if est.airspeed < d.min_airspeed_m_s:
-            level, problems = ERROR, [f"airspeed {est.airspeed:.2f} m/s below "
-                                      f"{d.min_airspeed_m_s:g} m/s"]
-        if est.reduced_frequency > d.max_reduced_frequency:
-            level = max(level, WARN)
-            problems.append(f"reduced frequency {est.reduced_frequency:.2f} above "
-                            f"{d.max_reduced_frequency:g}")
-        if math.degrees(est.flap.amplitude) > d.max_flap_amplitude_deg:
-            level = max(level, WARN)
-            problems.append(f"flap amplitude above {d.max_flap_amplitude_deg:g} deg")
-        return ("orni_aero: flight envelope", level,
-                "; ".join(problems) if problems else "within the model's envelope", values)
-
-    def _performance_status(self):
-        d = self.cfg.diagnostics
-        est = self.last_estimate
-        if est is None:
-            return ("orni_aero: aerodynamics", STALE, "no estimate yet", {})
-        margin = est.cycle.lift_to_weight - 1.0
-        values = {"stalled share now": f"{est.instant.stall_fraction:.3f}",
-                  "stalled share over the cycle": f"{est.cycle.stall_fraction:.3f}",
-                  "lift/weight": f"{est.cycle.lift_to_weight:.3f}",
-                  "lift margin": f"{margin:+.3f}",
-                  "mean thrust [N]": f"{est.cycle.thrust:.4f}",
-                  "mean power [W]": f"{est.cycle.power_mech:.3f}"}
-        problems, level = [], OK
-        if est.cycle.stall_fraction > d.stall_warn_fraction:
-            level = WARN
-            problems.append(f"{est.cycle.stall_fraction:.0%} of the span stalled over "
-                            "the cycle")
-        if margin < d.lift_margin_warn:
-            level = WARN
-            problems.append(f"lift {est.cycle.lift_to_weight:.2f} x weight")
-        return ("orni_aero: aerodynamics", level,
-                "; ".join(problems) if problems else "lift carries the weight", values)
+    def diagnostics(self, now: float) -> list[Status]:
+        """Each diagnostic status at ``now``
+        (:mod:`orni_aero.onboard.diagnostics`)."""
+        return estimator_statuses(self, now)

@@ -1,0 +1,3 @@
+"""The aerodynamic model: wing strips, DeLaurier's Modified Strip Theory, and
+the step from a configuration to a model. Pure numpy; imports nothing else of
+the package but :mod:`orni_aero.config`."""

@@ -1,0 +1,159 @@
+"""The estimator's diagnostic statuses, as diagnostic_msgs/DiagnosticStatus
+carries them: (name, level, message, values). No ROS here; aero_node turns
+them into messages, ``orni-aero replay`` could print them.
+
+The policy of what a missing estimate means is here too
+(:func:`with_estimate_policy`): a status that says OK while nothing is
+published would be a lie.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from orni_aero.onboard.tracker import TrackerState
+
+if TYPE_CHECKING:
+    from orni_aero.onboard.estimator import AeroEstimator
+
+# Diagnostic levels, as diagnostic_msgs/DiagnosticStatus has them.
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+INPUTS = "orni_aero: inputs"
+
+#: (name, level, message, values)
+Status = tuple[str, int, str, dict[str, str]]
+
+
+def estimator_statuses(estimator: AeroEstimator, now: float) -> list[Status]:
+    """Every status of the estimator at ``now``."""
+    return [inputs_status(estimator, now), tracker_status(estimator),
+            envelope_status(estimator), performance_status(estimator)]
+
+
+def inputs_status(estimator: AeroEstimator, now: float) -> Status:
+    """Freshness and validity of each input, and what stands in for the
+    optional ones."""
+    inputs = estimator.cfg.inputs
+    values, level, problems = {}, OK, []
+    for name, sample, warn, error in (
+            ("flap", estimator.flap, inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s),
+            ("airspeed", estimator.airspeed, inputs.airspeed_warn_timeout_s,
+             inputs.airspeed_error_timeout_s)):
+        age = sample.age(now)
+        values[f"{name} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
+        if math.isinf(age):
+            level, problems = max(level, ERROR), problems + [f"no {name} input"]
+        elif name == "airspeed" and not sample.valid:
+            level = max(level, ERROR)
+            problems.append(f"airspeed invalid ({sample.value!r})")
+        elif age > error:
+            level, problems = max(level, ERROR), problems + [f"{name} stale"]
+        elif age > warn:
+            level, problems = max(level, WARN), problems + [f"{name} late"]
+    _, imu_fresh = estimator.body_pitch_at(now)
+    _, air_fresh = estimator.density_at(now)
+    values["body pitch source"] = "imu" if imu_fresh else "parameter"
+    values["density source"] = "air data" if air_fresh else "parameter"
+    c = estimator.counters
+    values.update({"rejected flap samples": str(c.rejected_flap),
+                   "invalid airspeed samples": str(c.invalid_airspeed),
+                   "invalid imu samples": str(c.invalid_imu),
+                   "tracker restarts": str(estimator.tracker.restarts)})
+    if not imu_fresh and level == OK:
+        problems.append("no fresh imu: body pitch from kinematics.body_pitch_deg")
+    message = "; ".join(problems) if problems else "all inputs fresh"
+    return (INPUTS, level, message, values)
+
+
+def tracker_status(estimator: AeroEstimator) -> Status:
+    """The flap tracker's state and what it tracks."""
+    flap = estimator.last_flap_estimate
+    name = "orni_aero: flap tracker"
+    if flap is None:
+        return (name, STALE, "no flap samples", {})
+    values = {"state": flap.state.value, "frequency [Hz]": f"{flap.frequency_hz:.3f}",
+              "frequency 1-sigma [Hz]": f"{flap.frequency_sigma_hz:.4f}",
+              "amplitude [deg]": f"{math.degrees(flap.amplitude):.2f}",
+              "mean [deg]": f"{math.degrees(flap.mean_angle):.2f}",
+              "phase [deg]": f"{math.degrees(flap.phase):.1f}"}
+    if flap.state is TrackerState.LOCKED:
+        return (name, OK, "locked", values)
+    if flap.state is TrackerState.GLIDING:
+        return (name, OK, "gliding (no flapping)", values)
+    return (name, WARN, f"{flap.state.value}: not locked", values)
+
+
+def envelope_status(estimator: AeroEstimator) -> Status:
+    """Whether the latest estimate lies where the model can be trusted."""
+    d = estimator.cfg.diagnostics
+    est = estimator.last_estimate
+    name = "orni_aero: flight envelope"
+    if est is None:
+        return (name, STALE, "no estimate yet", {})
+    values = {"airspeed [m/s]": f"{est.airspeed:.2f}",
+              "reduced frequency k": f"{est.reduced_frequency:.3f}",
+              "flap amplitude [deg]": f"{math.degrees(est.flap.amplitude):.1f}",
+              "body pitch [deg]": f"{math.degrees(est.body_pitch):.1f}",
+              "density [kg/m^3]": f"{est.density:.4f}"}
+    problems, level = [], OK
+    if est.airspeed < d.min_airspeed_m_s:
+        level, problems = ERROR, [f"airspeed {est.airspeed:.2f} m/s below "
+                                  f"{d.min_airspeed_m_s:g} m/s"]
+    if est.reduced_frequency > d.max_reduced_frequency:
+        level = max(level, WARN)
+        problems.append(f"reduced frequency {est.reduced_frequency:.2f} above "
+                        f"{d.max_reduced_frequency:g}")
+    if math.degrees(est.flap.amplitude) > d.max_flap_amplitude_deg:
+        level = max(level, WARN)
+        problems.append(f"flap amplitude above {d.max_flap_amplitude_deg:g} deg")
+    return (name, level,
+            "; ".join(problems) if problems else "within the model's envelope", values)
+
+
+def performance_status(estimator: AeroEstimator) -> Status:
+    """Stall and lift margin of the latest estimate's cycle."""
+    d = estimator.cfg.diagnostics
+    est = estimator.last_estimate
+    name = "orni_aero: aerodynamics"
+    if est is None:
+        return (name, STALE, "no estimate yet", {})
+    margin = est.cycle.lift_to_weight - 1.0
+    values = {"stalled share now": f"{est.instant.stall_fraction:.3f}",
+              "stalled share over the cycle": f"{est.cycle.stall_fraction:.3f}",
+              "lift/weight": f"{est.cycle.lift_to_weight:.3f}",
+              "lift margin": f"{margin:+.3f}",
+              "mean thrust [N]": f"{est.cycle.thrust:.4f}",
+              "mean power [W]": f"{est.cycle.power_mech:.3f}"}
+    problems, level = [], OK
+    if est.cycle.stall_fraction > d.stall_warn_fraction:
+        level = WARN
+        problems.append(f"{est.cycle.stall_fraction:.0%} of the span stalled over "
+                        "the cycle")
+    if margin < d.lift_margin_warn:
+        level = WARN
+        problems.append(f"lift {est.cycle.lift_to_weight:.2f} x weight")
+    return (name, level,
+            "; ".join(problems) if problems else "lift carries the weight", values)
+
+
+def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: float,
+                         samples_without_joint: int = 0) -> list[Status]:
+    """The statuses a node publishes: the inputs status says why no estimate
+    is made (WARN at least while samples are refused, ERROR when no recent
+    flap sample came at all) and counts flap messages without the flap
+    joint."""
+    refusal = estimator.last_refusal
+    out = []
+    for name, level, message, values in statuses:
+        if name == INPUTS:
+            if samples_without_joint:
+                values["samples without the flap joint"] = str(samples_without_joint)
+            if refusal is not None and level < ERROR:
+                level = max(level, WARN)
+                message = "no estimates: " + "; ".join(refusal.reasons)
+            elif refusal is None and not estimator.estimating(now):
+                level = ERROR
+                message = "no estimates: no recent flap sample"
+        out.append((name, level, message, values))
+    return out
