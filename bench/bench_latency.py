@@ -18,8 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
-from ros_harness import NodeProcess, RosPeer, next_domain, proc_stat  # noqa: E402
-from test_ros_nodes import Flight, seconds_of  # noqa: E402
+from helpers import Flight, NodeProcess, RosPeer, next_domain, peer_now, proc_stat, seconds_of  # noqa: E402, I001
 
 RATE_HZ = 500.0
 #: Airspeed and imu with every 10th flap sample (50 Hz), as such sensors run.
@@ -39,7 +38,7 @@ def cpu_seconds(pid: int) -> float:
 def paced_flight(flight, seconds, between=None):
     """Publish at RATE_HZ paced by sleeping, not by spinning an executor, so
     that this process loads the 2-core machine as little as it can."""
-    now = lambda: flight.peer.node.get_clock().now().nanoseconds * 1e-9  # noqa: E731
+    now = lambda: peer_now(flight.peer)  # noqa: E731
     if flight.t0 is None:
         flight.t0 = now()
     sent, count = {}, 0

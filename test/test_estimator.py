@@ -136,6 +136,20 @@ def test_cycle_means_match_the_offline_model(variant):
     assert estimator.counters.cycle_evaluations < 20
 
 
+def test_cycle_follows_a_frequency_ramp_without_the_average_lag():
+    """The cycle's frequency is an average over about one period, which on a
+    ramp lags by the rate times a period (4 % at 3 Hz on a 0.4 Hz/s ramp);
+    the estimator takes that lag out, leaving the cycle tolerance (0.5 %)."""
+    cfg = load_config()
+    flight = synthesize([Segment(2.0, (2.0, 2.0)), Segment(10.0, (2.0, 6.0))], seed=12)
+    _, out = run_estimator(flight, cfg)
+    c0 = cfg.wing.root_chord_m
+    errors = [e.reduced_frequency * e.airspeed / (math.pi * c0) / flight.frequency_hz[i] - 1
+              for i, e in enumerate(out) if isinstance(e, Estimate) and 4.0 < e.time < 11.5]
+    assert len(errors) > 1000
+    np.testing.assert_array_less(np.abs(errors), 0.01)
+
+
 def test_gliding_wing_is_the_steady_wing_at_the_measured_dihedral():
     cfg = load_config()
     flight = synthesize([Segment(2.0, (4.0, 4.0)), Segment(3.0, (0.0, 0.0),
@@ -152,10 +166,10 @@ def test_gliding_wing_is_the_steady_wing_at_the_measured_dihedral():
     assert abs(math.degrees(last.flap.mean_angle) - 6.0) < 0.5
 
 
-@pytest.mark.parametrize("airspeed, reason", [(0.0, "airspeed invalid"),
-                                               (-3.0, "airspeed invalid"),
-                                               (math.nan, "airspeed invalid"),
-                                               (math.inf, "airspeed invalid")])
+@pytest.mark.parametrize("airspeed, reason", [(0.0, "airspeed invalid (0.0 m/s)"),
+                                               (-3.0, "airspeed invalid (-3.0 m/s)"),
+                                               (math.nan, "airspeed invalid (nan m/s)"),
+                                               (math.inf, "airspeed invalid (inf m/s)")])
 def test_bad_airspeed_gives_no_estimate(airspeed, reason):
     cfg = load_config()
     flight = synthesize([Segment(3.0, (4.0, 4.0))], seed=8)
@@ -165,8 +179,9 @@ def test_bad_airspeed_gives_no_estimate(airspeed, reason):
     refusal = estimator.flap_sample(flight.time[-1] + 0.005, flight.flap_angle[-1])
     assert isinstance(refusal, Refusal)
     assert any(reason in r for r in refusal.reasons)
+    assert sum(reason in r for r in refusal.reasons) == 1
     name, level, message, _ = estimator.diagnostics(flight.time[-1] + 0.005)[0]
-    assert level == 2 and "airspeed invalid" in message
+    assert level == 2 and reason in message
 
 
 def test_stale_airspeed_and_imu_fallback():

@@ -33,7 +33,8 @@ def late_means(result, after_s=2.0):
             for i, t in enumerate(rows["time_s"]) if t > after_s and rows["status"][i] == "ok"]
 
 
-@pytest.mark.parametrize("flap_source", ["servo:1", "servo:5", "named:FLAP", "rpm:1"])
+@pytest.mark.parametrize("flap_source", ["servo:1", "servo:5", "servo:16", "named:FLAP",
+                                         "rpm:1", "rpm:2", "rpm:3", "rpm:8"])
 def test_generated_log_replays_to_the_offline_model(tmp_path, flap_source):
     cfg = load_config()
     path = tmp_path / "steady.tlog"

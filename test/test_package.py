@@ -3,6 +3,7 @@
 Needs `scripts/setup` (colcon build) and the environment of scripts/env.sh,
 which scripts/test provides."""
 
+import ast
 import json
 import os
 import subprocess
@@ -31,13 +32,71 @@ def test_ament_index_finds_the_installed_config():
     assert (share / "package.xml").is_file()
 
 
-def test_launch_file_is_installed_and_declarative():
+def launch_calls(source: str) -> list[ast.Call]:
+    """The calls in a launch file's generate_launch_description, as written."""
+    tree = ast.parse(source)
+    function = next(n for n in tree.body if isinstance(n, ast.FunctionDef)
+                    and n.name == "generate_launch_description")
+    return [n for n in ast.walk(function) if isinstance(n, ast.Call)]
+
+
+def keywords(call: ast.Call) -> dict:
+    return {k.arg: k.value for k in call.keywords}
+
+
+def console_scripts() -> set[str]:
+    setup = ast.parse((ROOT / "setup.py").read_text())
+    scripts = next(n for n in ast.walk(setup) if isinstance(n, ast.Constant)
+                   and n.value == "console_scripts")
+    entries = next(n for n in ast.walk(setup) if isinstance(n, ast.Dict)
+                   and scripts in n.keys)
+    items = entries.values[entries.keys.index(scripts)].elts
+    return {item.value.split("=")[0].strip() for item in items}
+
+
+def test_launch_file_starts_installed_executables_with_its_arguments():
+    """ROS 2's launch is not installable from PyPI here, so the installed
+    launch file is read as Python source: every Node is one of this
+    package's executables, every LaunchConfiguration it uses is declared,
+    and the nodes get the params file, use_sim_time and the namespace."""
     launch = share_directory() / "launch" / "orni_aero.launch.py"
-    source = launch.read_text()
-    compile(source, str(launch), "exec")  # launch itself is not installable here
-    for executable in ("aero_node", "mavlink_bridge"):
-        assert f'executable="{executable}"' in source
-    assert "ornithopter.yaml" in source
+    calls = launch_calls(launch.read_text())
+    names = [c.func.id for c in calls if isinstance(c.func, ast.Name)]
+    declared = {c.args[0].value for c in calls
+                if isinstance(c.func, ast.Name) and c.func.id == "DeclareLaunchArgument"}
+    used = {c.args[0].value for c in calls
+            if isinstance(c.func, ast.Name) and c.func.id == "LaunchConfiguration"}
+    assert used == declared == {"params_file", "mavlink_url", "namespace", "use_sim_time",
+                                "optimizer"}
+    nodes = [keywords(c) for c in calls if isinstance(c.func, ast.Name) and c.func.id == "Node"]
+    executables = {node["executable"].value for node in nodes}
+    assert executables == {"aero_node", "mavlink_bridge", "optimizer_node"}
+    assert executables <= console_scripts()
+    for node in nodes:
+        assert node["package"].value == "orni_aero"
+        assert isinstance(node["namespace"], ast.Name)
+        parameters = [ast.unparse(p) for p in node["parameters"].elts]
+        assert parameters[:2] == ["params", "sim_time"]
+    optional = [node for node in nodes if "condition" in node]
+    assert [node["executable"].value for node in optional] == ["optimizer_node"]
+    assert names.count("LaunchDescription") == 1
+
+
+def test_launch_file_builds_its_launch_description():
+    """Where ROS 2's launch is installed (a Jazzy machine), build the real
+    LaunchDescription."""
+    try:
+        from launch_ros.actions import Node  # noqa: F401
+
+        from launch import LaunchDescription  # noqa: F401
+    except ImportError:
+        pytest.skip("ROS 2 launch and launch_ros are not installable from PyPI; the "
+                    "structure is checked by the test above")
+    import runpy
+    launch = share_directory() / "launch" / "orni_aero.launch.py"
+    description = runpy.run_path(str(launch))["generate_launch_description"]()
+    names = {type(e).__name__ for e in description.entities}
+    assert {"DeclareLaunchArgument", "Node"} <= names
 
 
 def test_package_xml_is_format_3_with_the_runtime_dependencies():

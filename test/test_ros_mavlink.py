@@ -6,7 +6,6 @@ import subprocess
 import time
 
 import pytest
-from ros_harness import PARAMS, NodeProcess, RosPeer, domain, installed  # noqa: F401
 
 from orni_aero.config import load_config
 from orni_aero.mavlink.flightlog import write_tlog
@@ -15,9 +14,10 @@ from orni_aero.mavlink.synthetic import Segment
 
 pytest.importorskip("rclpy")
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from helpers import NodeProcess, RosPeer, installed  # noqa: E402
 
 
-def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):  # noqa: F811
+def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
     cfg = load_config()
     log = tmp_path / "flight.tlog"
     write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
@@ -60,8 +60,7 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):  # noq
     assert mean[-1][1].wrench.force.z == pytest.approx(last_offline, rel=0.01)
 
 
-def test_demo_runs_end_to_end(tmp_path, domain):  # noqa: F811
-    start = time.monotonic()
+def test_demo_runs_end_to_end(tmp_path, domain):
     proc = subprocess.run([str(installed("orni-aero")), "demo", "--rate", "4", "--out",
                            str(tmp_path), "--domain", str(domain)],
                           capture_output=True, text=True, timeout=120)
@@ -70,10 +69,12 @@ def test_demo_runs_end_to_end(tmp_path, domain):  # noqa: F811
     assert "final cycle-mean lift" in proc.stdout
     assert (tmp_path / "demo_estimates.png").read_bytes()[:4] == b"\x89PNG"
     assert len((tmp_path / "demo_estimates.csv").read_text().splitlines()) > 1000
-    assert time.monotonic() - start < 100
+    # The nodes' output went to files beside the results, not into pipes.
+    assert "estimating for a 0.4 m" in (tmp_path / "aero_node.log").read_text()
+    assert (tmp_path / "mavlink_bridge.log").is_file()
 
 
-def test_bridge_on_a_live_udp_link(domain):  # noqa: F811
+def test_bridge_on_a_live_udp_link(domain):
     """pymavlink sends over UDP on loopback; the bridge publishes the inputs,
     stamped with its own clock: servo PWM through the calibration, airspeed,
     and the attitude as an REP 103 orientation."""

@@ -8,101 +8,45 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_harness import NodeProcess, RosPeer, domain, proc_stat, stamp  # noqa: F401
 
 from orni_aero.aero.build import model_from_config
-from orni_aero.aero.model import CycleKinematics, KinematicState
+from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
 
 pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from helpers import (  # noqa: E402
+    PITCH,
+    A,
+    F,
+    Flight,
+    NodeProcess,
+    RosPeer,
+    U,
+    connect,
+    peer_now,
+    proc_stat,
+    seconds_of,
+    stamp,
+)
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rcl_interfaces.srv import (  # noqa: E402
+    DescribeParameters,
+    GetParameters,
+    SetParameters,
+)
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 from orni_aero.nodes.aero_node import ARROW_SCALE  # noqa: E402
 
-F, A, U, PITCH = 4.0, math.radians(30.0), 7.0, math.radians(4.0)
-OMEGA = 2 * math.pi * F
 
-
-class Flight:
-    """Publishes flap angle, airspeed and imu at 200 Hz with known kinematics."""
-
-    def __init__(self, peer: RosPeer):
-        self.peer = peer
-        self.flap = peer.publisher(JointState, "flap_state")
-        self.airspeed = peer.publisher(TwistStamped, "airspeed")
-        self.imu = peer.publisher(Imu, "imu")
-        self.t0 = None
-
-    def true_angle(self, t: float) -> float:
-        return A * math.sin(OMEGA * (t - self.t0) + 0.4)
-
-    def true_state(self, t: float) -> KinematicState:
-        phase = OMEGA * (t - self.t0) + 0.4
-        twist, th0 = phase + math.pi / 2, math.radians(33.0)
-        return KinematicState(A * math.sin(phase), A * OMEGA * math.cos(phase),
-                              -A * OMEGA**2 * math.sin(phase), th0 * math.sin(twist),
-                              th0 * OMEGA * math.cos(twist),
-                              -th0 * OMEGA**2 * math.sin(twist), U, PITCH, F)
-
-    def send(self, t: float, angle: float | None = None, airspeed: float = U,
-             stamp_time: float | None = None, air_data: bool = True) -> None:
-        """One flap sample, and (when ``air_data``) airspeed and imu samples."""
-        s = stamp(t if stamp_time is None else stamp_time)
-        msg = JointState(name=["flap"],
-                         position=[self.true_angle(t) if angle is None else angle])
-        msg.header.stamp = s
-        self.flap.publish(msg)
-        if not air_data:
-            return
-        speed = TwistStamped()
-        speed.header.stamp = s
-        speed.twist.linear.x = airspeed
-        self.airspeed.publish(speed)
-        imu = Imu()
-        imu.header.stamp = s
-        # Nose up by PITCH: a rotation of -PITCH about +y (REP 103).
-        imu.orientation.y, imu.orientation.w = math.sin(-PITCH / 2), math.cos(-PITCH / 2)
-        self.imu.publish(imu)
-
-    def fly(self, seconds: float, rate: float = 200.0, clock=None, air_every: int = 1,
-            **kwargs) -> None:
-        """Publish in real time, stamped with the peer's clock (or ``clock``);
-        airspeed and imu with every ``air_every``-th flap sample."""
-        now = clock or (lambda: self.peer.node.get_clock().now().nanoseconds * 1e-9)
-        if self.t0 is None:
-            self.t0 = now()
-        end = time.monotonic() + seconds
-        next_send = time.monotonic()
-        count = 0
-        while time.monotonic() < end:
-            self.send(now(), air_data=count % air_every == 0, **kwargs)
-            count += 1
-            next_send += 1.0 / rate
-            while time.monotonic() < next_send:
-                self.peer.executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
-
-
-def connect(peer: RosPeer, flight: Flight, outputs: list[str]) -> None:
-    def connected():
-        return (flight.flap.get_subscription_count() > 0
-                and all(peer.node.count_publishers(topic) > 0 for topic in outputs))
-    peer.wait_for(connected, 20.0, "aero_node to connect")
-
-
-def seconds_of(header) -> float:
-    return header.stamp.sec + 1e-9 * header.stamp.nanosec
-
-
-def test_estimates_match_the_offline_model(domain):  # noqa: F811
+def test_estimates_match_the_offline_model(domain):
     node = NodeProcess("aero_node", domain)
     peer = RosPeer(domain)
     try:
@@ -127,11 +71,12 @@ def test_estimates_match_the_offline_model(domain):  # noqa: F811
     assert len(wrench) > 600, node.output()
     late = [m for _, m in wrench if seconds_of(m.header) - flight.t0 > 1.0]
     # Instantaneous wrench against the model at the true instant.
-    errors = [(m.wrench.force.z - model.instant(flight.true_state(seconds_of(m.header))).lift,
-               m.wrench.force.x - model.instant(flight.true_state(seconds_of(m.header))).thrust)
-              for m in late]
-    lift_span = np.ptp(offline.lift_t)
-    assert np.max(np.abs([e[0] for e in errors])) < 0.05 * lift_span
+    truth = [model.instant(flight.true_state(seconds_of(m.header))) for m in late]
+    lift_errors = [m.wrench.force.z - true.lift for m, true in zip(late, truth, strict=True)]
+    thrust_errors = [m.wrench.force.x - true.thrust
+                     for m, true in zip(late, truth, strict=True)]
+    assert np.max(np.abs(lift_errors)) < 0.05 * np.ptp(offline.lift_t)
+    assert np.max(np.abs(thrust_errors)) < 0.05 * np.ptp(offline.thrust_t)
     assert all(m.header.frame_id == "base_link" for m in late)
     # Cycle means.
     last_mean = mean[-1][1].wrench.force
@@ -191,120 +136,136 @@ def check_strip_markers(array, wing, flight, wrench, stall):
     return red
 
 
-def test_bad_inputs_give_diagnostics_and_no_made_up_numbers(domain):  # noqa: F811
-    node = NodeProcess("aero_node", domain)
-    peer = RosPeer(domain)
-    try:
-        flight = Flight(peer)
-        wrench = peer.collect(WrenchStamped, "aero/wrench")
-        mean = peer.collect(WrenchStamped, "aero/wrench_mean")
-        power = peer.collect(Float64, "aero/power")
-        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
-        connect(peer, flight, ["aero/wrench", "/diagnostics"])
-        flight.fly(2.5)
-        assert len(wrench) > 200, node.output()
-
-        def outputs_during(action, seconds, **kwargs):
-            peer.spin(0.05)  # the estimates of good samples still in flight
-            before = len(wrench)
-            action(seconds, **kwargs)
-            peer.spin(0.05)
-            return wrench[before:]
-
-        def status(name):
-            peer.wait_for(lambda: len(diagnostics) > 0, 3, "diagnostics")
-            n = len(diagnostics)
-            peer.wait_for(lambda: len(diagnostics) > n, 3, "fresh diagnostics")
-            return {s.name: s for s in diagnostics[-1][1].status}[name]
-
-        # NaN and infinite flap angles: rejected, never published.
-        got = outputs_during(flight.fly, 0.3, angle=math.nan)
-        got += outputs_during(flight.fly, 0.2, angle=math.inf)
-        assert got == []
-        inputs = status("orni_aero: inputs")
-        values = {kv.key: kv.value for kv in inputs.values}
-        assert int(values["rejected flap samples"]) >= 80
-        flight.fly(1.0)  # back to normal (the tracker never lost the flapping)
-
-        # Joint states without the flap joint: counted, never published.
-        def other_joint_only(seconds):
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                msg = JointState(name=["elbow"], position=[0.3])
-                msg.header.stamp = stamp(peer.node.get_clock().now().nanoseconds * 1e-9)
-                flight.flap.publish(msg)
-                peer.spin(0.005)
-        assert outputs_during(other_joint_only, 0.2) == []
-        values = {kv.key: kv.value for kv in status("orni_aero: inputs").values}
-        assert int(values["samples without the flap joint"]) >= 20
-        flight.fly(1.0)
-
-        # Zero and negative airspeed: no estimates, an error that says why.
-        for bad in (0.0, -3.0, math.nan):
-            got = outputs_during(flight.fly, 0.4, airspeed=bad)
-            assert len(got) <= 2  # at most what was in flight when it turned bad
-            inputs = status("orni_aero: inputs")
-            assert inputs.level == b"\x02" and "airspeed invalid" in inputs.message
-        flight.fly(1.0)
-        assert all(math.isfinite(m.wrench.force.z) for _, m in wrench)
-        assert all(math.isfinite(m.data) for _, m in power)
-
-        # The flap topic falls silent: the means stop too, and the inputs are an error.
-        n_mean = len(mean)
-        peer.spin(0.6)
-        inputs = status("orni_aero: inputs")
-        assert inputs.level == b"\x02"
-        assert len(mean) <= n_mean + 2
-
-        # Time stamps going backwards a little (stray or repeated): rejected.
-        flight.fly(1.0)
-        rejected_before = int({kv.key: kv.value for kv in status(
-            "orni_aero: inputs").values}["rejected flap samples"])
-        now = peer.node.get_clock().now().nanoseconds * 1e-9
-        got = outputs_during(flight.fly, 0.2, stamp_time=now - 0.1)
-        assert got == []
-        values = {kv.key: kv.value for kv in status("orni_aero: inputs").values}
-        assert int(values["rejected flap samples"]) > rejected_before + 20
-        # Jumps of the time base (+10 s, then back) restart the tracker: no
-        # estimates until it has locked again.
-        flight.fly(0.5)
-        got = outputs_during(flight.fly, 0.2, clock=lambda: time.time() + 10.0)
-        assert len(got) == 0
-        assert status("orni_aero: flap tracker").level == b"\x01"
-        values = {kv.key: kv.value for kv in status("orni_aero: inputs").values}
-        assert int(values["tracker restarts"]) >= 1
-
-        # A bad parameter at run time is refused with the reason; the old value stays.
-        setter = peer.node.create_client(SetParameters, "/aero_node/set_parameters")
-        getter = peer.node.create_client(GetParameters, "/aero_node/get_parameters")
-        assert setter.wait_for_service(5.0) and getter.wait_for_service(5.0)
-
-        def set_parameter(name, value):
-            request = SetParameters.Request(parameters=[Parameter(
-                name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                double_value=value))])
-            future = setter.call_async(request)
-            peer.wait_for(future.done, 5.0, "set_parameters")
-            return future.result().results[0]
-
-        refused = set_parameter("wing.span_m", -1.0)
-        assert not refused.successful and "wing.span_m" in refused.reason
-        future = getter.call_async(GetParameters.Request(names=["wing.span_m"]))
-        peer.wait_for(future.done, 5.0, "get_parameters")
-        assert future.result().values[0].double_value == 0.4
-        assert set_parameter("mass.weight_kg", 0.030).successful
-
-        # Still running, and estimating again once the inputs are good.
-        assert node.alive()
-        flight.t0 = None
-        got = outputs_during(flight.fly, 2.0)
-        assert len(got) > 150
-    finally:
-        peer.close()
-        node.stop()
+# --- bad inputs, each on the same running node --------------------------------------
+INPUTS, TRACKER = "orni_aero: inputs", "orni_aero: flap tracker"
 
 
-def test_use_sim_time(domain):  # noqa: F811
+def test_nan_and_infinite_flap_angles_are_rejected_never_published(live_aero_node):
+    live = live_aero_node
+    live.fly_until_estimating()
+    rejected_before = int(live.values(INPUTS)["rejected flap samples"])
+    got = live.outputs_during(live.flight.fly, 0.3, angle=math.nan)
+    got += live.outputs_during(live.flight.fly, 0.2, angle=math.inf)
+    assert got == []
+    assert int(live.values(INPUTS)["rejected flap samples"]) >= rejected_before + 80
+
+
+def test_joint_states_without_the_flap_joint_are_counted_never_published(live_aero_node):
+    live = live_aero_node
+    live.fly_until_estimating()
+
+    def other_joint_only(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            msg = JointState(name=["elbow"], position=[0.3])
+            msg.header.stamp = stamp(peer_now(live.peer))
+            live.flight.flap.publish(msg)
+            live.peer.spin(0.005)
+    assert live.outputs_during(other_joint_only, 0.2) == []
+    assert int(live.values(INPUTS)["samples without the flap joint"]) >= 20
+
+
+@pytest.mark.parametrize("airspeed", [0.0, -3.0, math.nan])
+def test_invalid_airspeed_stops_estimates_with_an_error(live_aero_node, airspeed):
+    live = live_aero_node
+    live.fly_until_estimating()
+    got = live.outputs_during(live.flight.fly, 0.4, airspeed=airspeed)
+    assert len(got) <= 2  # at most what was in flight when it turned bad
+    inputs = live.status(INPUTS)
+    assert inputs.level == b"\x02"
+    assert f"airspeed invalid ({airspeed!r} m/s)" in inputs.message
+    assert all(math.isfinite(m.wrench.force.z) for _, m in live.wrench)
+    assert all(math.isfinite(m.data) for _, m in live.power)
+
+
+def test_a_silent_flap_topic_stops_the_means_with_an_error(live_aero_node):
+    live = live_aero_node
+    live.fly_until_estimating()
+    n_mean = len(live.mean)
+    live.peer.spin(0.6)
+    assert live.status(INPUTS).level == b"\x02"
+    assert len(live.mean) <= n_mean + 2
+
+
+def test_stamps_going_backwards_are_rejected(live_aero_node):
+    live = live_aero_node
+    live.fly_until_estimating()
+    rejected_before = int(live.values(INPUTS)["rejected flap samples"])
+    got = live.outputs_during(live.flight.fly, 0.2, stamp_time=peer_now(live.peer) - 0.1)
+    assert got == []
+    assert int(live.values(INPUTS)["rejected flap samples"]) > rejected_before + 20
+
+
+def test_a_jump_of_the_time_base_restarts_the_tracker(live_aero_node):
+    """+10 s: no estimates until the tracker has locked again."""
+    live = live_aero_node
+    live.fly_until_estimating()
+    restarts_before = int(live.values(INPUTS)["tracker restarts"])
+    got = live.outputs_during(live.flight.fly, 0.2, clock=lambda: time.time() + 10.0)
+    assert got == []
+    assert live.status(TRACKER).level == b"\x01"
+    assert int(live.values(INPUTS)["tracker restarts"]) > restarts_before
+
+
+def _set_parameter(live, name, parameter_value):
+    setter = live.peer.node.create_client(SetParameters, "/aero_node/set_parameters")
+    assert setter.wait_for_service(5.0)
+    future = setter.call_async(SetParameters.Request(parameters=[Parameter(
+        name=name, value=parameter_value)]))
+    live.peer.wait_for(future.done, 5.0, "set_parameters")
+    return future.result().results[0]
+
+
+def _get_parameter(live, name):
+    getter = live.peer.node.create_client(GetParameters, "/aero_node/get_parameters")
+    assert getter.wait_for_service(5.0)
+    future = getter.call_async(GetParameters.Request(names=[name]))
+    live.peer.wait_for(future.done, 5.0, "get_parameters")
+    return future.result().values[0]
+
+
+def _double(value):
+    return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+
+
+def test_a_bad_parameter_at_run_time_is_refused_and_the_old_value_kept(live_aero_node):
+    live = live_aero_node
+    refused = _set_parameter(live, "wing.span_m", _double(-1.0))
+    assert not refused.successful and "wing.span_m" in refused.reason
+    assert _get_parameter(live, "wing.span_m").double_value == 0.4
+    assert _set_parameter(live, "mass.weight_kg", _double(0.030)).successful
+    assert _get_parameter(live, "mass.weight_kg").double_value == 0.030
+    # Still running, and estimating once the inputs are good.
+    assert live.node.alive()
+    live.fly_until_estimating()
+
+
+def test_a_key_read_at_start_only_is_refused_at_run_time(live_aero_node):
+    live = live_aero_node
+    refused = _set_parameter(live, "inputs.input_thread", ParameterValue(
+        type=ParameterType.PARAMETER_BOOL, bool_value=False))
+    assert not refused.successful and "read-only" in refused.reason.lower()
+    assert _get_parameter(live, "inputs.input_thread").bool_value is True
+
+
+def test_parameters_carry_their_range_and_meaning(live_aero_node):
+    live = live_aero_node
+    client = live.peer.node.create_client(DescribeParameters,
+                                          "/aero_node/describe_parameters")
+    assert client.wait_for_service(5.0)
+    future = client.call_async(DescribeParameters.Request(
+        names=["airfoil.eta_s", "wing.n_strips", "mavlink.system_id"]))
+    live.peer.wait_for(future.done, 5.0, "describe_parameters")
+    eta_s, n_strips, system_id = future.result().descriptors
+    assert "suction" in eta_s.description and "[0, 1]" in eta_s.description
+    assert (eta_s.floating_point_range[0].from_value,
+            eta_s.floating_point_range[0].to_value) == (0.0, 1.0)
+    assert n_strips.integer_range[0].from_value == 1
+    assert (system_id.integer_range[0].from_value,
+            system_id.integer_range[0].to_value) == (0, 255)
+
+
+def test_use_sim_time(domain):
     """With use_sim_time the node judges freshness by /clock: inputs stamped in
     simulated time far from the wall clock are fresh."""
     node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
@@ -336,7 +297,7 @@ def thread_niceness(pid: int) -> list[int]:
     return [int(proc_stat(task)[16]) for task in Path(f"/proc/{pid}/task").iterdir()]
 
 
-def test_optimizer_service_returns_a_feasible_optimum(domain):  # noqa: F811
+def test_optimizer_service_returns_a_feasible_optimum(domain):
     node = NodeProcess("optimizer_node", domain, ["-p", "optimizer.multistart:=1"])
     peer = RosPeer(domain)
     try:
@@ -362,7 +323,18 @@ def test_optimizer_service_returns_a_feasible_optimum(domain):  # noqa: F811
                                          "twist_phase_deg"}
 
 
-def test_bad_parameter_at_start_exits_with_the_reason(domain):  # noqa: F811
+def test_bad_parameter_at_start_exits_with_the_reason(domain):
     node = NodeProcess("aero_node", domain, ["-p", "airfoil.eta_s:=1.5"])
     assert node.process.wait(20) == 2
     assert "airfoil.eta_s: got 1.5, expected a finite number in [0, 1]" in node.output()
+
+
+@pytest.mark.parametrize("executable", ["aero_node", "optimizer_node"])
+def test_an_unknown_key_in_a_params_file_exits_with_the_reason(domain, tmp_path, executable):
+    """A typo in a params file is not silently ignored (the default would
+    run): the node refuses to start, naming the key, as the CLI does."""
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("/**:\n  ros__parameters:\n    wing:\n      spanm: 0.5\n")
+    node = NodeProcess(executable, domain, ["--params-file", str(typo)])
+    assert node.process.wait(20) == 2
+    assert "wing.spanm: unknown key; wing has span_m" in node.output()

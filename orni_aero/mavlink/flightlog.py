@@ -78,10 +78,15 @@ def write_tlog(path: str, cfg: Config, segments=DEMO_FLIGHT, flap_source: str = 
             add(t, mav.servo_output_raw_encode(int(t * 1e6) & 0xFFFFFFFF, 0, *channels))
         elif kind == "named":
             add(t, mav.named_value_float_encode(boot_ms(t), arg.encode(), float(angle)))
-        else:
+        elif arg <= 2:  # the RPM message has two sensors
             rpm = float(frequency) * 60.0 * mv.gear_ratio
-            rpms = [rpm, 0.0] if arg == 1 else [0.0, rpm]
-            add(t, mav.rpm_encode(*rpms))
+            add(t, mav.rpm_encode(*([rpm, 0.0] if arg == 1 else [0.0, rpm])))
+        else:  # motors 3..8: ESC telemetry, four motors a message
+            rpms = [0, 0, 0, 0]
+            rpms[(arg - 1) % 4] = int(round(float(frequency) * 60.0 * mv.gear_ratio))
+            encode = (mav.esc_telemetry_1_to_4_encode if arg <= 4
+                      else mav.esc_telemetry_5_to_8_encode)
+            add(t, encode([0] * 4, [0] * 4, [0] * 4, [0] * 4, rpms, [0] * 4))
     records.sort(key=lambda r: r[0])
     with open(path, "wb") as f:
         for t, msg in records:

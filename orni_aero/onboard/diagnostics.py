@@ -46,7 +46,7 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
             level, problems = max(level, ERROR), problems + [f"no {name} input"]
         elif name == "airspeed" and not sample.valid:
             level = max(level, ERROR)
-            problems.append(f"airspeed invalid ({sample.value!r})")
+            problems.append(f"airspeed invalid ({sample.value!r} m/s)")
         elif age > error:
             level, problems = max(level, ERROR), problems + [f"{name} stale"]
         elif age > warn:

@@ -209,8 +209,8 @@ class AeroEstimator:
             self._averaged = None
             reasons.append(f"tracker {flap.state.value}: not locked on the flapping yet")
         if not self.airspeed.valid:
-            reasons.append("airspeed invalid" if math.isfinite(self.airspeed.time)
-                           else "no airspeed yet")
+            reasons.append(f"airspeed invalid ({self.airspeed.value!r} m/s)"
+                           if math.isfinite(self.airspeed.time) else "no airspeed yet")
         elif self.airspeed.age(time) > self._airspeed_timeout:
             reasons.append(f"airspeed stale ({self.airspeed.age(time):.2f} s old)")
         if reasons:

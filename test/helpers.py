@@ -1,0 +1,257 @@
+"""Real rclpy between real processes: start the colcon-installed executables
+exactly as ``ros2 run`` does, each test on its own ROS_DOMAIN_ID with
+discovery limited to localhost, and talk to them from this process. Shared
+by the ROS tests (their fixtures are in conftest.py) and the latency
+benchmark."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TwistStamped
+from sensor_msgs.msg import Imu, JointState
+
+from orni_aero.aero.model import KinematicState
+from orni_aero.report import seconds_stamp, stamp_seconds
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAMS = ROOT / "config" / "ornithopter.yaml"
+_domains = itertools.count()
+
+
+def installed(name: str) -> Path:
+    from ament_index_python.packages import get_package_prefix
+    return Path(get_package_prefix("orni_aero")) / "lib" / "orni_aero" / name
+
+
+def next_domain() -> int:
+    # 1..100, spread by process id so that parallel runs rarely meet.
+    return 1 + (os.getpid() * 7 + next(_domains)) % 100
+
+
+class NodeProcess:
+    """One installed executable, its output kept in a file for failures."""
+
+    def __init__(self, name: str, domain: int, args: list[str] = ()):
+        self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{name}-", suffix=".log",
+                                               delete=False)
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+        self.process = subprocess.Popen(
+            [str(installed(name)), "--ros-args", "--params-file", str(PARAMS), *args],
+            stdout=self.log, stderr=subprocess.STDOUT, env=env)
+
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def output(self) -> str:
+        self.log.flush()
+        return Path(self.log.name).read_text()
+
+    def stop(self) -> int:
+        if self.alive():
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+        return self.process.returncode
+
+
+class RosPeer:
+    """A node in this process, on its own rclpy context."""
+
+    def __init__(self, domain: int, use_sim_time: bool = False):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("orni_aero_test", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.received: dict[str, list] = {}
+
+    def publisher(self, msg_type, topic: str, sensor: bool = True):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        qos = qos_profile_sensor_data if sensor else QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def collect(self, msg_type, topic: str) -> list:
+        """Keep (receive time, message) of a reliable output topic."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        store = self.received.setdefault(topic, [])
+        self.node.create_subscription(
+            msg_type, topic, lambda msg: store.append((time.monotonic(), msg)),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        return store
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
+    def wait_for(self, predicate, timeout: float, what: str) -> None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return
+            self.executor.spin_once(timeout_sec=0.02)
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def close(self) -> None:
+        import rclpy
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def proc_stat(path) -> list[str]:
+    """The fields of a /proc/PID[/task/TID]/stat file after the command name
+    (proc(5): the first is field 3, state), so field N is at index N - 3."""
+    return Path(path, "stat").read_text().rsplit(")", 1)[1].split()
+
+
+def stamp(t: float) -> Time:
+    sec, nanosec = seconds_stamp(t)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def seconds_of(header) -> float:
+    return stamp_seconds(header.stamp.sec, header.stamp.nanosec)
+
+
+def peer_now(peer: RosPeer) -> float:
+    return stamp_seconds(*peer.node.get_clock().now().seconds_nanoseconds())
+
+
+F, A, U, PITCH = 4.0, math.radians(30.0), 7.0, math.radians(4.0)
+OMEGA = 2 * math.pi * F
+
+
+class Flight:
+    """Publishes flap angle, airspeed and imu at 200 Hz with known kinematics."""
+
+    def __init__(self, peer: RosPeer):
+        self.peer = peer
+        self.flap = peer.publisher(JointState, "flap_state")
+        self.airspeed = peer.publisher(TwistStamped, "airspeed")
+        self.imu = peer.publisher(Imu, "imu")
+        self.t0 = None
+
+    def true_angle(self, t: float) -> float:
+        return A * math.sin(OMEGA * (t - self.t0) + 0.4)
+
+    def true_state(self, t: float) -> KinematicState:
+        phase = OMEGA * (t - self.t0) + 0.4
+        twist, th0 = phase + math.pi / 2, math.radians(33.0)
+        return KinematicState(A * math.sin(phase), A * OMEGA * math.cos(phase),
+                              -A * OMEGA**2 * math.sin(phase), th0 * math.sin(twist),
+                              th0 * OMEGA * math.cos(twist),
+                              -th0 * OMEGA**2 * math.sin(twist), U, PITCH, F)
+
+    def send(self, t: float, angle: float | None = None, airspeed: float = U,
+             stamp_time: float | None = None, air_data: bool = True) -> None:
+        """One flap sample, and (when ``air_data``) airspeed and imu samples."""
+        s = stamp(t if stamp_time is None else stamp_time)
+        msg = JointState(name=["flap"],
+                         position=[self.true_angle(t) if angle is None else angle])
+        msg.header.stamp = s
+        self.flap.publish(msg)
+        if not air_data:
+            return
+        speed = TwistStamped()
+        speed.header.stamp = s
+        speed.twist.linear.x = airspeed
+        self.airspeed.publish(speed)
+        imu = Imu()
+        imu.header.stamp = s
+        # Nose up by PITCH: a rotation of -PITCH about +y (REP 103).
+        imu.orientation.y, imu.orientation.w = math.sin(-PITCH / 2), math.cos(-PITCH / 2)
+        self.imu.publish(imu)
+
+    def fly(self, seconds: float, rate: float = 200.0, clock=None, air_every: int = 1,
+            **kwargs) -> None:
+        """Publish in real time, stamped with the peer's clock (or ``clock``);
+        airspeed and imu with every ``air_every``-th flap sample."""
+        now = clock or (lambda: peer_now(self.peer))
+        if self.t0 is None:
+            self.t0 = now()
+        end = time.monotonic() + seconds
+        next_send = time.monotonic()
+        count = 0
+        while time.monotonic() < end:
+            self.send(now(), air_data=count % air_every == 0, **kwargs)
+            count += 1
+            next_send += 1.0 / rate
+            while time.monotonic() < next_send:
+                self.peer.executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
+
+
+def connect(peer: RosPeer, flight: Flight, outputs: list[str]) -> None:
+    def connected():
+        return (flight.flap.get_subscription_count() > 0
+                and all(peer.node.count_publishers(topic) > 0 for topic in outputs))
+    peer.wait_for(connected, 20.0, "aero_node to connect")
+
+
+class LiveAeroNode:
+    """An installed aero_node on its own domain and a peer that flies it and
+    collects what it publishes."""
+
+    def __init__(self, domain: int):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import WrenchStamped
+        from std_msgs.msg import Float64
+
+        self.node = NodeProcess("aero_node", domain)
+        self.peer = RosPeer(domain)
+        self.flight = Flight(self.peer)
+        self.wrench = self.peer.collect(WrenchStamped, "aero/wrench")
+        self.mean = self.peer.collect(WrenchStamped, "aero/wrench_mean")
+        self.power = self.peer.collect(Float64, "aero/power")
+        self.diagnostics = self.peer.collect(DiagnosticArray, "/diagnostics")
+        connect(self.peer, self.flight, ["aero/wrench", "/diagnostics"])
+
+    def fly_until_estimating(self, timeout: float = 8.0) -> None:
+        """Good samples until the last half second of them gave estimates
+        (after a restart the tracker needs a cycle or two to lock again)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            got = self.outputs_during(self.flight.fly, 0.5)
+            if len(got) > 80:
+                return
+        raise AssertionError("aero_node gave no estimates again:\n" + self.node.output())
+
+    def outputs_during(self, action, seconds: float, **kwargs) -> list:
+        """The instantaneous wrenches that came of ``action(seconds, ...)``."""
+        self.peer.spin(0.05)  # the estimates of earlier samples still in flight
+        before = len(self.wrench)
+        action(seconds, **kwargs)
+        self.peer.spin(0.05)
+        return self.wrench[before:]
+
+    def status(self, name: str):
+        """The named status of the next diagnostics array."""
+        self.peer.wait_for(lambda: len(self.diagnostics) > 0, 3, "diagnostics")
+        n = len(self.diagnostics)
+        self.peer.wait_for(lambda: len(self.diagnostics) > n, 3, "fresh diagnostics")
+        return {s.name: s for s in self.diagnostics[-1][1].status}[name]
+
+    def values(self, name: str) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.status(name).values}
+
+    def close(self) -> None:
+        self.peer.close()
+        self.node.stop()
