@@ -83,6 +83,16 @@ def write_timeseries(path: str, result, flapping: bool) -> None:
     write_csv(path, columns, ([cell(v) for v in row] for row in rows[:None if flapping else 1]))
 
 
+def stroke_text(k) -> str:
+    """The stroke beyond its fundamental, for a title ('' for the paper's)."""
+    flat = k.flap_harmonics
+    parts = [f"h{int(flat[i])} = {flat[i + 1]:g} at {flat[i + 2]:g} deg"
+             for i in range(0, len(flat), 3)]
+    if k.flap_mean_deg:
+        parts.insert(0, f"mean {k.flap_mean_deg:g} deg")
+    return "; stroke " + ", ".join(parts) if parts else ""
+
+
 def cmd_evaluate(args) -> int:
     from orni_aero.aero.build import evaluate_config
 
@@ -99,7 +109,8 @@ def cmd_evaluate(args) -> int:
                     f"f = {k.frequency_hz:g} Hz, U = {k.airspeed_m_s:g} m/s, "
                     f"beta0 = {k.flap_amplitude_deg:g} deg, "
                     f"theta0 = {k.twist_rate_deg_per_m:g} deg/m, "
-                    f"theta_a = {k.body_pitch_deg:g} deg, phi = {k.twist_phase_deg:g} deg")
+                    f"theta_a = {k.body_pitch_deg:g} deg, phi = {k.twist_phase_deg:g} deg"
+                    + stroke_text(k))
         say_written(args.timeseries)
     return 0
 

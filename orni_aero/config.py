@@ -47,6 +47,7 @@ class Key:
     choices: tuple[str, ...] | None = None
     length: int | None = None  # lists: exact number of items
     read_only: bool = False  # taken at start only: a ROS node refuses changes
+    kind_name: str | None = None  # a structured value with a checker of its own
 
     @property
     def kind(self) -> type:
@@ -54,6 +55,10 @@ class Key:
 
     def allowed(self) -> str:
         """Human-readable statement of the valid values."""
+        if self.kind_name == "harmonics":
+            return (f"a list of [k, h_k, p_k_deg]: k an integer {HARMONIC_ORDERS[0]}.."
+                    f"{HARMONIC_ORDERS[1]}, each once; |h_k| <= {MAX_HARMONIC}; p_k in "
+                    "[-360, 360]; and the stroke within +-90 deg")
         if self.kind is list:
             count = str(self.length) if self.length else "two or more"
             if self.choices is not None:
@@ -90,6 +95,9 @@ def _num(default, help, **bounds) -> Key:
     return Key(float(default), help, **bounds)
 
 
+#: Harmonic orders a stroke may have, and the largest relative amplitude.
+HARMONIC_ORDERS = (2, 8)
+MAX_HARMONIC = 1.0
 PLANFORMS = ("semi_elliptical", "rectangular", "tapered", "table")
 OBJECTIVES = ("max_thrust", "min_power", "max_efficiency")
 #: The six design variables of the paper's Table 3, named as in `kinematics`.
@@ -180,6 +188,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                low_open=True, high_open=True),
         "twist_phase_deg": _num(90.0, "twist phase phi; +90 = feathering (Eq. 3)",
                                 low=-360, high=360),
+        "flap_mean_deg": _num(0.0, "mean flap angle m of the stroke (a dihedral the wing "
+                              "flaps about)", low=-90, high=90, low_open=True,
+                              high_open=True),
+        "flap_harmonics": Key([], "harmonics of the stroke beta = m + beta0*(sin(wt) + "
+                              "sum h_k*sin(k*w*t + p_k)): [k, h_k, p_k_deg] triples, "
+                              "nested or flat (ROS: a flat double array)",
+                              kind_name="harmonics"),
     },
     "air": {
         "density_kg_m3": _num(1.225, "air density rho", low=0, low_open=True),
@@ -218,6 +233,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                           "tracker", low=0, low_open=True),
         "cycle_tolerance": _num(0.005, "relative change of the tracked kinematics that "
                                 "triggers a new cycle evaluation", low=0, low_open=True),
+        "harmonics": Key(3, "harmonics of the stroke tracked besides the fundamental "
+                         "(k = 2 .. 1 + harmonics; 0: a sinusoid)", low=0, high=7),
+        "gate_sigmas": _num(6.0, "a flap sample further than this many sigmas from what "
+                            "the tracker predicts is rejected (and counted)", low=3,
+                            high=100),
     },
     "inputs": {
         "flap_joint": Key("flap", "JointState joint whose position is the flap angle"),
@@ -330,6 +350,39 @@ def _check_list(name: str, key: Key, value: Any) -> list:
     return [float(item) for item in value]
 
 
+def _check_harmonics(name: str, key: Key, value: Any) -> list[float]:
+    """[k, h, p_deg] triples, nested or flat; returned flat, as floats (the
+    form a ROS double-array parameter has), in order of k."""
+    wrong = ConfigError(f"{name}: got {_excerpt(value)}, expected {key.allowed()}")
+    if not isinstance(value, (list, tuple)):
+        raise wrong
+    if all(isinstance(item, (list, tuple)) for item in value):
+        if any(len(item) != 3 for item in value):
+            raise wrong
+        flat = [x for item in value for x in item]
+    else:
+        flat = list(value)
+    if len(flat) % 3:
+        raise wrong
+    flat = [_yaml11_number(x) for x in flat]
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+           for x in flat):
+        raise wrong
+    triples = [tuple(float(x) for x in flat[i:i + 3]) for i in range(0, len(flat), 3)]
+    orders = [k for k, _, _ in triples]
+    if (any(not k.is_integer() or not HARMONIC_ORDERS[0] <= k <= HARMONIC_ORDERS[1]
+            for k in orders) or len(set(orders)) != len(orders)
+            or any(abs(h) > MAX_HARMONIC or abs(p) > 360 for _, h, p in triples)):
+        raise wrong
+    return [x for triple in sorted(triples) for x in triple]
+
+
+def _excerpt(value: Any, limit: int = 80) -> str:
+    """A value as an error quotes it: its repr, cut short."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def validate_value(name: str, value: Any) -> Any:
     """Check one dotted key and its value; return the value in its schema type."""
     section, _, leaf = name.partition(".")
@@ -340,6 +393,8 @@ def validate_value(name: str, value: Any) -> Any:
     if leaf not in keys:
         raise ConfigError(f"{name}: unknown key; {section} has " + ", ".join(keys))
     key = keys[leaf]
+    if key.kind_name == "harmonics":
+        return _check_harmonics(name, key, value)
     if key.kind is list:
         return _check_list(name, key, value)
     if key.choices is not None:
@@ -355,6 +410,13 @@ def validate_value(name: str, value: Any) -> Any:
             raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
         return value
     return _check_number(name, key, value)
+
+
+def stroke_reach_deg(kinematics: Mapping[str, Any], flap_amplitude_deg: float) -> float:
+    """The largest |flap angle| the stroke can reach [deg]: |m| + beta0*(1 +
+    sum |h_k|), a bound that the harmonics' phases may not attain."""
+    harmonics_sum = sum(abs(h) for h in kinematics["flap_harmonics"][1::3])
+    return abs(kinematics["flap_mean_deg"]) + flap_amplitude_deg * (1.0 + harmonics_sum)
 
 
 def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
@@ -375,6 +437,14 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
         if not low <= initial <= high:
             raise ConfigError(f"optimizer.{name}_initial: got {initial!r}, expected a value "
                               f"within optimizer.{name}_bounds [{low:g}, {high:g}]")
+
+    kinematics = values["kinematics"]
+    reach = stroke_reach_deg(kinematics, kinematics["flap_amplitude_deg"])
+    if kinematics["flap_harmonics"] and reach >= 90.0:
+        raise ConfigError(
+            f"kinematics.flap_harmonics: got {_excerpt(kinematics['flap_harmonics'])}, "
+            f"expected a stroke within +-90 deg: |flap_mean_deg| + flap_amplitude_deg*(1 + "
+            f"sum |h_k|) is {reach:.1f} deg")
 
     parse_flap_source(values["mavlink"]["flap_source"])
     mav = values["mavlink"]

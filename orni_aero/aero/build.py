@@ -43,9 +43,21 @@ def model_from_config(cfg: Config) -> StripModel:
                       cfg.mass.weight_kg)
 
 
-def kinematics_from_values(k) -> CycleKinematics:
+def stroke_from_config(cfg: Config) -> dict:
+    """The stroke beyond its fundamental, in the model's units: the mean flap
+    angle and the harmonics (k, h_k, p_k [rad]), as keyword arguments of
+    :func:`kinematics_from_values`."""
+    k = cfg.kinematics
+    flat = k.flap_harmonics
+    harmonics = tuple((int(flat[i]), flat[i + 1], math.radians(flat[i + 2]))
+                      for i in range(0, len(flat), 3))
+    return {"flap_mean": math.radians(k.flap_mean_deg), "flap_harmonics": harmonics}
+
+
+def kinematics_from_values(k, flap_mean: float = 0.0, flap_harmonics=()) -> CycleKinematics:
     """The six kinematics keys, in edge units (a ``kinematics`` section or a
-    dict with its key names), as the model's SI kinematics."""
+    dict with its key names), as the model's SI kinematics, with the stroke's
+    mean [rad] and harmonics (see :func:`stroke_from_config`)."""
     return CycleKinematics(
         frequency_hz=k["frequency_hz"],
         airspeed=k["airspeed_m_s"],
@@ -53,11 +65,13 @@ def kinematics_from_values(k) -> CycleKinematics:
         twist_amplitude=math.radians(k["twist_rate_deg_per_m"]),
         body_pitch=math.radians(k["body_pitch_deg"]),
         twist_phase=math.radians(k["twist_phase_deg"]),
+        flap_mean=flap_mean,
+        flap_harmonics=tuple(flap_harmonics),
     )
 
 
 def kinematics_from_config(cfg: Config) -> CycleKinematics:
-    return kinematics_from_values(cfg.kinematics)
+    return kinematics_from_values(cfg.kinematics, **stroke_from_config(cfg))
 
 
 def evaluate_config(cfg: Config) -> CycleResult:

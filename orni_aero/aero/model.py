@@ -8,7 +8,8 @@ estimator, :meth:`StripModel.instant`) and a whole flap cycle
 (:meth:`StripModel.cycle`). There is no Python loop over strips or time steps.
 
 Conventions (REP 103 body frame, SI, radians):
-    * flap angle beta: positive tip up; prescribed beta = beta0*sin(w t).
+    * flap angle beta: positive tip up; prescribed beta = beta0*sin(w t) (Eq. 1),
+      or a stroke with harmonics (:func:`flap_stroke`).
     * plunge velocity hdot = -y*betadot: the *downward* velocity of a strip
       normal to the wing plane, so the downstroke raises the angle of attack.
     * strip pitch theta = theta_a + theta_w + dtheta, nose up positive; dynamic
@@ -99,19 +100,39 @@ class KinematicState:
     frequency_hz: float
 
 
+def flap_stroke(phase, flap_amplitude: float, omega: float, flap_mean: float = 0.0,
+                flap_harmonics=()):
+    """The flap angle and its first two time derivatives at fundamental
+    phases ``phase`` = w*t [rad] of a stroke with harmonics,
+    ``beta = m + beta0*(sin(wt) + sum_k h_k*sin(k*w*t + p_k))`` (Eq. 1 with
+    harmonics; ``flap_harmonics`` holds (k, h_k, p_k [rad])), exactly
+    differentiated. Returns (beta, betadot, betaddot) [rad, rad/s, rad/s^2]."""
+    shape, slope, curvature = np.sin(phase), np.cos(phase), np.sin(phase)
+    for k, h, p in flap_harmonics:
+        harmonic = k * phase + p
+        shape = shape + h * np.sin(harmonic)
+        slope = slope + (h * k) * np.cos(harmonic)
+        curvature = curvature + (h * k * k) * np.sin(harmonic)
+    b0 = flap_amplitude
+    return flap_mean + b0 * shape, b0 * omega * slope, -b0 * omega**2 * curvature
+
+
 @dataclass(frozen=True)
 class CycleKinematics:
-    """Prescribed harmonic kinematics (Eqs. 1-3).
+    """Prescribed periodic kinematics (Eqs. 1-3), the stroke with harmonics.
 
     Attributes:
         frequency_hz: f [Hz]; 0 means no flapping (the steady wing).
         airspeed: U [m/s].
-        flap_amplitude: beta0 [rad].
+        flap_amplitude: beta0 [rad], the fundamental's amplitude.
         twist_amplitude: theta0 [rad/m] (a twist gradient: twist per metre of span).
         body_pitch: theta_a [rad].
-        twist_phase: phi [rad]; +pi/2 is feathering.
+        twist_phase: phi [rad] relative to the fundamental; +pi/2 is feathering.
         flap_mean: a mean flap angle [rad] added to beta (0 in the paper; a
             tracked wing may flap about a dihedral).
+        flap_harmonics: (k, h_k, p_k) for k >= 2: relative amplitude h_k [-]
+            and phase p_k [rad] of each harmonic (see :func:`flap_stroke`);
+            empty is the paper's sinusoid.
     """
 
     frequency_hz: float
@@ -121,6 +142,7 @@ class CycleKinematics:
     body_pitch: float
     twist_phase: float
     flap_mean: float = 0.0
+    flap_harmonics: tuple[tuple[int, float, float], ...] = ()
 
     def states(self, n_time_steps: int):
         """Times and kinematic arrays at uniform steps over one period, the end
@@ -132,11 +154,12 @@ class CycleKinematics:
             zeros = np.zeros(n_time_steps)
             return zeros, zeros + self.flap_mean, zeros, zeros, zeros, zeros, zeros
         t = phase / omega
-        sin_f, cos_f = np.sin(phase), np.cos(phase)
+        beta, betadot, betaddot = flap_stroke(phase, self.flap_amplitude, omega,
+                                              self.flap_mean, self.flap_harmonics)
         twist_phase = phase + self.twist_phase
         sin_w, cos_w = np.sin(twist_phase), np.cos(twist_phase)
-        b0, th0 = self.flap_amplitude, self.twist_amplitude
-        return (t, self.flap_mean + b0 * sin_f, b0 * omega * cos_f, -b0 * omega**2 * sin_f,
+        th0 = self.twist_amplitude
+        return (t, beta, betadot, betaddot,
                 th0 * sin_w, th0 * omega * cos_w, -th0 * omega**2 * sin_w)
 
 
@@ -445,7 +468,7 @@ class StripModel:
         # Separated flow: a bluff plate (Eqs. 30-31; the paper's rho*Vndot/2 is
         # a misprint of rho*Vhat*Vn/2), no chordwise force. Most instants have
         # no separated strip, and then this branch is skipped.
-        all_attached = np.count_nonzero(attached) == attached.size  # 3x faster than .all()
+        all_attached = np.count_nonzero(attached) == attached.size  # cheaper than .all()
         normal = normal_circulatory + normal_apparent_mass                   # Eq. 25
         if not all_attached:
             v_mid = np.sqrt(vel_x2 + vel_n * vel_n)                          # V-hat
@@ -519,8 +542,7 @@ class StripModel:
 
     #: Cells (time steps x strips) per block of a cycle evaluation: large
     #: enough that numpy's per-call overhead stays small, small enough that the
-    #: few dozen temporaries of one block stay in a core's L2 cache (measured:
-    #: 40 x 200 in one block is 1.5 times slower than in blocks of 50 steps).
+    #: few dozen temporaries of one block stay in a core's L2 cache.
     BLOCK_CELLS = 2048
 
     def cycle(self, kinematics: CycleKinematics, n_time_steps: int = 100,

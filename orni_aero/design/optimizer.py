@@ -26,10 +26,10 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from orni_aero.aero.build import kinematics_from_values, model_from_config
+from orni_aero.aero.build import kinematics_from_values, model_from_config, stroke_from_config
 from orni_aero.aero.model import CycleResult
 from orni_aero.aero.performance import body_drag, performance
-from orni_aero.config import DESIGN_VARIABLES, Config
+from orni_aero.config import DESIGN_VARIABLES, Config, stroke_reach_deg
 
 #: Scaled distance from a bound under which the bound is reported active
 #: (SLSQP lands on bounds exactly).
@@ -102,6 +102,16 @@ class KinematicProblem:
         self.lower = np.array([opt[f"{name}_bounds"][0] for name in self.free])
         self.upper = np.array([opt[f"{name}_bounds"][1] for name in self.free])
         self.fixed = {name: cfg.kinematics[name] for name in DESIGN_VARIABLES}
+        # The stroke's shape (mean, harmonics) stays as configured.
+        self.stroke = stroke_from_config(cfg)
+        if "flap_amplitude_deg" in self.free:
+            high = opt.flap_amplitude_deg_bounds[1]
+            reach = stroke_reach_deg(cfg.kinematics, high)
+            if cfg.kinematics.flap_harmonics and reach >= 90.0:
+                raise ValueError(
+                    f"optimizer.flap_amplitude_deg_bounds: up to {high:g} deg, the stroke "
+                    f"with kinematics.flap_harmonics reaches {reach:.1f} deg; expected an "
+                    "upper bound that keeps it within +-90 deg")
         self.weight_n = self.model.weight_n
         self.min_lift_to_weight = opt.min_lift_to_weight
         self.margin = opt.efficiency_margin
@@ -141,7 +151,8 @@ class KinematicProblem:
         if hit is not None:
             return hit
         values = self.kinematics_at(z)
-        result = self.model.cycle(kinematics_from_values(values), self.n_time_steps)
+        result = self.model.cycle(kinematics_from_values(values, **self.stroke),
+                                  self.n_time_steps)
         vector = self._objective_and_constraints(result, values["airspeed_m_s"])
         self.evaluations += 1
         self._track(np.array(z, dtype=float), vector)

@@ -215,8 +215,8 @@ class AeroNode(Node):
         # The per-sample messages are built once and filled in: rclpy
         # serializes on publish, so reusing them is safe, and cheaper at 500 Hz.
         # A topic nobody subscribes to is skipped: its publish would still
-        # serialize and write (10-15 us a sample here), and with volatile
-        # durability no subscriber could ever receive that sample.
+        # serialize and write, and with volatile durability no subscriber
+        # could ever receive that sample.
         if self.pub_wrench.get_subscription_count():
             wrench = self._instant_wrench
             wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
@@ -243,7 +243,7 @@ class AeroNode(Node):
         if math.isfinite(cycle.efficiency):
             self.pub_efficiency.publish(Float64(data=cycle.efficiency))
         self.pub_lift_to_weight.publish(Float64(data=cycle.lift_to_weight))
-        if self.pub_strips.get_subscription_count():  # building them costs 0.7 ms
+        if self.pub_strips.get_subscription_count():  # the costliest message here
             self.pub_strips.publish(self._markers(est, stamp))
 
     def _build_markers(self) -> None:

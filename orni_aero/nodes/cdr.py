@@ -2,9 +2,8 @@
 
 aero_node takes its 500 Hz flap samples serialized (rclpy's raw take) and
 reads the stamp and one joint's position here, instead of having rclpy build
-a Python JointState (header, time, name list, three arrays) for every sample:
-on this machine the full take cost about 60 us of a core per sample, the raw
-take and this reading about 15 us.
+a Python JointState (header, time, name list, three arrays) for every sample,
+which costs several times more (docs/benchmarks.md has the figures).
 
 Only the plain little-endian CDR encoding (XCDR1, what rmw_fastrtps sends
 for ROS messages) is read here; for any other encoding :func:`joint_position`

@@ -1,14 +1,13 @@
 """Subscriptions served on a thread of their own, off rclpy's executor.
 
 rclpy's executor rebuilds its wait set from every entity of the node (our
-subscriptions and timers, and six parameter services) on each wake-up; at
-500 flap samples a second that alone took 15-20 % of a core before any work
-was done. The sensor inputs get a minimal loop instead: one wait set, for
-their subscriptions and a guard condition, that takes one message of each
-ready subscription per wake-up (measured: 5 % of a core at 500 Hz with
-nothing to do). The wait set is level-triggered, so a subscription with more
-messages waiting is ready again at once; draining each instead would pay an
-empty take (5 us here) at every sample to find the end.
+subscriptions and timers, and six parameter services) on each wake-up, a
+large share of a core at 500 flap samples a second before any work is done
+(docs/benchmarks.md). The sensor inputs get a minimal loop instead: one wait
+set, for their subscriptions and a guard condition, that takes one message of
+each ready subscription per wake-up. The wait set is level-triggered, so a
+subscription with more messages waiting is ready again at once; draining each
+instead would pay an empty take at every sample to find the end.
 
 The subscriptions belong to a second node that no executor spins (otherwise
 the executor would take their messages too); it has no parameter services.
