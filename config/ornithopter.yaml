@@ -31,6 +31,8 @@
       body_pitch_deg: 4.0
       wing_pitch_deg: 0.0
       twist_phase_deg: 90.0
+      flap_mean_deg: 0.0
+      flap_harmonics: []            # [k, h_k, p_k_deg, ...], e.g. [2.0, 0.085, 0.0]
     air:
       density_kg_m3: 1.225
       viscosity_pa_s: 1.81e-5
@@ -71,9 +73,11 @@
       min_amplitude_deg: 3.0
       min_frequency_hz: 0.5
       max_frequency_hz: 20.0
-      frequency_rate_hz_per_s: 0.1   # filter: how fast a frequency ramp may change
+      frequency_rate_hz_per_s: 0.07  # filter: how fast a frequency ramp may change
       max_gap_s: 0.25
       cycle_tolerance: 0.005
+      harmonics: 3                  # harmonics of the stroke tracked (0: a sinusoid)
+      gate_sigmas: 6.0              # a sample this far from the tracked stroke is rejected
     inputs:
       flap_joint: flap
       frame_id: base_link

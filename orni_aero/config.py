@@ -225,7 +225,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "min_frequency_hz": _num(0.5, "slowest flapping tracked; no turn for 1.5 of "
                                  "its periods means gliding", low=0, low_open=True),
         "max_frequency_hz": _num(20.0, "fastest flapping tracked", low=0, low_open=True),
-        "frequency_rate_hz_per_s": _num(0.1, "filter tuning: how fast the rate of "
+        "frequency_rate_hz_per_s": _num(0.07, "filter tuning: how fast the rate of "
                                         "frequency change may itself change, Hz/s per "
                                         "sqrt(s) (steady ramps are followed at any rate)",
                                         low=0, low_open=True),
@@ -354,6 +354,8 @@ def _check_harmonics(name: str, key: Key, value: Any) -> list[float]:
     """[k, h, p_deg] triples, nested or flat; returned flat, as floats (the
     form a ROS double-array parameter has), in order of k."""
     wrong = ConfigError(f"{name}: got {_excerpt(value)}, expected {key.allowed()}")
+    if value is None:  # null; and rcl reads an empty sequence in a params file as unset
+        return []
     if not isinstance(value, (list, tuple)):
         raise wrong
     if all(isinstance(item, (list, tuple)) for item in value):

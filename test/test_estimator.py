@@ -173,14 +173,17 @@ def test_gliding_wing_is_the_steady_wing_at_the_measured_dihedral():
 def test_bad_airspeed_gives_no_estimate(airspeed, reason):
     cfg = load_config()
     flight = synthesize([Segment(3.0, (4.0, 4.0))], seed=8)
-    estimator, out = run_estimator(flight, cfg)
+    good = synthesize([Segment(3.0, (4.0, 4.0))], seed=8)
+    for name in ("time", "flap_angle", "airspeed", "body_pitch"):  # all but the last sample
+        setattr(good, name, getattr(flight, name)[:-1])
+    estimator, out = run_estimator(good, cfg)
     assert isinstance(out[-1], Estimate)
-    estimator.airspeed_sample(flight.time[-1], airspeed)
-    refusal = estimator.flap_sample(flight.time[-1] + 0.005, flight.flap_angle[-1])
+    estimator.airspeed_sample(flight.time[-2], airspeed)
+    refusal = estimator.flap_sample(flight.time[-1], flight.flap_angle[-1])
     assert isinstance(refusal, Refusal)
     assert any(reason in r for r in refusal.reasons)
     assert sum(reason in r for r in refusal.reasons) == 1
-    name, level, message, _ = estimator.diagnostics(flight.time[-1] + 0.005)[0]
+    name, level, message, _ = estimator.diagnostics(flight.time[-1])[0]
     assert level == 2 and reason in message
 
 

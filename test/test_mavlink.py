@@ -1,5 +1,6 @@
 """MAVLink sources and log replay: real pymavlink on real bytes."""
 
+import csv
 import json
 import math
 import struct
@@ -8,6 +9,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orni_aero.aero.build import model_from_config
@@ -191,6 +193,134 @@ def test_replay_cli_json_and_exit_codes(clean_log, tmp_path):
     proc = run("replay", str(path), "--flap-source", "named:NOPE")
     assert proc.returncode == 2 and "the log has" in proc.stderr
     assert run("replay", str(path), "--flap-source", "pwm:1").returncode == 2
+
+
+# --- strokes that are not sinusoids, and bad flap samples, in logs ----------------------
+
+CRANK = [[2, 0.2, 90.0], [3, 0.1, 200.0]]  # a crank-rocker's stroke at its strongest
+
+
+def crank_truth(cfg):
+    return model_from_config(cfg).cycle(CycleKinematics(
+        4.0, 7.0, math.radians(30), math.radians(33), math.radians(4), math.radians(90),
+        flap_harmonics=tuple((k, h, math.radians(p)) for k, h, p in CRANK)), 100)
+
+
+def assert_late_means_match(rows, expected, after_s=5.0):
+    """Lift 2 %, thrust 5 % of max(|T|, 0.02 L), power 3 % (the issue's), on
+    every row marked ok after ``after_s``."""
+    late = [i for i, t in enumerate(rows["time_s"]) if t > after_s and rows["status"][i] == "ok"]
+    assert len(late) > 500
+    scale = max(abs(expected.thrust), 0.02 * expected.lift)
+    for i in late:
+        assert abs(rows["lift_mean_n"][i] / expected.lift - 1) < 0.02
+        assert abs(rows["thrust_mean_n"][i] - expected.thrust) / scale < 0.05
+        assert abs(rows["power_mean_w"][i] / expected.power_mech - 1) < 0.03
+
+
+@pytest.mark.parametrize("flap_source", ["servo:1", "named:FLAP"])
+def test_a_crank_rocker_stroke_replays_to_the_model_at_the_true_stroke(tmp_path, flap_source):
+    from orni_aero.mavlink.flightlog import with_stroke
+    cfg = load_config(overrides=[f"kinematics.flap_harmonics={CRANK}"])
+    path = tmp_path / "crank.tlog"
+    steady = [Segment(10.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
+    write_tlog(str(path), cfg, with_stroke(steady, cfg), flap_source=flap_source,
+               flap_rate_hz=200.0, noise_deg=0.5, seed=5)
+    result = replay(str(path), load_config(), flap_source)  # the stroke is not told
+    assert_late_means_match(result.rows, crank_truth(cfg))
+    assert result.summary["tracker_restarts"] == 0
+
+
+def test_make_log_and_replay_commands_fly_the_configured_stroke(tmp_path):
+    run = lambda *a: subprocess.run([sys.executable, "-m", "orni_aero", *a],  # noqa: E731
+                                    capture_output=True, text=True, timeout=120)
+    stroke = f"kinematics.flap_harmonics={CRANK}"
+    log, table = tmp_path / "demo.tlog", tmp_path / "demo.csv"
+    assert run("make-log", str(log), "--rate", "200", "--set", stroke).returncode == 0
+    proc = run("replay", str(log), "--csv", str(table))
+    assert proc.returncode == 0, proc.stderr
+    with open(table) as f:
+        rows = list(csv.DictReader(f))
+    # The demo's first segment: 5 s at Table 3's point; from 3 s to its end.
+    steady = [r for r in rows if 3.0 < float(r["time_s"]) < 4.9 and r["status"] == "ok"]
+    assert len(steady) > 300
+    expected = crank_truth(load_config(overrides=[stroke]))
+    scale = max(abs(expected.thrust), 0.02 * expected.lift)
+    for r in steady:
+        assert abs(float(r["lift_mean_n"]) / expected.lift - 1) < 0.02
+        assert abs(float(r["thrust_mean_n"]) - expected.thrust) / scale < 0.05
+
+
+def rewrite_flap_samples(path, change) -> None:
+    """Re-encode the flap messages of a .tlog with pymavlink: ``change(n,
+    msg)`` may alter the n-th (servo outputs or named value) in place."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+    parser = mavlink2.MAVLink(None)
+    parser.robust_parsing = True
+    encoder = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    out, n = [], 0
+    for stamp, packet in split_records(path.read_bytes()):
+        if message_id(packet) in (36, 251):  # SERVO_OUTPUT_RAW, NAMED_VALUE_FLOAT
+            msg = parser.parse_char(packet)
+            change(n, msg)
+            n += 1
+            packet = msg.pack(encoder, force_mavlink1=False)
+        out.append((stamp, packet))
+    write_records(path, out)
+
+
+def test_spikes_in_a_log_never_become_estimates(tmp_path):
+    """A 3e38 NAMED_VALUE_FLOAT while acquiring and infinities while locked:
+    rejected and counted; every row marked ok is finite and bounded; the
+    cycle means stay the model's."""
+    cfg = load_config()
+    path = tmp_path / "spiky.tlog"
+    write_tlog(str(path), cfg, [Segment(8.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)],
+               flap_source="named:FLAP", flap_rate_hz=200.0, noise_deg=0.5, seed=6)
+    bad = {30: 3e38, 700: math.inf, 900: -3e38, 1100: math.nan}
+
+    def spike(n, msg):
+        if n in bad:
+            msg.value = bad[n]
+    rewrite_flap_samples(path, spike)
+    result = replay(str(path), cfg, "named:FLAP")
+    assert result.summary["rejected_flap_samples"] == len(bad)
+    assert result.summary["tracker_restarts"] == 0
+    rows = result.rows
+    ok = [i for i, status in enumerate(rows["status"]) if status == "ok"]
+    peak = max(abs(v) for v in offline_cycle(cfg).lift_t)
+    for i in ok:
+        assert all(math.isfinite(rows[c][i]) for c in ("lift_n", "thrust_n", "power_w",
+                                                        "lift_mean_n", "mean_deg"))
+        assert abs(rows["lift_n"][i]) < 2 * peak and abs(rows["mean_deg"][i]) < 90
+    late = [i for i in ok if rows["time_s"][i] > 3.0]
+    for i in late:
+        assert rows["lift_mean_n"][i] == pytest.approx(offline_cycle(cfg).lift, rel=0.02)
+
+
+def test_servo_glitches_in_a_log_are_gated(tmp_path):
+    """Random PWM in the calibrated range at 20 samples of a servo log."""
+    cfg = load_config()
+    path = tmp_path / "glitchy.tlog"
+    flight = write_tlog(str(path), cfg, [Segment(8.0, (4.0, 4.0), (7.0, 7.0),
+                                                 body_pitch_deg=4.0)],
+                        flap_source="servo:1", flap_rate_hz=200.0, noise_deg=0.5, seed=7)
+    glitches = np.random.default_rng(7)
+    where = set(glitches.choice(flight.time.size, 20, replace=False).tolist())
+
+    def glitch(n, msg):
+        if n in where:
+            msg.servo1_raw = int(glitches.integers(1000, 2001))
+    rewrite_flap_samples(path, glitch)
+    result = replay(str(path), cfg, "servo:1")
+    rows = result.rows
+    ok = [i for i, status in enumerate(rows["status"]) if status == "ok"]
+    peak = max(abs(v) for v in offline_cycle(cfg).lift_t)
+    assert all(abs(rows["lift_n"][i]) < 2 * peak for i in ok)
+    assert result.summary["rejected_flap_samples"] >= 8
+    for i in ok:
+        if rows["time_s"][i] > 3.0:
+            assert rows["lift_mean_n"][i] == pytest.approx(offline_cycle(cfg).lift, rel=0.02)
 
 
 # --- real logs written by others ------------------------------------------------------

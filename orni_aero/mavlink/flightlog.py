@@ -10,6 +10,7 @@ NAMED_VALUE_FLOAT in rad, or RPM of the drive motor.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 
@@ -31,14 +32,30 @@ START_TIME = 1.8e9  # Unix seconds of the first record (2027)
 SEA_LEVEL_HPA, SEA_LEVEL_C = 1013.25, 15.0
 
 
-def write_tlog(path: str, cfg: Config, segments=DEMO_FLIGHT, flap_source: str = "servo:1",
+def with_stroke(segments, cfg: Config) -> tuple[Segment, ...]:
+    """The segments flown with the configured stroke shape: mean flap angle
+    and harmonics (kinematics.flap_mean_deg, kinematics.flap_harmonics), so
+    that a synthetic flight can fly a crank-rocker's stroke."""
+    k = cfg.kinematics
+    flat = k.flap_harmonics
+    harmonics = tuple((int(flat[i]), flat[i + 1], flat[i + 2]) for i in range(0, len(flat), 3))
+    return tuple(segment if segment.gliding else
+                 dataclasses.replace(segment, flap_mean_deg=k.flap_mean_deg,
+                                     flap_harmonics=harmonics)
+                 for segment in segments)
+
+
+def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:1",
                flap_rate_hz: float = 100.0, noise_deg: float = 0.3, seed: int = 0,
                system_id: int = 1) -> SyntheticFlight:
-    """Write the flight; returns the synthetic flight (truth) at the flap samples,
-    with times relative to the first record."""
+    """Write the flight (by default the demo flight with the configured
+    stroke, :func:`with_stroke`); returns the synthetic flight (truth) at the
+    flap samples, with times relative to the first record."""
     from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
     kind, arg = parse_flap_source(flap_source)
+    if segments is None:
+        segments = with_stroke(DEMO_FLIGHT, cfg)
     flight = synthesize(list(segments), rate_hz=flap_rate_hz, jitter=0.05,
                         noise_deg=noise_deg, seed=seed)
     mav = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=1)

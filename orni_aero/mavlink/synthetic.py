@@ -2,8 +2,9 @@
 
 A flight is a list of segments; within a segment the flap frequency and the
 airspeed change linearly, and the flap phase is the exact integral of the
-frequency. A segment with zero frequency at both ends is a glide: the wing
-holds ``glide_dihedral_deg``.
+frequency. The stroke is the fundamental with harmonics, as the model takes
+it (:func:`orni_aero.aero.model.flap_stroke`). A segment with zero frequency
+at both ends is a glide: the wing holds ``glide_dihedral_deg``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from orni_aero.aero.model import flap_stroke
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,8 @@ class Segment:
     flap_mean_deg: float = 0.0
     body_pitch_deg: float = 4.0
     glide_dihedral_deg: float = 5.0
+    #: (k, h_k, p_k_deg): beta = m + A*(sin(phase) + sum h_k*sin(k*phase + p_k)).
+    flap_harmonics: tuple[tuple[int, float, float], ...] = ()
 
     @property
     def gliding(self) -> bool:
@@ -36,7 +41,7 @@ class SyntheticFlight:
     time: np.ndarray
     flap_angle: np.ndarray        # measured (with noise) [rad]
     true_flap_angle: np.ndarray   # [rad]
-    phase: np.ndarray             # true flap phase, beta = mean + A*sin(phase)
+    phase: np.ndarray             # true flap phase of the fundamental
     frequency_hz: np.ndarray      # true
     amplitude: np.ndarray         # true [rad]; 0 while gliding
     mean: np.ndarray              # true mean flap angle [rad]
@@ -82,7 +87,8 @@ def synthesize(segments: list[Segment], rate_hz: float = 200.0, jitter: float = 
             gliding[inside] = True
         else:
             amp, mean = math.radians(seg.flap_amplitude_deg), math.radians(seg.flap_mean_deg)
-            out["true"][inside] = mean + amp * np.sin(phase)
+            harmonics = tuple((k, h, math.radians(p)) for k, h, p in seg.flap_harmonics)
+            out["true"][inside] = flap_stroke(phase, amp, 0.0, mean, harmonics)[0]
             out["amp"][inside], out["mean"][inside] = amp, mean
         phase_start += 2 * math.pi * (f0 * seg.duration_s + 0.5 * rate * seg.duration_s**2)
         start += seg.duration_s

@@ -19,9 +19,18 @@ from orni_aero.aero.build import model_from_config, wing_from_config
 from orni_aero.aero.model import CycleKinematics, CycleResult, InstantResult, KinematicState
 from orni_aero.config import Config
 from orni_aero.onboard.diagnostics import Status, estimator_statuses
-from orni_aero.onboard.tracker import FlapEstimate, FlapTracker, TrackerSettings, TrackerState
+from orni_aero.onboard.tracker import (
+    FlapEstimate,
+    FlapTracker,
+    TrackerSettings,
+    TrackerState,
+    stroke_harmonics,
+)
 
 GAS_CONSTANT_AIR = 287.05  # J/(kg K), dry air
+#: Time constant, in periods, of the average that gives the cycle its
+#: amplitude, mean and harmonics (its frequency: one period).
+STROKE_AVERAGE_CYCLES = 3.0
 
 
 def density_from_air_data(pressure_pa: float, temperature_c: float) -> float:
@@ -38,6 +47,8 @@ def tracker_settings(cfg: Config) -> TrackerSettings:
         max_frequency_hz=t.max_frequency_hz,
         frequency_rate_hz_per_s=t.frequency_rate_hz_per_s,
         max_gap_s=t.max_gap_s,
+        harmonics=t.harmonics,
+        gate_sigmas=t.gate_sigmas,
     )
 
 
@@ -66,6 +77,9 @@ class Estimate:
     cycle: CycleResult
     #: Root-chord reduced frequency w*c0/(2U) of the tracked flapping.
     reduced_frequency: float
+    #: The kinematics the cycle means are of (the tracked stroke, averaged
+    #: over about a period).
+    cycle_kinematics: CycleKinematics
 
 
 @dataclass
@@ -116,6 +130,7 @@ class AeroEstimator:
         self._model = None
         self._cycle: CycleResult | None = None
         self._cycle_key: tuple | None = None
+        self._cycle_kinematics_used: CycleKinematics | None = None
         self._averaged: list[float] | None = None  # frequency, amplitude, mean
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
@@ -199,8 +214,9 @@ class AeroEstimator:
         flap = self.tracker.update(time, angle)
         if flap is None:
             self.counters.rejected_flap += 1
-            return self._refuse(time, ["flap sample rejected (not finite, or its time "
-                                       "stamp does not advance)"])
+            return self._refuse(time, ["flap sample rejected (not finite, beyond +-90 deg, "
+                                       "a time stamp that does not advance, or implausibly "
+                                       "far from the tracked stroke)"])
         interval = time - self.flap.time  # since the last accepted sample
         self.flap = Sample(angle, time, True)
         self.last_flap_estimate = flap
@@ -235,11 +251,17 @@ class AeroEstimator:
             state = KinematicState(flap.flap_angle, flap.flap_rate, flap.flap_accel,
                                    th0 * sin_w, th0 * omega * cos_w,
                                    -th0 * omega * omega * sin_w, U, pitch,
-                                   self._cycle_key[1])
+                                   self._cycle_kinematics_used.frequency_hz)
         instant = model.instant(state)
+        if not (math.isfinite(instant.lift + instant.thrust + instant.power_mech)
+                and math.isfinite(cycle.lift + cycle.thrust + cycle.power_mech)):
+            return self._refuse(time, ["the model gave a non-finite result at the tracked "
+                                       "kinematics"])
         self.counters.estimates += 1
-        self.last_estimate = Estimate(time, flap, U, pitch, density, instant, cycle,
-                                      math.pi * self._cycle_key[1] * self._root_chord / U)
+        kinematics = self._cycle_kinematics_used
+        self.last_estimate = Estimate(
+            time, flap, U, pitch, density, instant, cycle,
+            math.pi * kinematics.frequency_hz * self._root_chord / U, kinematics)
         self.last_refusal = None
         return self.last_estimate
 
@@ -248,51 +270,80 @@ class AeroEstimator:
         self.last_refusal = Refusal(time, reasons)
         return self.last_refusal
 
-    def _cycle_kinematics(self, flap: FlapEstimate, interval: float) -> tuple[float, float, float]:
-        """Frequency, amplitude and mean flap angle of the current cycle: the
-        tracked values averaged over about one period (a cycle mean refers to
-        a cycle, and net thrust is steep in frequency: near Table 3's point a
-        0.3 % frequency error is a 2 % thrust error), with the average's lag
-        on a frequency ramp (one period times the rate) taken out."""
-        values = (flap.frequency_hz, flap.amplitude, flap.mean_angle)
-        if self._averaged is None:
-            self._averaged = list(values)
+    def _cycle_kinematics(self, flap: FlapEstimate, interval: float) -> list[float]:
+        """Frequency, amplitude, mean flap angle and harmonic coefficients of
+        the current cycle: the tracked values averaged over about one period
+        (a cycle mean refers to a cycle, and net thrust is steep in frequency:
+        near Table 3's point a 0.3 % frequency error is a 2 % thrust error),
+        with the average's lag on a frequency ramp (one period times the
+        rate) taken out of the frequency where the rate is significant (three
+        sigmas: in steady flapping the rate is noise, and adding it would
+        only add noise to the frequency)."""
+        values = (flap.frequency_hz, flap.amplitude, flap.mean_angle, *flap.harmonics)
+        averaged = self._averaged
+        if averaged is None or len(averaged) != len(values):
+            averaged = self._averaged = list(values)
         else:
-            weight = min(1.0, interval * flap.frequency_hz)  # time constant: one period
-            for i, value in enumerate(values):
-                self._averaged[i] += weight * (value - self._averaged[i])
-        frequency, amplitude, mean = self._averaged
-        return frequency + flap.frequency_rate_hz_per_s / flap.frequency_hz, amplitude, mean
+            cycles = interval * flap.frequency_hz
+            weight = min(1.0, cycles)  # time constant: one period
+            averaged[0] += weight * (values[0] - averaged[0])
+            # The stroke's shape over STROKE_AVERAGE_CYCLES: near stall the
+            # cycle means step with each strip-instant that changes its flow
+            # state, and the filter's amplitude noise would move them.
+            weight = min(1.0, cycles / STROKE_AVERAGE_CYCLES)
+            for i in range(1, len(values)):
+                averaged[i] += weight * (values[i] - averaged[i])
+        current = averaged[:]
+        rate = flap.frequency_rate_hz_per_s
+        if abs(rate) > 3.0 * flap.frequency_rate_sigma_hz_per_s:
+            current[0] += rate / flap.frequency_hz
+        # A harmonic within three sigmas of its noise is not told from noise,
+        # and a spurious one moves the thrust: it counts as none.
+        floor = 3.0 * flap.harmonic_sigma
+        for i in range(3, len(current), 2):
+            if math.hypot(current[i], current[i + 1]) < floor:
+                current[i] = current[i + 1] = 0.0
+        return current
 
     def _cycle_at(self, model, flap: FlapEstimate, interval: float, U: float, pitch: float,
                   gliding: bool) -> CycleResult:
-        """The cycle at the tracked kinematics, evaluated again only when they
-        have moved by more than the cycle tolerance since the last time."""
+        """The cycle at the tracked stroke (harmonics included), evaluated
+        again only when it has moved by more than the cycle tolerance since
+        the last time."""
         if gliding:
             self._averaged = None
-            frequency, amplitude, mean = 0.0, 0.0, flap.mean_angle
+            stroke = [0.0, 0.0, flap.mean_angle]
         else:
-            frequency, amplitude, mean = self._cycle_kinematics(flap, interval)
-        key = (gliding, frequency, amplitude, U, pitch, mean)
+            stroke = self._cycle_kinematics(flap, interval)
+        key = (gliding, U, pitch, *stroke)
         if self._cycle_key is not None and self._close(self._cycle_key, key):
             return self._cycle
-        kinematics = CycleKinematics(frequency, U, amplitude, self._twist_amplitude, pitch,
-                                     self._twist_phase, flap_mean=mean)
-        self._cycle = model.cycle(kinematics, self._n_time_steps)
+        frequency, amplitude, mean = stroke[:3]
+        harmonics = tuple(h for h in stroke_harmonics(stroke[3:]) if h[1] > 0.0)
+        self._cycle_kinematics_used = CycleKinematics(
+            frequency, U, amplitude, self._twist_amplitude, pitch, self._twist_phase,
+            flap_mean=mean, flap_harmonics=harmonics)
+        self._cycle = model.cycle(self._cycle_kinematics_used, self._n_time_steps)
         self._cycle_key = key
         self.counters.cycle_evaluations += 1
         return self._cycle
 
     def _close(self, old: tuple, new: tuple) -> bool:
         """Within the cycle tolerance: relative for frequency, amplitude and
-        airspeed; absolute, in radians (0.29 deg at 0.005), for the angles."""
+        airspeed; absolute, in radians (0.29 deg at 0.005), for the angles; and
+        for the relative coefficients of harmonic k, the tolerance over k (a
+        harmonic's velocities, which make the thrust, grow with k)."""
         tol = self._cycle_tolerance
-        gliding, frequency, amplitude, airspeed, pitch, mean = new
-        return (gliding == old[0]
-                and abs(frequency - old[1]) <= tol * old[1]
-                and abs(amplitude - old[2]) <= tol * old[2]
-                and abs(airspeed - old[3]) <= tol * old[3]
-                and abs(pitch - old[4]) <= tol and abs(mean - old[5]) <= tol)
+        if len(old) != len(new) or old[0] != new[0]:
+            return False
+        _, airspeed, pitch, frequency, amplitude, mean = new[:6]
+        if not (abs(frequency - old[3]) <= tol * old[3]
+                and abs(amplitude - old[4]) <= tol * old[4]
+                and abs(airspeed - old[1]) <= tol * old[1]
+                and abs(pitch - old[2]) <= tol and abs(mean - old[5]) <= tol):
+            return False
+        return all(abs(a - b) * (i // 2 + 2) <= tol
+                   for i, (a, b) in enumerate(zip(new[6:], old[6:], strict=True)))
 
     # -- diagnostics -----------------------------------------------------------
 
