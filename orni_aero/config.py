@@ -141,7 +141,7 @@ def _optimizer_section() -> dict[str, Key]:
     return keys
 
 #: The schema: section -> key -> declaration. Defaults are the paper's
-#: Tables 1-3 (see ../shared/spec/interface.md).
+#: Tables 1-3 (docs/configuration.md).
 SCHEMA: dict[str, dict[str, Key]] = {
     "wing": {
         "span_m": _num(0.4, "tip-to-tip span b", low=0, low_open=True),

@@ -15,7 +15,7 @@ import pytest
 from orni_aero.aero.build import model_from_config
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
-from orni_aero.mavlink.flightlog import write_tlog
+from orni_aero.mavlink.flightlog import START_TIME, write_tlog
 from orni_aero.mavlink.replay import replay
 from orni_aero.mavlink.source import SourceError
 from orni_aero.mavlink.synthetic import Segment
@@ -132,7 +132,7 @@ def test_duplicate_backwards_and_gapped_stamps(clean_log, tmp_path):
                 out.append((stamp, packet))
             if 400 <= servo_seen < 410:  # stamped 50 ms back
                 stamp = struct.pack(">Q", int((t - 0.05) * 1e6))
-        if 6.0 < t - 1.8e9 < 6.6:  # a 0.6 s gap
+        if 6.0 < t - START_TIME < 6.6:  # a 0.6 s gap
             continue
         out.append((stamp, packet))
     path = tmp_path / "stamps.tlog"

@@ -1,4 +1,4 @@
-"""The spec's exact checks (shared/spec/model.md, "Checks that hold exactly")
+"""The exact checks of docs/model.md ("Checks")
 and its sign conventions, each against an independent closed form."""
 
 import math

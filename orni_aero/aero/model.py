@@ -1,5 +1,5 @@
 """DeLaurier's Modified Strip Theory, quasi-steady, with Kim et al.'s
-high-angle changes, as fixed by ``shared/spec/model.md``.
+high-angle changes, with the conventions of docs/model.md.
 
 Each equation lives in one function below, named after the term and citing the
 paper's equation number (Eq. N). :class:`StripModel` composes them over arrays
@@ -21,7 +21,8 @@ References:
     Aeronautical Journal 97, 125-130.
     Kim, D.-K. et al. (2011), Flexible flapping wings with self-organized
     microwrinkles, Bioinspiration & Biomimetics 6 (high-angle terms).
-    The seed paper: shared/seed/ornithopter-mst-paper.txt.
+    The seed paper: Quasi-Steady Aerodynamic Modeling and Performance
+    Analysis of an Ornithopter (restating both, with Tables 1-3).
 """
 
 from __future__ import annotations
@@ -514,7 +515,23 @@ class StripModel:
     # -- public entry points ------------------------------------------------
 
     def instant(self, state: KinematicState) -> InstantResult:
-        """Forces, power and flow state of both wings at one instant."""
+        """Forces, power and flow state of both wings at one instant.
+
+        Args:
+            state: the wing's motion now: flap angle [rad] and its rates
+                [rad/s, rad/s^2], twist gradient [rad/m] and its rates,
+                airspeed U [m/s] (> 0), body pitch theta_a [rad] and the flap
+                frequency [Hz] (for the reduced frequency).
+
+        Returns:
+            Lift and thrust of both wings [N] (wind axes: lift normal to the
+            free stream, thrust along it), aerodynamic, inertial and
+            mechanical power [W], the stalled share of the span [0..1], and
+            the per-strip loads of one half-wing.
+
+        Raises:
+            ValueError: the airspeed is not > 0.
+        """
         if not state.airspeed > 0.0:
             raise ValueError(f"airspeed must be > 0 m/s, got {state.airspeed!r}")
         strips = self.strip_loads(state.flap_angle, state.flap_rate, state.flap_accel,
@@ -547,11 +564,23 @@ class StripModel:
 
     def cycle(self, kinematics: CycleKinematics, n_time_steps: int = 100,
               with_strips: bool = False) -> CycleResult:
-        """Means over one flap period of the prescribed kinematics, from
-        ``n_time_steps`` uniform steps (end point excluded).
+        """Means over one flap period of the prescribed kinematics.
 
-        With ``with_strips`` the result also holds the per-strip arrays of all
-        time steps (``result.strips``); without, it is ``None``.
+        Args:
+            kinematics: frequency [Hz] (0: the steady wing), airspeed [m/s],
+                the stroke (amplitude, mean [rad] and harmonics), twist
+                gradient amplitude [rad/m] and phase [rad], body pitch [rad].
+            n_time_steps: uniform steps over the period, end point excluded.
+            with_strips: also keep the per-strip arrays of every step
+                (``result.strips``, shape (n_time_steps, n_strips)).
+
+        Returns:
+            Mean lift and thrust [N], aerodynamic, inertial and mechanical
+            power [W], efficiency, L/W, C_P and the stalled share, with their
+            time histories (``lift_t`` ...) at ``result.time`` [s].
+
+        Raises:
+            ValueError: the airspeed is not > 0.
         """
         U = kinematics.airspeed
         if not U > 0.0:

@@ -19,10 +19,26 @@ import time
 from pathlib import Path
 
 from orni_aero.aero.model import STANDARD_GRAVITY
-from orni_aero.config import Config
+from orni_aero.config import Config, parse_override
 from orni_aero.mavlink.flightlog import START_TIME, write_tlog
 from orni_aero.mavlink.replay import COLUMNS, ReplayResult, replay, write_replay_csv
 from orni_aero.report import stamp_seconds
+
+
+def ros_argument(cfg: Config, override: str) -> str:
+    """``--set KEY=VALUE`` as a ROS ``-p KEY:=VALUE``, the value as the
+    validated configuration holds it (a stroke's harmonics as the flat double
+    array a ROS parameter can be, numbers in full)."""
+    name, _ = parse_override(override)
+    value = cfg.get(name)
+    if isinstance(value, list):
+        text = "[" + ", ".join(repr(float(v)) if not isinstance(v, str) else v
+                               for v in value) + "]"
+    elif isinstance(value, bool):
+        text = "true" if value else "false"
+    else:
+        text = repr(value) if isinstance(value, float) else str(value)
+    return f"{name}:={text}"
 
 
 def _installed():
@@ -144,7 +160,7 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     if domain is None:
         domain = int(os.environ.get("ROS_DOMAIN_ID") or 1 + os.getpid() % 100)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    extra = [a for o in overrides for a in ("-p", o.replace("=", ":=", 1))]
+    extra = [a for o in overrides for a in ("-p", ros_argument(cfg, o))]
     # The nodes' output goes to files, not to pipes: a pipe nobody reads while
     # they run fills up and blocks the node that writes to it.
     logs = {name: open(out / f"{name}.log", "w") for name in ("aero_node", "mavlink_bridge")}

@@ -209,7 +209,20 @@ class AeroEstimator:
     # -- the clock: flap samples ---------------------------------------------
 
     def flap_sample(self, time: float, angle: float) -> Estimate | Refusal:
-        """One flap-angle sample [s, rad]: an estimate, or why there is none."""
+        """Take one flap-angle sample: the estimator's clock.
+
+        Args:
+            time: the sample's stamp [s], on the clock of the other inputs.
+            angle: the flap angle [rad], tip up positive.
+
+        Returns:
+            An :class:`Estimate` at ``time``: the tracked flapping, the
+            instant's forces [N] and power [W] from the tracked waveform, and
+            the cycle means at the tracked stroke; or a :class:`Refusal` with
+            the reasons when none can be trusted (sample rejected, tracker not
+            locked, airspeed invalid or stale, a non-finite model result).
+            Never raises on bad input.
+        """
         self.counters.flap_samples += 1
         flap = self.tracker.update(time, angle)
         if flap is None:
