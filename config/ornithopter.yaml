@@ -80,15 +80,24 @@
       gate_sigmas: 6.0              # a sample this far from the tracked stroke is rejected
     inputs:
       flap_joint: flap
-      frame_id: base_link
+      frame_id: base_link           # body axes (REP 103)
+      wind_frame_id: wind           # wind axes: x thrust, z lift
       input_thread: true            # sensor inputs on their own thread (CPU at 500 Hz)
       flap_warn_timeout_s: 0.05
       flap_error_timeout_s: 0.2
       airspeed_warn_timeout_s: 0.5
       airspeed_error_timeout_s: 2.0
       imu_timeout_s: 1.0
+      velocity_timeout_s: 1.0
       air_data_timeout_s: 5.0
+    calibration:                    # lift factor and drag area from the accelerometer
+      time_constant_s: 30.0
+      apply: false
+    synthetic:                      # make-log and demo: the truth aircraft
+      lift_factor: 1.0
+      drag_area_m2: 5.0e-4
     diagnostics:
+      accelerometer_warn_share: 0.1
       min_airspeed_m_s: 2.0
       max_reduced_frequency: 1.5
       max_flap_amplitude_deg: 60.0

@@ -301,6 +301,10 @@ def cmd_make_log(args) -> int:
     return 0
 
 
+#: The demo's truth aircraft: this many times the model's lift.
+DEMO_LIFT_FACTOR = 1.3
+
+
 def cmd_demo(args) -> int:
     from orni_aero.nodes.demo import run_demo
 
@@ -308,6 +312,10 @@ def cmd_demo(args) -> int:
         raise InputError("demo: -c is not taken (the nodes read the installed params file); "
                          "use --set KEY=VALUE")
     cfg = _config(args)
+    # The demo's truth aircraft differs from the model, so that the
+    # accelerometer has something to find (unless told otherwise).
+    if not any(o.startswith("synthetic.lift_factor") for o in args.overrides):
+        cfg = cfg.with_values({"synthetic.lift_factor": DEMO_LIFT_FACTOR})
     return run_demo(cfg, args.overrides, args.out, args.rate, args.domain)
 
 

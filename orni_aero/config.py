@@ -241,7 +241,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "inputs": {
         "flap_joint": Key("flap", "JointState joint whose position is the flap angle"),
-        "frame_id": Key("base_link", "frame of the published wrenches"),
+        "frame_id": Key("base_link", "body frame (REP 103) of the published body-axis "
+                        "wrenches"),
+        "wind_frame_id": Key("wind", "frame of the wind-axis wrenches (x along the flight "
+                             "path: thrust; z normal to it: lift)"),
         "input_thread": Key(True, "aero_node serves its sensor inputs on a thread of their "
                             "own, off the executor (saves a quarter of a core at 500 Hz); "
                             "read at start", read_only=True),
@@ -252,8 +255,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                         low_open=True),
         "airspeed_error_timeout_s": _num(2.0, "airspeed age that stops estimates", low=0,
                                          low_open=True),
-        "imu_timeout_s": _num(1.0, "imu age after which body pitch falls back to "
-                              "kinematics.body_pitch_deg", low=0, low_open=True),
+        "imu_timeout_s": _num(1.0, "imu age after which the angle of attack falls back to "
+                              "kinematics.body_pitch_deg (and the accelerometer is not "
+                              "used)", low=0, low_open=True),
+        "velocity_timeout_s": _num(1.0, "climb-rate age after which level flight is "
+                                   "assumed", low=0, low_open=True),
         "air_data_timeout_s": _num(5.0, "pressure/temperature age after which density "
                                    "falls back to air.density_kg_m3", low=0, low_open=True),
     },
@@ -283,6 +289,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "replay_rate": _num(1.0, "mavlink_bridge log replay speed, times real time "
                             "(0: as fast as possible)", low=0),
     },
+    "calibration": {
+        "time_constant_s": _num(30.0, "forgetting time of the calibration from flight "
+                                "(recursive least squares over cycle means)", low=0,
+                                low_open=True),
+        "apply": Key(False, "scale the published estimates with the calibration (lift "
+                     "factor; the drag area enters the predicted body force)"),
+    },
+    "synthetic": {
+        "lift_factor": _num(1.0, "make-log/demo: the truth aircraft's lift over the "
+                            "model's (its accelerometer shows it)", low=0, low_open=True),
+        "drag_area_m2": _num(5e-4, "make-log/demo: the truth aircraft's body drag area",
+                             low=0),
+    },
     "diagnostics": {
         "min_airspeed_m_s": _num(2.0, "airspeed below which the envelope is an error",
                                  low=0),
@@ -293,6 +312,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "stall_warn_fraction": _num(0.3, "stalled share of the span that warns", low=0,
                                     high=1),
         "lift_margin_warn": _num(0.0, "warn when L/W - 1 is below this", low=-1, high=10),
+        "accelerometer_warn_share": _num(0.1, "model vs accelerometer: residual of the "
+                                         "cycle-mean force, as a share of the weight, "
+                                         "that warns", low=0, low_open=True),
         "rate_hz": _num(1.0, "diagnostics publishing rate", low=0, low_open=True),
         "mean_rate_hz": _num(10.0, "publishing rate of the cycle means and strip markers",
                                 low=0, low_open=True),

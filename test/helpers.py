@@ -143,11 +143,18 @@ OMEGA = 2 * math.pi * F
 class Flight:
     """Publishes flap angle, airspeed and imu at 200 Hz with known kinematics."""
 
-    def __init__(self, peer: RosPeer):
+    def __init__(self, peer: RosPeer, flight_path: float = 0.0, accelerometer=None):
+        """``flight_path`` gamma [rad]: the imu's pitch is PITCH + gamma and a
+        ``velocity`` topic gives the climb rate; ``accelerometer(state)``
+        gives the specific force (x, z) [m/s^2] at a true kinematic state,
+        sent in the imu's linear_acceleration (else marked not given)."""
         self.peer = peer
         self.flap = peer.publisher(JointState, "flap_state")
         self.airspeed = peer.publisher(TwistStamped, "airspeed")
         self.imu = peer.publisher(Imu, "imu")
+        self.velocity = peer.publisher(TwistStamped, "velocity") if flight_path else None
+        self.flight_path = flight_path
+        self.accelerometer = accelerometer
         self.t0 = None
 
     def true_angle(self, t: float) -> float:
@@ -177,9 +184,20 @@ class Flight:
         self.airspeed.publish(speed)
         imu = Imu()
         imu.header.stamp = s
-        # Nose up by PITCH: a rotation of -PITCH about +y (REP 103).
-        imu.orientation.y, imu.orientation.w = math.sin(-PITCH / 2), math.cos(-PITCH / 2)
+        # Nose up by the pitch: a rotation of minus it about +y (REP 103).
+        pitch = PITCH + self.flight_path
+        imu.orientation.y, imu.orientation.w = math.sin(-pitch / 2), math.cos(-pitch / 2)
+        if self.accelerometer is None:
+            imu.linear_acceleration_covariance[0] = -1.0  # not given
+        else:
+            x, z = self.accelerometer(self.true_state(t))
+            imu.linear_acceleration.x, imu.linear_acceleration.z = x, z
         self.imu.publish(imu)
+        if self.velocity is not None:
+            climb = TwistStamped()
+            climb.header.stamp = s
+            climb.twist.linear.z = airspeed * math.sin(self.flight_path)
+            self.velocity.publish(climb)
 
     def fly(self, seconds: float, rate: float = 200.0, clock=None, air_every: int = 1,
             **kwargs) -> None:

@@ -27,9 +27,10 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
     peer = RosPeer(domain)
     bridge = None
     try:
-        wrench = peer.collect(WrenchStamped, "aero/wrench")
-        mean = peer.collect(WrenchStamped, "aero/wrench_mean")
-        peer.wait_for(lambda: peer.node.count_publishers("aero/wrench") > 0, 20, "aero_node")
+        wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
+        mean = peer.collect(WrenchStamped, "aero/wind_wrench_mean")
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
         bridge = NodeProcess("mavlink_bridge", domain, [
             "-p", f"mavlink.url:={log}", "-p", "mavlink.flap_source:=named:FLAP",
             "-p", "mavlink.replay_rate:=2.0"])

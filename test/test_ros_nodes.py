@@ -12,6 +12,7 @@ import pytest
 from orni_aero.aero.build import model_from_config
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
+from orni_aero.onboard.flight import body_force
 
 pytest.importorskip("rclpy")
 
@@ -52,12 +53,14 @@ def test_estimates_match_the_offline_model(domain):
     try:
         flight = Flight(peer)
         wrench = peer.collect(WrenchStamped, "aero/wrench")
+        wind = peer.collect(WrenchStamped, "aero/wind_wrench")
         mean = peer.collect(WrenchStamped, "aero/wrench_mean")
+        wind_mean = peer.collect(WrenchStamped, "aero/wind_wrench_mean")
         power = peer.collect(Float64, "aero/power")
         stall = peer.collect(Float64, "aero/stall_fraction")
         strips = peer.collect(MarkerArray, "aero/strips")
         diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
-        connect(peer, flight, ["aero/wrench", "/diagnostics"])
+        connect(peer, flight, ["aero/wrench", "aero/wind_wrench", "/diagnostics"])
         flight.fly(5.0)
         peer.spin(0.3)
     finally:
@@ -68,20 +71,31 @@ def test_estimates_match_the_offline_model(domain):
     model = model_from_config(cfg)
     offline = model.cycle(CycleKinematics(F, U, A, math.radians(33), PITCH, math.pi / 2), 100)
 
-    assert len(wrench) > 600, node.output()
-    late = [m for _, m in wrench if seconds_of(m.header) - flight.t0 > 1.0]
-    # Instantaneous wrench against the model at the true instant.
+    assert len(wrench) > 600 and len(wind) > 600, node.output()
+    late = [m for _, m in wind if seconds_of(m.header) - flight.t0 > 1.0]
+    # Instantaneous lift and thrust (wind axes) against the model at the true instant.
     truth = [model.instant(flight.true_state(seconds_of(m.header))) for m in late]
     lift_errors = [m.wrench.force.z - true.lift for m, true in zip(late, truth, strict=True)]
     thrust_errors = [m.wrench.force.x - true.thrust
                      for m, true in zip(late, truth, strict=True)]
     assert np.max(np.abs(lift_errors)) < 0.05 * np.ptp(offline.lift_t)
     assert np.max(np.abs(thrust_errors)) < 0.05 * np.ptp(offline.thrust_t)
-    assert all(m.header.frame_id == "base_link" for m in late)
-    # Cycle means.
-    last_mean = mean[-1][1].wrench.force
-    assert last_mean.z == pytest.approx(offline.lift, rel=0.02)
-    assert last_mean.x == pytest.approx(offline.thrust, rel=0.02)
+    assert all(m.header.frame_id == "wind" for m in late)
+    # aero/wrench is the same force in body axes: rotated by the angle of
+    # attack (the imu's pitch, in level flight: no velocity input).
+    body = {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in wrench}
+    for m in late:
+        b = body[(m.header.stamp.sec, m.header.stamp.nanosec)]
+        assert b.header.frame_id == "base_link"
+        expected = body_force(m.wrench.force.x, m.wrench.force.z, PITCH)
+        assert (b.wrench.force.x, b.wrench.force.z) == pytest.approx(expected, abs=1e-12)
+    # Cycle means, in both frames.
+    last_wind, last_body = wind_mean[-1][1], mean[-1][1]
+    assert last_wind.header.frame_id == "wind" and last_body.header.frame_id == "base_link"
+    assert last_wind.wrench.force.z == pytest.approx(offline.lift, rel=0.02)
+    assert last_wind.wrench.force.x == pytest.approx(offline.thrust, rel=0.02)
+    assert (last_body.wrench.force.x, last_body.wrench.force.z) == pytest.approx(
+        body_force(last_wind.wrench.force.x, last_wind.wrench.force.z, PITCH), abs=1e-12)
     # Power and stall share follow the model too (averaged over whole cycles).
     late_power = [m.data for _, m in power[-400:]]
     assert np.mean(late_power) == pytest.approx(offline.power_mech, rel=0.05)
@@ -99,6 +113,7 @@ def test_estimates_match_the_offline_model(domain):
     values = {kv.key: kv.value for kv in tracker.values}
     assert float(values["frequency [Hz]"]) == pytest.approx(F, rel=0.01)
     assert last["orni_aero: inputs"].level == b"\x00"
+    assert "no fresh climb rate: level flight assumed" in last["orni_aero: inputs"].message
 
 
 def check_strip_markers(array, wing, flight, wrench, stall):
@@ -338,3 +353,47 @@ def test_an_unknown_key_in_a_params_file_exits_with_the_reason(domain, tmp_path,
     node = NodeProcess(executable, domain, ["--params-file", str(typo)])
     assert node.process.wait(20) == 2
     assert "wing.spanm: unknown key; wing has span_m" in node.output()
+
+
+def test_a_climb_over_ros_gives_the_lift_of_the_angle_of_attack_and_is_measured(domain):
+    """An 8 deg climb at 4 deg of angle of attack (imu pitch 12 deg, climb
+    rate on `velocity`), with the accelerometer of an aircraft that has 1.3 x
+    the model's lift: the wind-axis means are the model's at 4 deg; the
+    measured mean is published in body axes; diagnostics say the model and
+    accelerometer differ, and by what lift factor."""
+    gamma, mass = math.radians(8.0), load_config().mass.weight_kg
+    model = model_from_config(load_config())
+
+    def accelerometer(state):
+        now = model.instant(state)
+        x, z = body_force(now.thrust, 1.3 * now.lift, state.body_pitch)
+        return x / mass, z / mass
+    node = NodeProcess("aero_node", domain)
+    peer = RosPeer(domain)
+    try:
+        flight = Flight(peer, flight_path=gamma, accelerometer=accelerometer)
+        wind_mean = peer.collect(WrenchStamped, "aero/wind_wrench_mean")
+        measured = peer.collect(WrenchStamped, "aero/measured_wrench_mean")
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        connect(peer, flight, ["aero/wind_wrench_mean", "/diagnostics"])
+        flight.fly(6.0, air_every=4)
+        peer.spin(1.2)
+    finally:
+        peer.close()
+        node.stop()
+    offline = model.cycle(CycleKinematics(F, U, A, math.radians(33), PITCH, math.pi / 2), 100)
+    last = wind_mean[-1][1].wrench.force
+    assert last.z == pytest.approx(offline.lift, rel=0.03), node.output()
+    assert measured, node.output()
+    force = measured[-1][1]
+    assert force.header.frame_id == "base_link"
+    expected = body_force(offline.thrust, 1.3 * offline.lift, PITCH)
+    assert (force.wrench.force.x, force.wrench.force.z) == pytest.approx(expected, rel=0.05)
+    statuses = {s.name: s for s in diagnostics[-1][1].status}
+    check = statuses["orni_aero: model vs accelerometer"]
+    assert check.level == b"\x01" and "differ by" in check.message
+    calibration = {kv.key: kv.value for kv in statuses["orni_aero: calibration"].values}
+    assert float(calibration["lift factor"]) == pytest.approx(1.3, abs=0.05)
+    envelope = {kv.key: kv.value for kv in statuses["orni_aero: flight envelope"].values}
+    assert float(envelope["angle of attack [deg]"]) == pytest.approx(4.0, abs=0.1)
+    assert float(envelope["flight path [deg]"]) == pytest.approx(8.0, abs=0.1)

@@ -81,19 +81,23 @@ def plot_power_curve(rows: list[dict], path: str, title: str) -> None:
 
 def plot_replay(result, path: str, title: str, weight_n: float) -> None:
     """Time history of a replay: tracked frequency, lift, thrust and power,
-    instantaneous (thin) and cycle mean (thick); grey where no estimate was
-    made, with the reason's kind in the legend."""
+    instantaneous (thin) and cycle mean (thick); where the log has an
+    accelerometer, the body-axis force modelled against measured and the
+    calibration's lift factor; grey where no estimate was made."""
     t = result.column("time_s")
     ok = np.array([s == "ok" for s in result.rows["status"]])
     gliding = np.array([s == "gliding" for s in result.rows["tracker"]])
-    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    measured = ("measured_z_mean_n" in result.rows
+                and np.isfinite(result.column("measured_z_mean_n")).any())
+    fig, axes = plt.subplots(6 if measured else 4, 1, figsize=(11, 14 if measured else 10),
+                             sharex=True)
     panels = (
         ("frequency_hz", None, "tracked flap frequency [Hz]"),
         ("lift_n", "lift_mean_n", "lift [N]"),
         ("thrust_n", "thrust_mean_n", "thrust [N]"),
         ("power_w", "power_mean_w", "mechanical power [W]"),
     )
-    for ax, (instant, mean, label) in zip(axes, panels, strict=True):
+    for ax, (instant, mean, label) in zip(axes[:4], panels, strict=True):
         y = result.column(instant)
         if mean is None:
             ax.plot(t, np.where(ok, y, np.nan), color="tab:blue", lw=1.5, label="tracked")
@@ -104,6 +108,16 @@ def plot_replay(result, path: str, title: str, weight_n: float) -> None:
         _shade(ax, t, ~ok, "0.85", "no estimate")
         _shade(ax, t, gliding & ok, "#d9ecff", "gliding")
         ax.legend(loc="upper right", fontsize=8, ncol=4)
+    if measured:
+        ax = axes[4]
+        for column, style, name in (("body_z_mean_n", "tab:red", "wings, modelled"),
+                                    ("measured_z_mean_n", "k", "aircraft, measured")):
+            ax.plot(t, result.column(column), color=style, lw=1.5, label=name)
+        ax.set_ylabel("body z force,\ncycle mean [N]")
+        ax.legend(loc="upper right", fontsize=8, ncol=2)
+        axes[5].plot(t, result.column("lift_factor"), color="tab:green", lw=1.5)
+        axes[5].axhline(1.0, color="0.3", ls="--", lw=1)
+        axes[5].set_ylabel("lift factor\n(measured/model)")
     axes[1].axhline(weight_n, color="0.3", ls="--", lw=1)
     axes[1].annotate("weight", (t[0] if t.size else 0, weight_n), fontsize=8,
                      xytext=(2, 2), textcoords="offset points")

@@ -3,7 +3,8 @@
 A .tlog is a sequence of records, each an 8-byte big-endian microsecond Unix
 time stamp followed by one MAVLink packet (pymavlink's encoder). The vehicle
 announces itself as MAV_TYPE_FLAPPING_WING and sends ATTITUDE (50 Hz),
-VFR_HUD and SCALED_PRESSURE (10 Hz), HEARTBEAT (1 Hz) and the flap source at
+VFR_HUD and SCALED_PRESSURE (10 Hz), SCALED_IMU (about 50 Hz), HEARTBEAT
+(1 Hz) and the flap source at
 ``flap_rate_hz``: SERVO_OUTPUT_RAW (through the servo calibration),
 NAMED_VALUE_FLOAT in rad, or RPM of the drive motor.
 """
@@ -16,18 +17,27 @@ import struct
 
 import numpy as np
 
+from orni_aero.aero.build import model_from_config
 from orni_aero.config import Config, parse_flap_source
-from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, synthesize
+from orni_aero.mavlink.source import MILLI_G
+from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, specific_force, synthesize
 
 #: The built-in demo flight: steady flapping at Table 3's point, a frequency
-#: step with an airspeed change, a glide, and flapping again.
+#: step with an airspeed change, a climb, a gliding descent, and flapping
+#: again in a shallow descent. body_pitch_deg is the angle of attack theta_a;
+#: the attitude pitch is theta_a + the flight path.
 DEMO_FLIGHT = (
     Segment(5.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0),
     Segment(3.0, (4.0, 5.5), (7.0, 8.5), body_pitch_deg=4.0),
-    Segment(4.0, (5.5, 5.5), (8.5, 8.5), body_pitch_deg=3.0),
-    Segment(3.0, (0.0, 0.0), (8.5, 7.5), body_pitch_deg=2.0, glide_dihedral_deg=6.0),
-    Segment(5.0, (4.0, 4.0), (7.5, 7.0), body_pitch_deg=4.0),
+    Segment(4.0, (5.5, 5.5), (8.5, 8.5), body_pitch_deg=3.0, flight_path_deg=8.0),
+    Segment(3.0, (0.0, 0.0), (8.5, 7.5), body_pitch_deg=2.0, glide_dihedral_deg=6.0,
+            flight_path_deg=-6.0),
+    Segment(5.0, (4.0, 4.0), (7.5, 7.0), body_pitch_deg=4.0, flight_path_deg=-3.0),
 )
+#: Accelerometer samples (SCALED_IMU) per second, about.
+IMU_RATE_HZ = 50.0
+#: Accelerometer noise, 1 sigma [m/s^2] (vibration of a flapping airframe).
+IMU_NOISE = 0.05
 START_TIME = 1.8e9  # Unix seconds of the first record (2027)
 SEA_LEVEL_HPA, SEA_LEVEL_C = 1013.25, 15.0
 
@@ -50,7 +60,12 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
                system_id: int = 1) -> SyntheticFlight:
     """Write the flight (by default the demo flight with the configured
     stroke, :func:`with_stroke`); returns the synthetic flight (truth) at the
-    flap samples, with times relative to the first record."""
+    flap samples, with times relative to the first record.
+
+    The accelerometer (SCALED_IMU, FRD, mG) reads a truth aircraft that
+    differs from the model by ``synthetic.lift_factor`` and
+    ``synthetic.drag_area_m2``; ATTITUDE gives theta_a + gamma, VFR_HUD the
+    airspeed and the climb rate U*sin(gamma)."""
     from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
     kind, arg = parse_flap_source(flap_source)
@@ -75,13 +90,26 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
                                     mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0,
                                     mavlink2.MAV_STATE_ACTIVE))
     for t in np.arange(0.0, duration, 0.02):
-        add(t, mav.attitude_encode(boot_ms(t), 0.0, truth(t, flight.body_pitch), 0.0,
+        add(t, mav.attitude_encode(boot_ms(t), 0.0, truth(t, flight.attitude_pitch), 0.0,
                                    0.0, 0.0, 0.0))
     for t in np.arange(0.0, duration, 0.1):
         speed = truth(t, flight.airspeed)
-        add(t, mav.vfr_hud_encode(speed, speed, 0, 50, 100.0, 0.0))
+        add(t, mav.vfr_hud_encode(speed, speed, 0, 50, 100.0, truth(t, flight.climb_rate)))
         add(t, mav.scaled_pressure_encode(boot_ms(t), SEA_LEVEL_HPA, 0.0,
                                           int(SEA_LEVEL_C * 100)))
+    every = max(1, int(round(flap_rate_hz / IMU_RATE_HZ)))
+    k = cfg.kinematics
+    times, xs, zs = specific_force(
+        flight, model_from_config(cfg), math.radians(k.twist_rate_deg_per_m),
+        math.radians(k.twist_phase_deg), cfg.mass.weight_kg, cfg.synthetic.lift_factor,
+        cfg.synthetic.drag_area_m2, every)
+    rng = np.random.default_rng(seed + 1)
+    xs = xs + IMU_NOISE * rng.standard_normal(xs.size)
+    zs = zs + IMU_NOISE * rng.standard_normal(zs.size)
+    for t, x, z in zip(times, xs, zs, strict=True):
+        # FRD in mG: x forward as REP 103's, z down.
+        add(t, mav.scaled_imu_encode(boot_ms(t), int(round(x / MILLI_G)), 0,
+                                     int(round(-z / MILLI_G)), 0, 0, 0, 0, 0, 0))
     mv = cfg.mavlink
     pwm_per_rad = (mv.servo_pwm_max_us - mv.servo_pwm_min_us) / math.radians(
         mv.servo_angle_max_deg - mv.servo_angle_min_deg)

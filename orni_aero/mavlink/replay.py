@@ -13,10 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.config import Config
 from orni_aero.mavlink.source import (
+    ACCEL,
     AIRSPEED,
     ATTITUDE,
+    CLIMB,
     FLAP,
     PRESSURE,
     TEMPERATURE,
@@ -25,10 +28,15 @@ from orni_aero.mavlink.source import (
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.report import cell, write_csv
 
+#: lift and thrust in wind axes (as published, calibrated when
+#: calibration.apply), body_x/body_z in body axes; measured_* the
+#: accelerometer's cycle mean (body axes).
 COLUMNS = ("time_s", "status", "tracker", "frequency_hz", "amplitude_deg", "mean_deg",
-           "airspeed_m_s", "body_pitch_deg", "lift_n", "thrust_n", "power_w",
-           "stall_fraction", "lift_mean_n", "thrust_mean_n", "power_mean_w",
-           "lift_to_weight", "efficiency")
+           "airspeed_m_s", "angle_of_attack_deg", "flight_path_deg", "lift_n", "thrust_n",
+           "power_w", "stall_fraction", "lift_mean_n", "thrust_mean_n", "power_mean_w",
+           "lift_to_weight", "efficiency", "body_x_n", "body_z_n", "body_x_mean_n",
+           "body_z_mean_n", "measured_x_mean_n", "measured_z_mean_n", "lift_factor",
+           "drag_area_m2")
 
 
 @dataclass
@@ -43,11 +51,19 @@ class ReplayResult:
 def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
     flap = estimator.last_flap_estimate
     if isinstance(result, Estimate):
-        i, c = result.instant, result.cycle
+        i, c, now, mean = result.instant, result.cycle, result.now, result.mean
+        measured = result.measured_mean or (math.nan, math.nan)
+        calibration = result.calibration
         values = ("ok", flap.state.value, flap.frequency_hz, math.degrees(flap.amplitude),
-                  math.degrees(flap.mean_angle), result.airspeed, math.degrees(result.body_pitch),
-                  i.lift, i.thrust, i.power_mech, i.stall_fraction, c.lift, c.thrust,
-                  c.power_mech, c.lift_to_weight, c.efficiency)
+                  math.degrees(flap.mean_angle), result.airspeed,
+                  math.degrees(result.angle_of_attack), math.degrees(result.flight_path),
+                  now.lift, now.thrust, i.power_mech, i.stall_fraction, mean.lift,
+                  mean.thrust, c.power_mech,
+                  mean.lift / (estimator.cfg.mass.weight_kg * STANDARD_GRAVITY),
+                  c.efficiency, now.body_x, now.body_z,
+                  mean.body_x, mean.body_z, *measured,
+                  calibration.lift_factor if calibration.cycles else math.nan,
+                  calibration.drag_area_m2 if calibration.cycles else math.nan)
     else:
         state = flap.state.value if flap is not None else "rejected"
         values = ("; ".join(result.reasons), state) + (math.nan,) * (len(COLUMNS) - 3)
@@ -84,6 +100,10 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
             estimator.airspeed_sample(t, value)
         elif kind == ATTITUDE:
             estimator.pitch_sample(t, value[1])
+        elif kind == CLIMB:
+            estimator.velocity_sample(t, value)
+        elif kind == ACCEL:
+            estimator.accel_sample(t, *value)
         elif kind == PRESSURE:
             estimator.air_data_sample(t, pressure_pa=value)
         elif kind == TEMPERATURE:
@@ -96,6 +116,17 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         bar.close()
     source.check_flap_source()
     c, e = source.counts, estimator.counters
+    calibration = estimator.calibration.state
+    # What stood in for inputs the log does not have.
+    assumptions = []
+    if not c.events[CLIMB]:
+        assumptions.append("no climb rate in the log: level flight assumed (angle of "
+                           "attack = attitude pitch)")
+    if not c.events[ATTITUDE]:
+        assumptions.append("no attitude in the log: angle of attack from "
+                           "kinematics.body_pitch_deg")
+    if not c.events[ACCEL]:
+        assumptions.append("no accelerometer in the log: no model check, no calibration")
     out.summary = {
         "log": path,
         "flap_source": f"{source.flap_kind}:{source.flap_arg}",
@@ -110,6 +141,11 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         "rejected_flap_samples": e.rejected_flap,
         "tracker_restarts": estimator.tracker.restarts,
         "invalid_airspeed_samples": e.invalid_airspeed,
+        "calibration": {"lift_factor": calibration.lift_factor if calibration.cycles else None,
+                        "drag_area_m2": calibration.drag_area_m2 if calibration.cycles
+                        else None, "cycles": calibration.cycles,
+                        "applied": cfg.calibration.apply},
+        "assumptions": assumptions,
         "estimates": e.estimates,
         "no_estimate_samples": e.refused,
         "cycle_evaluations": e.cycle_evaluations,

@@ -8,6 +8,10 @@ Mapping (MAVLink message / DataFlash record):
   (degrees in DataFlash);
 * air data: SCALED_PRESSURE.press_abs (hPa) and .temperature (cdegC) /
   BARO.Press (Pa) and .Temp (degC);
+* climb rate: VFR_HUD.climb, else LOCAL_POSITION_NED.vz or
+  GLOBAL_POSITION_INT.vz (down positive) / XKF1.VD (down), else BARO.CRt;
+* specific force: SCALED_IMU, SCALED_IMU2 (mG), HIGHRES_IMU (m/s^2) / IMU
+  AccX, AccY, AccZ (m/s^2), all FRD, as REP 103 FLU;
 * flap angle, from ``mavlink.flap_source``:
   ``servo:N``: SERVO_OUTPUT_RAW.servoN_raw / RCOU.CN, through the linear PWM
   calibration ``mavlink.servo_*``;
@@ -36,6 +40,10 @@ from orni_aero.errors import InputError
 # The kinds of event a source yields.
 FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",
                                                    "pressure", "temperature")
+#: climb rate [m/s, up positive]; specific force (x, y, z) [m/s^2] in REP 103
+#: body axes (FLU: +g up at rest).
+CLIMB, ACCEL = "climb", "accel"
+MILLI_G = 9.80665e-3  # m/s^2 per mG
 LOG_SUFFIXES = (".tlog", ".bin", ".log")
 #: Message types that carry vehicle telemetry (for choosing the vehicle).
 VEHICLE_TYPES = {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED_PRESSURE",
@@ -102,6 +110,7 @@ class MavlinkSource:
         self._crank_phase = 0.0
         self._last_rpm: tuple[float, float] | None = None
         self._size = os.path.getsize(url) if self.log else 0
+        self._best_rank: dict[str, int] = {}
         self._stopped = False
         try:
             self.connection = mavutil.mavlink_connection(url, robust_parsing=True,
@@ -163,11 +172,40 @@ class MavlinkSource:
             return None if rpm is None else self._rpm_angle(t, float(rpm))
         return self._flap_handler(angle_of)
 
+    def _ranked(self, kind: str, rank: int, value_of):
+        """A handler for one of several messages that carry the same input:
+        it gives events only while no message of a better (lower) rank has
+        been seen, so that one source of each input is used."""
+        def handler(m, t):
+            best = self._best_rank.get(kind, rank)
+            if rank > best:
+                return []
+            self._best_rank[kind] = rank
+            value = value_of(m)
+            return [] if value is None else [Event(t, kind, value)]
+        return handler
+
     def _mavlink_handlers(self) -> dict:
-        """MAVLink message type -> function(msg, t) returning events."""
+        """MAVLink message type -> function(msg, t) returning events.
+
+        Climb rate: VFR_HUD.climb, else LOCAL_POSITION_NED.vz or
+        GLOBAL_POSITION_INT.vz (both down positive, the latter in cm/s).
+        Specific force: SCALED_IMU, else SCALED_IMU2 (mG) or HIGHRES_IMU
+        (m/s^2), all FRD, turned to REP 103's FLU."""
+        def frd(scale):
+            return lambda m: (scale * m.xacc, -scale * m.yacc, -scale * m.zacc)
+
+        def with_climb(m, t):
+            events = [Event(t, AIRSPEED, m.airspeed)]
+            return events + self._ranked(CLIMB, 0, lambda m: float(m.climb))(m, t)
         handlers = {
             "ATTITUDE": lambda m, t: [Event(t, ATTITUDE, (m.roll, m.pitch, m.yaw))],
-            "VFR_HUD": lambda m, t: [Event(t, AIRSPEED, m.airspeed)],
+            "VFR_HUD": with_climb,
+            "LOCAL_POSITION_NED": self._ranked(CLIMB, 1, lambda m: -float(m.vz)),
+            "GLOBAL_POSITION_INT": self._ranked(CLIMB, 2, lambda m: -0.01 * m.vz),
+            "SCALED_IMU": self._ranked(ACCEL, 0, frd(MILLI_G)),
+            "SCALED_IMU2": self._ranked(ACCEL, 1, frd(MILLI_G)),
+            "HIGHRES_IMU": self._ranked(ACCEL, 2, frd(1.0)),
             "AIRSPEED": lambda m, t: [Event(t, AIRSPEED, m.airspeed)],
             "SCALED_PRESSURE": lambda m, t: [Event(t, PRESSURE, 100.0 * m.press_abs),
                                              Event(t, TEMPERATURE, 0.01 * m.temperature)],
@@ -194,13 +232,29 @@ class MavlinkSource:
                 value = getattr(m, field_name, None)
                 return [Event(t, AIRSPEED, float(value))] if value is not None else []
             return handler
+        def first_instance(value_of):
+            """Instance 0 of a sensor with several (field I or C)."""
+            def value(m):
+                instance = getattr(m, "I", getattr(m, "C", 0))
+                return value_of(m) if instance == 0 else None
+            return value
+
+        def baro(m, t):
+            events = [Event(t, PRESSURE, float(m.Press)), Event(t, TEMPERATURE, float(m.Temp))]
+            if hasattr(m, "CRt"):
+                events += self._ranked(CLIMB, 1, first_instance(lambda m: float(m.CRt)))(m, t)
+            return events
+        # Climb rate: the EKF's down velocity XKF1.VD, else BARO.CRt.
+        # Specific force: IMU.AccX/Y/Z (m/s^2, FRD), instance 0.
         handlers = {
             "ATT": lambda m, t: [Event(t, ATTITUDE, (math.radians(m.Roll), math.radians(m.Pitch),
                                                    math.radians(m.Yaw)))],
             "ARSP": airspeed("Airspeed"),
             "CTUN": airspeed("As"),
-            "BARO": lambda m, t: [Event(t, PRESSURE, float(m.Press)),
-                                  Event(t, TEMPERATURE, float(m.Temp))],
+            "BARO": baro,
+            "XKF1": self._ranked(CLIMB, 0, first_instance(lambda m: -float(m.VD))),
+            "IMU": self._ranked(ACCEL, 0, first_instance(
+                lambda m: (float(m.AccX), -float(m.AccY), -float(m.AccZ)))),
         }
         kind, arg = self.flap_kind, self.flap_arg
         if kind == "servo":

@@ -24,8 +24,12 @@ class Segment:
     airspeed_m_s: tuple[float, float] = (7.0, 7.0)
     flap_amplitude_deg: float = 30.0
     flap_mean_deg: float = 0.0
+    #: theta_a, the flapping axis against the free stream (the angle of attack).
     body_pitch_deg: float = 4.0
     glide_dihedral_deg: float = 5.0
+    #: gamma, the flight path against the horizontal (climb positive): the
+    #: attitude pitch is theta_a + gamma, the climb rate U*sin(gamma).
+    flight_path_deg: float = 0.0
     #: (k, h_k, p_k_deg): beta = m + A*(sin(phase) + sum h_k*sin(k*phase + p_k)).
     flap_harmonics: tuple[tuple[int, float, float], ...] = ()
 
@@ -46,8 +50,21 @@ class SyntheticFlight:
     amplitude: np.ndarray         # true [rad]; 0 while gliding
     mean: np.ndarray              # true mean flap angle [rad]
     airspeed: np.ndarray          # [m/s]
-    body_pitch: np.ndarray        # [rad]
+    body_pitch: np.ndarray        # theta_a [rad]
     gliding: np.ndarray           # bool
+    flight_path: np.ndarray = None  # gamma [rad]
+    segment: np.ndarray = None      # index of each sample's segment
+    segments: tuple = ()
+
+    @property
+    def attitude_pitch(self) -> np.ndarray:
+        """What an attitude sensor shows: theta_a + gamma [rad]."""
+        return self.body_pitch + self.flight_path
+
+    @property
+    def climb_rate(self) -> np.ndarray:
+        """U*sin(gamma) [m/s]."""
+        return self.airspeed * np.sin(self.flight_path)
 
 
 def sample_times(duration_s: float, rate_hz: float, jitter: float,
@@ -67,11 +84,14 @@ def synthesize(segments: list[Segment], rate_hz: float = 200.0, jitter: float = 
     t = t[t < total]
     n = t.size
     out = {name: np.zeros(n) for name in ("true", "phase", "freq", "amp", "mean", "speed",
-                                          "pitch")}
+                                          "pitch", "path")}
+    segment_of = np.zeros(n, dtype=int)
     gliding = np.zeros(n, dtype=bool)
     start, phase_start = 0.0, phase0
-    for seg in segments:
+    for index, seg in enumerate(segments):
         inside = (t >= start) & (t < start + seg.duration_s)
+        segment_of[inside] = index
+        out["path"][inside] = math.radians(seg.flight_path_deg)
         tau = t[inside] - start
         f0, f1 = seg.frequency_hz
         rate = (f1 - f0) / seg.duration_s
@@ -96,4 +116,47 @@ def synthesize(segments: list[Segment], rate_hz: float = 200.0, jitter: float = 
     return SyntheticFlight(time=t, flap_angle=out["true"] + noise, true_flap_angle=out["true"],
                            phase=out["phase"], frequency_hz=out["freq"], amplitude=out["amp"],
                            mean=out["mean"], airspeed=out["speed"], body_pitch=out["pitch"],
-                           gliding=gliding)
+                           gliding=gliding, flight_path=out["path"], segment=segment_of,
+                           segments=tuple(segments))
+
+
+def specific_force(flight: SyntheticFlight, model, twist_gradient: float, twist_phase: float,
+                   mass_kg: float, lift_factor: float = 1.0, drag_area_m2: float = 0.0,
+                   every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What an accelerometer at the centre of gravity of a truth aircraft
+    reads at every ``every``-th sample: its aerodynamic force over its mass,
+    in body axes (REP 103: x forward, z up) [m/s^2]. The truth aircraft is the
+    model's with ``lift_factor`` times its lift and a body of ``drag_area_m2``
+    (drag along the air flow), flying the flight's true kinematics at the
+    model's density; the stroke's frequency ramps are taken as steady.
+    Returns (times, x, z)."""
+    from orni_aero.aero.model import KinematicState
+    from orni_aero.onboard.flight import body_drag_force, body_force
+
+    rows = range(0, flight.time.size, every)
+    times, xs, zs = [], [], []
+    for i in rows:
+        segment = flight.segments[flight.segment[i]]
+        speed, angle = float(flight.airspeed[i]), float(flight.body_pitch[i])
+        if flight.gliding[i]:
+            state = KinematicState(float(flight.true_flap_angle[i]), 0.0, 0.0, 0.0, 0.0, 0.0,
+                                   speed, angle, 0.0)
+        else:
+            omega = 2 * math.pi * float(flight.frequency_hz[i])
+            harmonics = tuple((k, h, math.radians(p)) for k, h, p in segment.flap_harmonics)
+            beta, rate, accel = flap_stroke(float(flight.phase[i]), float(flight.amplitude[i]),
+                                            omega, float(flight.mean[i]), harmonics)
+            twist = float(flight.phase[i]) + twist_phase
+            state = KinematicState(float(beta), float(rate), float(accel),
+                                   twist_gradient * math.sin(twist),
+                                   twist_gradient * omega * math.cos(twist),
+                                   -twist_gradient * omega**2 * math.sin(twist), speed, angle,
+                                   omega / (2 * math.pi))
+        now = model.instant(state)
+        x, z = body_force(now.thrust, lift_factor * now.lift, angle)
+        drag_x, drag_z = body_drag_force(0.5 * model.params.density * speed**2, drag_area_m2,
+                                         angle)
+        times.append(float(flight.time[i]))
+        xs.append((x + drag_x) / mass_kg)
+        zs.append((z + drag_z) / mass_kg)
+    return np.array(times), np.array(xs), np.array(zs)

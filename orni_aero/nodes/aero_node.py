@@ -3,9 +3,12 @@ airspeed. A thin adapter over :class:`orni_aero.onboard.estimator.AeroEstimator`
 
 Inputs (sensor-data QoS): ``flap_state`` (sensor_msgs/JointState, joint
 ``inputs.flap_joint``), ``airspeed`` (geometry_msgs/TwistStamped,
-twist.linear.x), optional ``imu`` (sensor_msgs/Imu, orientation gives body
-pitch), ``air_pressure`` and ``air_temperature``. Outputs (reliable): see the
-README's topic table. Every flap sample that gives an estimate publishes the
+twist.linear.x), optional ``velocity`` (TwistStamped in a local level ENU
+frame: twist.linear.z is the climb rate), ``imu`` (sensor_msgs/Imu:
+orientation gives the attitude pitch, linear_acceleration the specific
+force), ``air_pressure`` and ``air_temperature``. Outputs (reliable): see the
+README's topic table; ``aero/wrench*`` in body axes, ``aero/wind_wrench*`` in
+wind axes. Every flap sample that gives an estimate publishes the
 instantaneous wrench, power and stall share at the sample's time stamp; the
 cycle means and the strip markers follow at ``diagnostics.mean_rate_hz`` while
 estimates are being made; ``/diagnostics`` at ``diagnostics.rate_hz``.
@@ -73,6 +76,7 @@ class AeroNode(Node):
 
         sensor = qos_profile_sensor_data
         inputs = [(TwistStamped, "airspeed", self.on_airspeed),
+                  (TwistStamped, "velocity", self.on_velocity),
                   (Imu, "imu", self.on_imu),
                   (FluidPressure, "air_pressure", self.on_pressure),
                   (Temperature, "air_temperature", self.on_temperature)]
@@ -90,6 +94,12 @@ class AeroNode(Node):
         self.pub_wrench = self.create_publisher(WrenchStamped, "aero/wrench", RELIABLE)
         self.pub_wrench_mean = self.create_publisher(WrenchStamped, "aero/wrench_mean",
                                                      RELIABLE)
+        self.pub_wind_wrench = self.create_publisher(WrenchStamped, "aero/wind_wrench",
+                                                     RELIABLE)
+        self.pub_wind_wrench_mean = self.create_publisher(
+            WrenchStamped, "aero/wind_wrench_mean", RELIABLE)
+        self.pub_measured_mean = self.create_publisher(
+            WrenchStamped, "aero/measured_wrench_mean", RELIABLE)
         self.pub_power = self.create_publisher(Float64, "aero/power", RELIABLE)
         self.pub_power_mean = self.create_publisher(Float64, "aero/power_mean", RELIABLE)
         self.pub_efficiency = self.create_publisher(Float64, "aero/efficiency", RELIABLE)
@@ -99,7 +109,7 @@ class AeroNode(Node):
         self.pub_strips = self.create_publisher(MarkerArray, "aero/strips", RELIABLE)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                      RELIABLE)
-        self._instant_wrench = WrenchStamped()
+        self._instant_wrench, self._instant_wind_wrench = WrenchStamped(), WrenchStamped()
         self._instant_power, self._instant_stall = Float64(), Float64()
         self._apply_to_outputs(self.cfg)
         self._timers = []
@@ -133,6 +143,7 @@ class AeroNode(Node):
         as the bytes it is matched against, the frame, the strip markers."""
         self._flap_joint = cfg.inputs.flap_joint.encode()
         self._instant_wrench.header.frame_id = cfg.inputs.frame_id
+        self._instant_wind_wrench.header.frame_id = cfg.inputs.wind_frame_id
         self._build_markers()
 
     # -- inputs ----------------------------------------------------------------
@@ -183,13 +194,21 @@ class AeroNode(Node):
             self.estimator.airspeed_sample(self._time_of(msg.header),
                                            float(msg.twist.linear.x))
 
-    def on_imu(self, msg: Imu) -> None:
-        q = msg.orientation
-        if msg.orientation_covariance[0] == -1.0:  # "no orientation" (sensor_msgs/Imu)
-            return
+    def on_velocity(self, msg: TwistStamped) -> None:
         with self._lock:
-            self.estimator.pitch_sample(self._time_of(msg.header),
-                                        pitch_from_quaternion(q.x, q.y, q.z, q.w))
+            self.estimator.velocity_sample(self._time_of(msg.header), float(msg.twist.linear.z))
+
+    def on_imu(self, msg: Imu) -> None:
+        """Orientation and specific force, each where the message has it
+        (sensor_msgs/Imu: a covariance of -1 marks a field as not given)."""
+        t = self._time_of(msg.header)
+        with self._lock:
+            if msg.orientation_covariance[0] != -1.0:
+                q = msg.orientation
+                self.estimator.pitch_sample(t, pitch_from_quaternion(q.x, q.y, q.z, q.w))
+            if msg.linear_acceleration_covariance[0] != -1.0:
+                a = msg.linear_acceleration
+                self.estimator.accel_sample(t, float(a.x), float(a.y), float(a.z))
 
     def on_pressure(self, msg: FluidPressure) -> None:
         with self._lock:
@@ -203,12 +222,13 @@ class AeroNode(Node):
 
     # -- outputs --------------------------------------------------------------------
 
-    def _wrench(self, stamp, thrust: float, lift: float) -> WrenchStamped:
+    @staticmethod
+    def _wrench(stamp, frame_id: str, x: float, z: float) -> WrenchStamped:
         msg = WrenchStamped()
         msg.header.stamp = stamp
-        msg.header.frame_id = self.cfg.inputs.frame_id
-        msg.wrench.force.x = thrust
-        msg.wrench.force.z = lift
+        msg.header.frame_id = frame_id
+        msg.wrench.force.x = x
+        msg.wrench.force.z = z
         return msg
 
     def _publish_instant(self, est: Estimate, sec: int, nanosec: int) -> None:
@@ -217,12 +237,19 @@ class AeroNode(Node):
         # A topic nobody subscribes to is skipped: its publish would still
         # serialize and write, and with volatile durability no subscriber
         # could ever receive that sample.
-        if self.pub_wrench.get_subscription_count():
+        now = est.now
+        if self.pub_wrench.get_subscription_count():  # body axes
             wrench = self._instant_wrench
             wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
-            wrench.wrench.force.x = est.instant.thrust
-            wrench.wrench.force.z = est.instant.lift
+            wrench.wrench.force.x = now.body_x
+            wrench.wrench.force.z = now.body_z
             self.pub_wrench.publish(wrench)
+        if self.pub_wind_wrench.get_subscription_count():  # wind axes
+            wrench = self._instant_wind_wrench
+            wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
+            wrench.wrench.force.x = now.thrust
+            wrench.wrench.force.z = now.lift
+            self.pub_wind_wrench.publish(wrench)
         if self.pub_power.get_subscription_count():
             self._instant_power.data = est.instant.power_mech
             self.pub_power.publish(self._instant_power)
@@ -238,7 +265,15 @@ class AeroNode(Node):
         est, sec, nanosec = published
         stamp = Time(sec=sec, nanosec=nanosec)
         cycle = est.cycle
-        self.pub_wrench_mean.publish(self._wrench(stamp, cycle.thrust, cycle.lift))
+        inputs = self.cfg.inputs
+        mean = est.mean
+        self.pub_wrench_mean.publish(self._wrench(stamp, inputs.frame_id, mean.body_x,
+                                                  mean.body_z))
+        self.pub_wind_wrench_mean.publish(self._wrench(stamp, inputs.wind_frame_id, mean.thrust,
+                                                       mean.lift))
+        if est.measured_mean is not None:
+            self.pub_measured_mean.publish(self._wrench(stamp, inputs.frame_id,
+                                                        *est.measured_mean))
         self.pub_power_mean.publish(Float64(data=cycle.power_mech))
         if math.isfinite(cycle.efficiency):
             self.pub_efficiency.publish(Float64(data=cycle.efficiency))
@@ -283,7 +318,7 @@ class AeroNode(Node):
                      for attached in strips.attached.tolist()]
         self._strip_marker.colors = [c for quad in per_strip for c in quad] * 2
         start_y, start_z, end_x, end_z = self._geometry.force_lines(
-            beta, strips.thrust, strips.lift, ARROW_SCALE)
+            beta, strips.thrust, est.lift_scale * strips.lift, est.angle_of_attack, ARROW_SCALE)
         points = self._force_marker.points
         for start, end, x, y, z0, x1, z1 in zip(
                 points[0::2], points[1::2], self._geometry.line_x.tolist(), start_y.tolist(),

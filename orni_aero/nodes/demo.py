@@ -71,11 +71,13 @@ class _Listener:
         self.data: dict[str, list] = {}
         # The per-sample outputs (hundreds a second at a fast replay) on a
         # thread of their own, so that the executor keeps up with the rest.
-        fast = [(WrenchStamped, "aero/wrench"), (Float64, "aero/power"),
+        fast = [(WrenchStamped, "aero/wind_wrench"), (Float64, "aero/power"),
                 (Float64, "aero/stall_fraction")]
         self.fast = InputThread(self.node, [(t, topic, self.data.setdefault(topic, []).append)
                                             for t, topic in fast], qos, name="outputs")
-        for msg_type, topic in ((WrenchStamped, "aero/wrench_mean"),
+        for msg_type, topic in ((WrenchStamped, "aero/wind_wrench_mean"),
+                                (WrenchStamped, "aero/wrench_mean"),
+                                (WrenchStamped, "aero/measured_wrench_mean"),
                                 (Float64, "aero/power_mean"), (Float64, "aero/lift_to_weight"),
                                 (DiagnosticArray, "/diagnostics")):
             store = self.data.setdefault(topic, [])
@@ -93,14 +95,44 @@ class _Listener:
         rclpy.shutdown(context=self.context)
 
 
-def _tracker(diagnostics) -> tuple[str, float] | None:
-    """aero_node's tracker state and frequency, if the array has them (the
+def _status_values(diagnostics, name: str) -> dict[str, str] | None:
+    """The values of aero_node's status ``name``, if the array has it (the
     bridge publishes on /diagnostics too)."""
     for status in diagnostics.status:
-        if status.name == "orni_aero: flap tracker":
-            values = {kv.key: kv.value for kv in status.values}
-            return values.get("state", "?"), float(values.get("frequency [Hz]", "nan"))
+        if status.name == name:
+            return {kv.key: kv.value for kv in status.values}
     return None
+
+
+def _tracker(diagnostics) -> tuple[str, float] | None:
+    """aero_node's tracker state and frequency, if the array has them."""
+    values = _status_values(diagnostics, "orni_aero: flap tracker")
+    if values is None:
+        return None
+    return values.get("state", "?"), float(values.get("frequency [Hz]", "nan"))
+
+
+def _lift_factor(diagnostics) -> float | None:
+    values = _status_values(diagnostics, "orni_aero: calibration")
+    if values is None or values.get("cycles", "0") == "0":
+        return None
+    return float(values["lift factor"])
+
+
+class _Latest:
+    """The latest of a stamped message list at or before a time, for times
+    that only grow."""
+
+    def __init__(self, messages):
+        self._messages, self.count, self.value = messages, 0, None
+
+    def at(self, t: float):
+        """The latest message at or before ``t``; ``count`` of them so far."""
+        while (self.count < len(self._messages)
+               and _seconds(self._messages[self.count].header.stamp) <= t):
+            self.value = self._messages[self.count]
+            self.count += 1
+        return self.value
 
 
 def _seconds(stamp) -> float:
@@ -108,38 +140,45 @@ def _seconds(stamp) -> float:
 
 
 def _as_result(data: dict) -> ReplayResult:
-    """The ROS outputs as replay rows: one per instantaneous wrench, with the
-    latest cycle means and tracker state received before it."""
+    """The ROS outputs as replay rows: one per instantaneous wind-axis wrench,
+    with the latest cycle means, measured force, tracker state and lift
+    factor received before it. Float64 outputs carry no stamp: they are
+    taken in arrival order."""
     out = ReplayResult()
-    wrenches = data["aero/wrench"]
+    wrenches = data["aero/wind_wrench"]
     if not wrenches:
         return out
     t0 = _seconds(wrenches[0].header.stamp)
-    means, powers_mean, lw = (data["aero/wrench_mean"], data["aero/power_mean"],
-                              data["aero/lift_to_weight"])
-    trackers = [(_seconds(d.header.stamp), _tracker(d)) for d in data["/diagnostics"]]
-    trackers = [(t, tr) for t, tr in trackers if tr is not None]
-    j = k = 0
-    state, frequency = "?", math.nan
+    wind, body, measured = (_Latest(data[topic]) for topic in (
+        "aero/wind_wrench_mean", "aero/wrench_mean", "aero/measured_wrench_mean"))
+    diagnostics = _Latest(data["/diagnostics"])
+    state, frequency, factor = "?", math.nan, math.nan
     for i, w in enumerate(wrenches):
         t = _seconds(w.header.stamp)
-        while j < len(means) and _seconds(means[j].header.stamp) <= t:
-            j += 1
-        while k < len(trackers) and trackers[k][0] <= t:
-            state, frequency = trackers[k][1]
-            k += 1
-        mean = means[j - 1].wrench.force if j else None
-        power = data["aero/power"][i].data if i < len(data["aero/power"]) else math.nan
-        stall = (data["aero/stall_fraction"][i].data
-                 if i < len(data["aero/stall_fraction"]) else math.nan)
+        mean, body_mean, measured_mean = wind.at(t), body.at(t), measured.at(t)
+        array = diagnostics.at(t)
+        if array is not None:
+            state, frequency = _tracker(array) or (state, frequency)
+            factor = _lift_factor(array) or factor
+
+        def nth(topic, n=wind.count):  # sent with the n-th wind-axis mean
+            values = data[topic]
+            return values[min(n, len(values)) - 1].data if n and values else math.nan
+
+        def per_sample(topic, i=i):  # sent with the i-th instantaneous wrench
+            return data[topic][i].data if i < len(data[topic]) else math.nan
+        force = mean.wrench.force if mean else None
         row = {"time_s": t - t0, "status": "ok", "tracker": state, "frequency_hz": frequency,
-               "lift_n": w.wrench.force.z, "thrust_n": w.wrench.force.x, "power_w": power,
-               "stall_fraction": stall,
-               "lift_mean_n": mean.z if mean else math.nan,
-               "thrust_mean_n": mean.x if mean else math.nan,
-               "power_mean_w": powers_mean[min(j, len(powers_mean)) - 1].data
-               if j and powers_mean else math.nan,
-               "lift_to_weight": lw[min(j, len(lw)) - 1].data if j and lw else math.nan}
+               "lift_n": w.wrench.force.z, "thrust_n": w.wrench.force.x,
+               "power_w": per_sample("aero/power"),
+               "stall_fraction": per_sample("aero/stall_fraction"),
+               "lift_mean_n": force.z if force else math.nan,
+               "thrust_mean_n": force.x if force else math.nan,
+               "power_mean_w": nth("aero/power_mean"),
+               "lift_to_weight": nth("aero/lift_to_weight"),
+               "body_z_mean_n": body_mean.wrench.force.z if body_mean else math.nan,
+               "measured_z_mean_n": measured_mean.wrench.force.z if measured_mean else math.nan,
+               "lift_factor": factor}
         for name in COLUMNS:
             out.rows[name].append(row.get(name, math.nan))
     return out
@@ -155,7 +194,9 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
                                out / "demo_estimates.png")
     flight = write_tlog(str(log), cfg, flap_rate_hz=200.0)
     print(f"demo flight: {flight.time[-1]:.0f} s (steady 4 Hz, a step to 5.5 Hz and 8.5 m/s, "
-          f"a glide, 4 Hz again) written to {log}")
+          f"a climb, a gliding descent, 4 Hz again descending) written to {log}; its "
+          f"accelerometer flies an aircraft with {cfg.synthetic.lift_factor:g} x the model's "
+          f"lift and {1e4 * cfg.synthetic.drag_area_m2:g} cm^2 of body drag area")
     exe, params = _installed()
     if domain is None:
         domain = int(os.environ.get("ROS_DOMAIN_ID") or 1 + os.getpid() % 100)
@@ -186,10 +227,11 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
             env=env, stdout=logs["mavlink_bridge"], stderr=subprocess.STDOUT)
         shown = 0
         print(f"{'t [s]':>6s} {'tracker':>9s} {'f [Hz]':>7s} {'lift [N]':>9s} {'L/W':>5s} "
-              f"{'thrust [N]':>10s} {'power [W]':>9s} {'stall':>6s}")
+              f"{'thrust [N]':>10s} {'power [W]':>9s} {'stall':>6s} {'Fz model':>9s} "
+              f"{'Fz meas.':>9s} {'k_L':>5s}")
         while bridge.poll() is None:
             listener.spin(0.05)
-            means = listener.data["aero/wrench_mean"]
+            means = listener.data["aero/wind_wrench_mean"]
             if not means:
                 continue
             t = _seconds(means[-1].header.stamp) - START_TIME
@@ -202,10 +244,17 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
                 lw = listener.data["aero/lift_to_weight"]
                 power = listener.data["aero/power_mean"]
                 stall = listener.data["aero/stall_fraction"]
+                body = listener.data["aero/wrench_mean"]
+                measured = listener.data["aero/measured_wrench_mean"]
+                factors = [_lift_factor(d) for d in listener.data["/diagnostics"][-3:]]
+                factors = [f for f in factors if f is not None]
                 print(f"{shown:6d} {state:>9s} {frequency:7.2f} {force.z:9.3f} "
                       f"{lw[-1].data if lw else math.nan:5.2f} {force.x:10.4f} "
                       f"{power[-1].data if power else math.nan:9.3f} "
-                      f"{stall[-1].data if stall else math.nan:6.0%}", flush=True)
+                      f"{stall[-1].data if stall else math.nan:6.0%} "
+                      f"{body[-1].wrench.force.z if body else math.nan:9.3f} "
+                      f"{measured[-1].wrench.force.z if measured else math.nan:9.3f} "
+                      f"{factors[-1] if factors else math.nan:5.2f}", flush=True)
         listener.spin(0.5)
     finally:
         for process in (bridge, aero):
@@ -229,5 +278,19 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     if last_ros and last_offline:
         print(f"  final cycle-mean lift: {last_ros[-1]:.4f} N over ROS, {last_offline[-1]:.4f} N "
               f"from the offline replay (orni-aero replay {log})")
+    expected = offline.summary["estimates"]
+    if received < expected:
+        print(f"  warning: {expected - received} fewer estimates over ROS than the offline "
+              f"replay's {expected} (samples lost on the way, or a later lock)")
+    calibration = offline.summary["calibration"]
+    measured = [v for v in ros.rows["measured_z_mean_n"] if math.isfinite(v)]
+    modelled = [v for v in ros.rows["body_z_mean_n"] if math.isfinite(v)]
+    if measured and modelled and calibration["cycles"]:
+        print(f"  body z force, last cycle: {modelled[-1]:.4f} N modelled (wings), "
+              f"{measured[-1]:.4f} N measured (accelerometer); calibration: lift factor "
+              f"{calibration['lift_factor']:.3f} (the truth aircraft's: "
+              f"{cfg.synthetic.lift_factor:g}), drag area "
+              f"{1e4 * calibration['drag_area_m2']:.2f} cm^2 "
+              f"({1e4 * cfg.synthetic.drag_area_m2:g}), from {calibration['cycles']} cycles")
     print(f"  wrote {csv_path} and {png_path}")
     return 0 if received else 1

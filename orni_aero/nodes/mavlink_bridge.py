@@ -9,8 +9,10 @@ time (0: as fast as possible; aero_node may then drop samples, for the
 fastest offline work use ``orni-aero replay``). At the end of a log the bridge
 reports its counts and exits.
 
-Published (sensor-data QoS): ``flap_state``, ``airspeed``, ``imu`` (REP 103
-orientation from ATTITUDE), ``air_pressure``, ``air_temperature``; and
+Published (sensor-data QoS): ``flap_state``, ``airspeed``, ``velocity``
+(the climb rate as twist.linear.z, local level ENU), ``imu`` (REP 103
+orientation from ATTITUDE; specific force, FLU, from SCALED_IMU and the like,
+each in a message of its own), ``air_pressure``, ``air_temperature``; and
 ``/diagnostics`` with the counts of messages, bad records and messages from
 other systems.
 """
@@ -33,8 +35,10 @@ from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 
 from orni_aero.config import ConfigError
 from orni_aero.mavlink.source import (
+    ACCEL,
     AIRSPEED,
     ATTITUDE,
+    CLIMB,
     FLAP,
     PRESSURE,
     TEMPERATURE,
@@ -77,6 +81,7 @@ class MavlinkBridge(Node):
         sensor = qos_profile_sensor_data
         self.pub_flap = self.create_publisher(JointState, "flap_state", sensor)
         self.pub_airspeed = self.create_publisher(TwistStamped, "airspeed", sensor)
+        self.pub_velocity = self.create_publisher(TwistStamped, "velocity", sensor)
         self.pub_imu = self.create_publisher(Imu, "imu", sensor)
         self.pub_pressure = self.create_publisher(FluidPressure, "air_pressure", sensor)
         self.pub_temperature = self.create_publisher(Temperature, "air_temperature", sensor)
@@ -134,6 +139,21 @@ class MavlinkBridge(Node):
             msg.header.frame_id = self.cfg.inputs.frame_id
             msg.twist.linear.x = float(value)
             self.pub_airspeed.publish(msg)
+        elif kind == CLIMB:  # a local level ENU frame, as MAVROS's velocity_local
+            msg = TwistStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = "map"
+            msg.twist.linear.z = float(value)
+            self.pub_velocity.publish(msg)
+        elif kind == ACCEL:  # specific force alone: the orientation is not given
+            msg = Imu()
+            msg.header.stamp = stamp
+            msg.header.frame_id = self.cfg.inputs.frame_id
+            a = msg.linear_acceleration
+            a.x, a.y, a.z = (float(v) for v in value)
+            msg.orientation_covariance[0] = -1.0
+            msg.angular_velocity_covariance[0] = -1.0
+            self.pub_imu.publish(msg)
         elif kind == ATTITUDE:
             msg = Imu()
             msg.header.stamp = stamp

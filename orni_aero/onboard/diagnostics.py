@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.onboard.tracker import TrackerState
 
 if TYPE_CHECKING:
@@ -28,7 +29,8 @@ Status = tuple[str, int, str, dict[str, str]]
 def estimator_statuses(estimator: AeroEstimator, now: float) -> list[Status]:
     """Every status of the estimator at ``now``."""
     return [inputs_status(estimator, now), tracker_status(estimator),
-            envelope_status(estimator), performance_status(estimator)]
+            envelope_status(estimator), performance_status(estimator),
+            accelerometer_status(estimator), calibration_status(estimator)]
 
 
 def inputs_status(estimator: AeroEstimator, now: float) -> Status:
@@ -53,15 +55,22 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
             level, problems = max(level, WARN), problems + [f"{name} late"]
     _, imu_fresh = estimator.body_pitch_at(now)
     _, air_fresh = estimator.density_at(now)
+    airspeed = estimator.airspeed.value if estimator.airspeed.valid else 1.0
+    _, climb_fresh = estimator.flight_path_at(now, airspeed)
     values["body pitch source"] = "imu" if imu_fresh else "parameter"
+    values["flight path source"] = "climb rate" if climb_fresh else "level flight assumed"
     values["density source"] = "air data" if air_fresh else "parameter"
     c = estimator.counters
     values.update({"rejected flap samples": str(c.rejected_flap),
                    "invalid airspeed samples": str(c.invalid_airspeed),
                    "invalid imu samples": str(c.invalid_imu),
+                   "invalid velocity samples": str(c.invalid_velocity),
                    "tracker restarts": str(estimator.tracker.restarts)})
     if not imu_fresh and level == OK:
-        problems.append("no fresh imu: body pitch from kinematics.body_pitch_deg")
+        problems.append("no fresh imu: angle of attack from kinematics.body_pitch_deg")
+    if imu_fresh and not climb_fresh and level == OK:
+        problems.append("no fresh climb rate: level flight assumed (angle of attack = "
+                        "attitude pitch)")
     message = "; ".join(problems) if problems else "all inputs fresh"
     return (INPUTS, level, message, values)
 
@@ -94,7 +103,8 @@ def envelope_status(estimator: AeroEstimator) -> Status:
     values = {"airspeed [m/s]": f"{est.airspeed:.2f}",
               "reduced frequency k": f"{est.reduced_frequency:.3f}",
               "flap amplitude [deg]": f"{math.degrees(est.flap.amplitude):.1f}",
-              "body pitch [deg]": f"{math.degrees(est.body_pitch):.1f}",
+              "angle of attack [deg]": f"{math.degrees(est.angle_of_attack):.1f}",
+              "flight path [deg]": f"{math.degrees(est.flight_path):.1f}",
               "density [kg/m^3]": f"{est.density:.4f}"}
     problems, level = [], OK
     if est.airspeed < d.min_airspeed_m_s:
@@ -135,6 +145,46 @@ def performance_status(estimator: AeroEstimator) -> Status:
         problems.append(f"lift {est.cycle.lift_to_weight:.2f} x weight")
     return (name, level,
             "; ".join(problems) if problems else "lift carries the weight", values)
+
+
+def accelerometer_status(estimator: AeroEstimator) -> Status:
+    """The measured cycle-mean force (mass times the accelerometer's mean
+    specific force) against the model's prediction for the whole aircraft."""
+    name = "orni_aero: model vs accelerometer"
+    est = estimator.last_estimate
+    if est is None or est.measured_mean is None:
+        return (name, STALE, "no whole cycle of accelerometer data with a locked tracker "
+                "and fresh inputs", {})
+    weight = estimator.cfg.mass.weight_kg * STANDARD_GRAVITY
+    predicted = estimator.predicted_body_force(est)
+    residual = math.hypot(est.measured_mean[0] - predicted[0],
+                          est.measured_mean[1] - predicted[1])
+    share = residual / weight
+    values = {"measured force x [N]": f"{est.measured_mean[0]:.4f}",
+              "measured force z [N]": f"{est.measured_mean[1]:.4f}",
+              "modelled force x [N]": f"{predicted[0]:.4f}",
+              "modelled force z [N]": f"{predicted[1]:.4f}",
+              "residual [N]": f"{residual:.4f}", "residual [% of weight]": f"{100 * share:.1f}"}
+    limit = estimator.cfg.diagnostics.accelerometer_warn_share
+    if share > limit:
+        return (name, WARN, f"model and accelerometer differ by {100 * share:.0f} % of the "
+                f"weight (more than {100 * limit:g} %)", values)
+    return (name, OK, f"agree within {100 * share:.1f} % of the weight", values)
+
+
+def calibration_status(estimator: AeroEstimator) -> Status:
+    """The lift factor and drag area the accelerometer gives."""
+    name = "orni_aero: calibration"
+    state = estimator.calibration.state
+    applied = estimator.cfg.calibration.apply
+    values = {"lift factor": f"{state.lift_factor:.3f}",
+              "drag area [cm^2]": f"{1e4 * state.drag_area_m2:.2f}",
+              "cycles": str(state.cycles), "applied": "yes" if applied else "no"}
+    if not state.cycles:
+        return (name, STALE, "no cycle of accelerometer data yet", values)
+    return (name, OK, f"lift factor {state.lift_factor:.3f}, drag area "
+            f"{1e4 * state.drag_area_m2:.2f} cm^2 from {state.cycles} cycles"
+            + (" (applied)" if applied else " (not applied)"), values)
 
 
 def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: float,

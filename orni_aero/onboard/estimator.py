@@ -16,9 +16,23 @@ import math
 from dataclasses import dataclass, field
 
 from orni_aero.aero.build import model_from_config, wing_from_config
-from orni_aero.aero.model import CycleKinematics, CycleResult, InstantResult, KinematicState
+from orni_aero.aero.model import (
+    STANDARD_GRAVITY,
+    CycleKinematics,
+    CycleResult,
+    InstantResult,
+    KinematicState,
+)
 from orni_aero.config import Config
 from orni_aero.onboard.diagnostics import Status, estimator_statuses
+from orni_aero.onboard.flight import (
+    Calibration,
+    CalibrationState,
+    CycleAverage,
+    body_drag_force,
+    body_force,
+    flight_path_angle,
+)
 from orni_aero.onboard.tracker import (
     FlapEstimate,
     FlapTracker,
@@ -64,14 +78,35 @@ class Sample:
         return now - self.time
 
 
+@dataclass(frozen=True, slots=True)
+class Forces:
+    """The force of both wings, in wind axes (thrust along the flight path,
+    lift normal to it) and in body axes (x forward, z up) [N]."""
+
+    thrust: float
+    lift: float
+    body_x: float
+    body_z: float
+
+    @classmethod
+    def of(cls, thrust: float, lift: float, angle_of_attack: float) -> Forces:
+        return cls(thrust, lift, *body_force(thrust, lift, angle_of_attack))
+
+
 @dataclass
 class Estimate:
-    """One estimate, at the time of a flap sample."""
+    """One estimate, at the time of a flap sample.
+
+    ``instant`` and ``cycle`` are the model's results; ``now`` and ``mean``
+    the forces published from them (scaled by the calibration's lift factor
+    when ``calibration.apply``). ``measured_mean`` is the accelerometer's
+    cycle-mean force in body axes (None until a whole valid cycle of it)."""
 
     time: float
     flap: FlapEstimate
     airspeed: float
-    body_pitch: float
+    angle_of_attack: float
+    flight_path: float
     density: float
     instant: InstantResult
     cycle: CycleResult
@@ -80,6 +115,13 @@ class Estimate:
     #: The kinematics the cycle means are of (the tracked stroke, averaged
     #: over about a period).
     cycle_kinematics: CycleKinematics
+    now: Forces
+    mean: Forces
+    measured_mean: tuple[float, float] | None = None
+    calibration: CalibrationState | None = None
+    #: What the published lift is of the model's: the lift factor where
+    #: calibration.apply, else 1.
+    lift_scale: float = 1.0
 
 
 @dataclass
@@ -88,6 +130,7 @@ class Counters:
     rejected_flap: int = 0
     invalid_airspeed: int = 0
     invalid_imu: int = 0
+    invalid_velocity: int = 0
     invalid_air_data: int = 0
     cycle_evaluations: int = 0
     estimates: int = 0
@@ -110,6 +153,7 @@ class AeroEstimator:
         self.flap = Sample()
         self.airspeed = Sample()
         self.pitch = Sample()
+        self.climb = Sample()
         self.pressure = Sample()
         self.temperature = Sample()
         self.last_estimate: Estimate | None = None
@@ -134,6 +178,18 @@ class AeroEstimator:
         self._averaged: list[float] | None = None  # frequency, amplitude, mean
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
+        self._velocity_timeout = cfg.inputs.velocity_timeout_s
+        self._lift_scale_applied = cfg.calibration.apply
+        if getattr(self, "calibration", None) is None or self._calibration_settings != (
+                cfg.body.drag_area_m2, cfg.calibration.time_constant_s, cfg.mass.weight_kg):
+            self._calibration_settings = (cfg.body.drag_area_m2, cfg.calibration.time_constant_s,
+                                          cfg.mass.weight_kg)
+            self.calibration = Calibration(cfg.body.drag_area_m2, cfg.calibration.time_constant_s,
+                                           cfg.mass.weight_kg * STANDARD_GRAVITY)
+            self._accelerations = CycleAverage()
+            self._last_cycle_end = -math.inf
+            self._measured_mean: tuple[float, float] | None = None
+            self._measured_at = -math.inf
         self._flap_error_timeout = cfg.inputs.flap_error_timeout_s
         self._imu_timeout = cfg.inputs.imu_timeout_s
         self._air_data_timeout = cfg.inputs.air_data_timeout_s
@@ -163,6 +219,48 @@ class AeroEstimator:
             self.counters.invalid_imu += 1
         return ok
 
+    def velocity_sample(self, time: float, climb_rate: float) -> bool:
+        """The climb rate [m/s, up positive], from a local level frame's
+        velocity (ENU z, or minus NED's down)."""
+        ok = math.isfinite(climb_rate) and abs(climb_rate) < 100.0 and math.isfinite(time)
+        if ok:
+            self.climb = Sample(climb_rate, time, True)
+        else:
+            self.counters.invalid_velocity += 1
+        return ok
+
+    def accel_sample(self, time: float, x: float, y: float, z: float) -> bool:
+        """The accelerometer's specific force [m/s^2] in body axes (REP 103,
+        x forward, z up; REP 145: +g up at rest). Its mean over each whole
+        cycle flown with a locked tracker and fresh inputs, times the mass,
+        is the measured aerodynamic force (the IMU near the centre of
+        gravity); it checks the model and calibrates it."""
+        ok = (math.isfinite(x + y + z) and math.isfinite(time)
+              and max(abs(x), abs(y), abs(z)) < 50 * STANDARD_GRAVITY)
+        if not ok:
+            self.counters.invalid_imu += 1
+            return False
+        estimate = self.last_estimate
+        if (estimate is None or not self.estimating(time)
+                or estimate.flap.state is not TrackerState.LOCKED):
+            self._accelerations.clear()  # only whole valid cycles count
+            return True
+        self._accelerations.add(time, (x, z))
+        period = 1.0 / estimate.cycle_kinematics.frequency_hz
+        if time - self._last_cycle_end < period:
+            return True
+        mean = self._accelerations.mean(period)
+        if mean is None:
+            return True
+        self._last_cycle_end = time
+        mass = self.cfg.mass.weight_kg
+        self._measured_mean = (mass * mean[0], mass * mean[1])
+        self._measured_at = time
+        q = 0.5 * estimate.density * estimate.airspeed**2
+        self.calibration.update(self._measured_mean, estimate.cycle.thrust,
+                                estimate.cycle.lift, q, estimate.angle_of_attack, period)
+        return True
+
     def air_data_sample(self, time: float, pressure_pa: float | None = None,
                         temperature_c: float | None = None) -> bool:
         ok = True
@@ -183,10 +281,25 @@ class AeroEstimator:
     # -- what the other inputs say now ---------------------------------------
 
     def body_pitch_at(self, now: float) -> tuple[float, bool]:
-        """Body pitch from the imu when fresh, else the configured value."""
+        """Attitude pitch from the imu when fresh, else the configured theta_a."""
         if self.pitch.valid and self.pitch.age(now) <= self._imu_timeout:
             return self.pitch.value, True
         return self._default_pitch, False
+
+    def flight_path_at(self, now: float, airspeed: float) -> tuple[float, bool]:
+        """The flight-path angle gamma from a fresh climb rate, else 0
+        (level flight assumed)."""
+        if self.climb.valid and self.climb.age(now) <= self._velocity_timeout:
+            return flight_path_angle(self.climb.value, airspeed), True
+        return 0.0, False
+
+    def angle_of_attack_at(self, now: float, airspeed: float) -> tuple[float, float]:
+        """theta_a, the flapping axis against the free stream, and gamma:
+        attitude pitch minus the flight-path angle while the imu is fresh;
+        else the configured kinematics.body_pitch_deg, which is theta_a."""
+        pitch, measured = self.body_pitch_at(now)
+        gamma, _ = self.flight_path_at(now, airspeed)
+        return (pitch - gamma if measured else pitch), gamma
 
     def density_at(self, now: float) -> tuple[float, bool]:
         """Density from pressure and temperature when both are fresh."""
@@ -246,7 +359,7 @@ class AeroEstimator:
             return self._refuse(time, reasons)
 
         U = self.airspeed.value
-        pitch, _ = self.body_pitch_at(time)
+        pitch, gamma = self.angle_of_attack_at(time, U)
         density, _ = self.density_at(time)
         model = self._model_for(density)
         gliding = flap.state is TrackerState.GLIDING
@@ -272,9 +385,16 @@ class AeroEstimator:
                                        "kinematics"])
         self.counters.estimates += 1
         kinematics = self._cycle_kinematics_used
+        calibration = self.calibration.state
+        scale = calibration.lift_factor if self._lift_scale_applied else 1.0
+        # The accelerometer's latest cycle, while it is of the current flapping.
+        measured = (self._measured_mean if flap.state is TrackerState.LOCKED
+                    and time - self._measured_at <= 2.0 / kinematics.frequency_hz else None)
         self.last_estimate = Estimate(
-            time, flap, U, pitch, density, instant, cycle,
-            math.pi * kinematics.frequency_hz * self._root_chord / U, kinematics)
+            time, flap, U, pitch, gamma, density, instant, cycle,
+            math.pi * kinematics.frequency_hz * self._root_chord / U, kinematics,
+            Forces.of(instant.thrust, scale * instant.lift, pitch),
+            Forces.of(cycle.thrust, scale * cycle.lift, pitch), measured, calibration, scale)
         self.last_refusal = None
         return self.last_estimate
 
@@ -359,6 +479,17 @@ class AeroEstimator:
                    for i, (a, b) in enumerate(zip(new[6:], old[6:], strict=True)))
 
     # -- diagnostics -----------------------------------------------------------
+
+    def predicted_body_force(self, estimate: Estimate) -> tuple[float, float]:
+        """The model's cycle-mean aerodynamic force on the whole aircraft in
+        body axes [N]: the wings' (as published) plus the body drag
+        0.5*rho*U^2*CdA along the air flow (the configured drag area, or the
+        calibrated one with calibration.apply)."""
+        drag_area = (estimate.calibration.drag_area_m2 if self._lift_scale_applied
+                     else self.cfg.body.drag_area_m2)
+        q = 0.5 * estimate.density * estimate.airspeed**2
+        drag_x, drag_z = body_drag_force(q, drag_area, estimate.angle_of_attack)
+        return estimate.mean.body_x + drag_x, estimate.mean.body_z + drag_z
 
     def estimating(self, now: float) -> bool:
         """Estimates are being made: the latest flap sample gave one, and its

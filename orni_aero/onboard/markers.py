@@ -45,13 +45,17 @@ class StripGeometry:
                 self._corner_span * sin_b)
 
     def force_lines(self, flap_angle: float, thrust: np.ndarray, lift: np.ndarray,
-                    scale: float):
-        """Start (y, z) and end (x, z) of each strip's force line, from one
-        half-wing's strip thrust and lift [N] at ``scale`` metres per newton;
-        a line keeps its start's y. Shapes (2n,)."""
+                    angle_of_attack: float, scale: float):
+        """Start (y, z) and end (x, z) of each strip's force line in body
+        axes, from one half-wing's strip thrust and lift [N] (wind axes:
+        rotated by the angle of attack [rad], as the wrench is) at ``scale``
+        metres per newton; a line keeps its start's y. Shapes (2n,)."""
         cos_b, sin_b = math.cos(flap_angle), math.sin(flap_angle)
+        cos_a, sin_a = math.cos(angle_of_attack), math.sin(angle_of_attack)
+        force_x = thrust * cos_a + lift * sin_a  # orni_aero.onboard.flight.body_force
+        force_z = lift * cos_a - thrust * sin_a
         start_y = self._line_side * self._line_span * cos_b
         start_z = self._line_span * sin_b
-        end_x = self.line_x + scale * np.tile(thrust, 2)
-        end_z = start_z + scale * np.tile(lift, 2)
+        end_x = self.line_x + scale * np.tile(force_x, 2)
+        end_z = start_z + scale * np.tile(force_z, 2)
         return start_y, start_z, end_x, end_z
