@@ -95,13 +95,16 @@ def stroke_text(k) -> str:
 
 def cmd_evaluate(args) -> int:
     from orni_aero.aero.build import evaluate_config
+    from orni_aero.aero.performance import body_axes
 
     cfg = _config(args)
     result = evaluate_config(cfg)
     if args.timeseries:
         write_timeseries(args.timeseries, result, cfg.kinematics.frequency_hz > 0)
     if args.json:
-        print_json(result.summary())
+        # lift_n, thrust_n: wind axes; body_force_*: body axes at theta_a.
+        angle = math.radians(cfg.kinematics.body_pitch_deg)
+        print_json(result.summary() | body_axes(result, angle))
     else:
         k = cfg.kinematics
         print_table(result.summary(),

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from orni_aero.aero.build import model_from_config
+from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle, wind_force
 from orni_aero.aero.model import STANDARD_GRAVITY, CycleKinematics
 from orni_aero.config import load_config
 from orni_aero.mavlink.flightlog import write_tlog
@@ -19,13 +20,7 @@ from orni_aero.mavlink.replay import replay
 from orni_aero.mavlink.source import ACCEL, CLIMB, MavlinkSource
 from orni_aero.mavlink.synthetic import Segment, synthesize
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
-from orni_aero.onboard.flight import (
-    CycleAverage,
-    body_drag_force,
-    body_force,
-    flight_path_angle,
-    wind_force,
-)
+from orni_aero.onboard.flight import CycleAverage
 
 
 def model_at(cfg, angle_of_attack_deg, frequency=4.0, airspeed=7.0):
@@ -330,3 +325,12 @@ def test_a_log_without_climb_rate_or_accelerometer_replays_with_its_assumptions(
     ok = [i for i, s in enumerate(rows["status"]) if s == "ok"]
     assert all(rows["flight_path_deg"][i] == 0.0 for i in ok)
     assert all(math.isnan(rows["measured_z_mean_n"][i]) for i in ok)
+
+
+def test_evaluate_json_keeps_lift_and_thrust_in_wind_axes_and_adds_body_axes():
+    proc = run_cli("evaluate", "--json", "--set", "kinematics.body_pitch_deg=6")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    x, z = body_force(out["thrust_n"], out["lift_n"], math.radians(6))
+    assert (out["body_force_x_n"], out["body_force_z_n"]) == pytest.approx((x, z), rel=1e-12)
+    assert out["lift_n"] == pytest.approx(model_at(load_config(), 6.0).lift, rel=1e-12)

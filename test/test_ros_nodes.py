@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from orni_aero.aero.build import model_from_config
+from orni_aero.aero.frames import body_force
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
-from orni_aero.onboard.flight import body_force
 
 pytest.importorskip("rclpy")
 

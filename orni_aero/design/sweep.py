@@ -8,6 +8,7 @@ means the aircraft can hold or gain speed in level flight.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,8 @@ def sweep(cfg: Config, key: str, values) -> SweepResult:
             result = model.cycle(kinematics_from_config(point), point.model.n_time_steps)
         else:
             result = evaluate_config(point)
-        row = performance(point, result, point.kinematics.airspeed_m_s)
+        row = performance(point, result, point.kinematics.airspeed_m_s,
+                          math.radians(point.kinematics.body_pitch_deg))
         for name in COLUMNS:
             columns[name][i] = row[name]
     return SweepResult(key=key, values=np.asarray(values), columns=columns)
@@ -75,7 +77,8 @@ def sweep(cfg: Config, key: str, values) -> SweepResult:
 
 def design_point(cfg: Config) -> dict[str, float]:
     """The cycle results at the configured kinematics (the red dot)."""
-    return performance(cfg, evaluate_config(cfg), cfg.kinematics.airspeed_m_s)
+    return performance(cfg, evaluate_config(cfg), cfg.kinematics.airspeed_m_s,
+                       math.radians(cfg.kinematics.body_pitch_deg))
 
 
 def paper_figure_sweeps(cfg: Config, n: int = 50) -> list[tuple[str, str, SweepResult]]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from orni_aero.aero.frames import body_drag_force, body_force
 from orni_aero.aero.model import flap_stroke
 
 
@@ -131,7 +132,6 @@ def specific_force(flight: SyntheticFlight, model, twist_gradient: float, twist_
     model's density; the stroke's frequency ramps are taken as steady.
     Returns (times, x, z)."""
     from orni_aero.aero.model import KinematicState
-    from orni_aero.onboard.flight import body_drag_force, body_force
 
     rows = range(0, flight.time.size, every)
     times, xs, zs = [], [], []

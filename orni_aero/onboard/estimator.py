@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from orni_aero.aero.build import model_from_config, wing_from_config
+from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle
 from orni_aero.aero.model import (
     STANDARD_GRAVITY,
     CycleKinematics,
@@ -25,14 +26,7 @@ from orni_aero.aero.model import (
 )
 from orni_aero.config import Config
 from orni_aero.onboard.diagnostics import Status, estimator_statuses
-from orni_aero.onboard.flight import (
-    Calibration,
-    CalibrationState,
-    CycleAverage,
-    body_drag_force,
-    body_force,
-    flight_path_angle,
-)
+from orni_aero.onboard.flight import Calibration, CalibrationState, CycleAverage
 from orni_aero.onboard.tracker import (
     FlapEstimate,
     FlapTracker,

@@ -1,46 +1,12 @@
-"""The aircraft that flies: angle of attack from attitude and flight path,
-forces in body and wind axes, the accelerometer's cycle mean, and the
-calibration of the model from it. No ROS here.
-
-Frames (REP 103): body axes x forward, z up (``inputs.frame_id``); wind axes
-x along the flight path (thrust), z normal to it (lift). The model's theta_a
-is the pitch of the flapping axis relative to the free stream: attitude pitch
-minus the flight-path angle, ``sin(gamma) = climb rate / true airspeed``
-(still air).
-"""
+"""The aircraft that flies: the accelerometer's cycle mean and the
+calibration of the model from it. No ROS here. The frames and the angle of
+attack are in :mod:`orni_aero.aero.frames`."""
 
 from __future__ import annotations
 
 import math
 from collections import deque
 from dataclasses import dataclass
-
-
-def flight_path_angle(climb_rate: float, airspeed: float) -> float:
-    """gamma [rad] from the climb rate [m/s, up positive] and the true
-    airspeed [m/s] (still air: the air-relative velocity is the flight path)."""
-    return math.asin(max(-1.0, min(1.0, climb_rate / airspeed)))
-
-
-def body_force(thrust: float, lift: float, angle: float) -> tuple[float, float]:
-    """Wind-axis thrust and lift as body-axis (x, z) at angle of attack
-    ``angle`` [rad]: Fx = T cos a + L sin a, Fz = L cos a - T sin a."""
-    cos_a, sin_a = math.cos(angle), math.sin(angle)
-    return thrust * cos_a + lift * sin_a, lift * cos_a - thrust * sin_a
-
-
-def wind_force(force_x: float, force_z: float, angle: float) -> tuple[float, float]:
-    """Body-axis (x, z) as wind-axis (thrust, lift): the inverse of
-    :func:`body_force`."""
-    cos_a, sin_a = math.cos(angle), math.sin(angle)
-    return force_x * cos_a - force_z * sin_a, force_z * cos_a + force_x * sin_a
-
-
-def body_drag_force(dynamic_pressure: float, drag_area: float,
-                    angle: float) -> tuple[float, float]:
-    """The body's drag q*CdA along the air flow (against the flight path),
-    in body axes."""
-    return body_force(-dynamic_pressure * drag_area, 0.0, angle)
 
 
 class CycleAverage:

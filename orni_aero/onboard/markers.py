@@ -52,7 +52,7 @@ class StripGeometry:
         metres per newton; a line keeps its start's y. Shapes (2n,)."""
         cos_b, sin_b = math.cos(flap_angle), math.sin(flap_angle)
         cos_a, sin_a = math.cos(angle_of_attack), math.sin(angle_of_attack)
-        force_x = thrust * cos_a + lift * sin_a  # orni_aero.onboard.flight.body_force
+        force_x = thrust * cos_a + lift * sin_a  # orni_aero.aero.frames.body_force, on arrays
         force_z = lift * cos_a - thrust * sin_a
         start_y = self._line_side * self._line_span * cos_b
         start_z = self._line_span * sin_b
