@@ -169,6 +169,7 @@ class AeroEstimator:
         self._cycle: CycleResult | None = None
         self._cycle_key: tuple | None = None
         self._cycle_kinematics_used: CycleKinematics | None = None
+        self._mean_key: tuple | None = None
         self._averaged: list[float] | None = None  # frequency, amplitude, mean
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
@@ -388,9 +389,19 @@ class AeroEstimator:
             time, flap, U, pitch, gamma, density, instant, cycle,
             math.pi * kinematics.frequency_hz * self._root_chord / U, kinematics,
             Forces.of(instant.thrust, scale * instant.lift, pitch),
-            Forces.of(cycle.thrust, scale * cycle.lift, pitch), measured, calibration, scale)
+            self._mean_forces(cycle, scale, pitch), measured, calibration, scale)
         self.last_refusal = None
         return self.last_estimate
+
+    def _mean_forces(self, cycle: CycleResult, scale: float, angle: float) -> Forces:
+        """The cycle's forces in both frames, kept while the cycle, the lift
+        scale and the angle stay (they change far less often than samples
+        come)."""
+        key = self._mean_key
+        if key is None or key[0] is not cycle or key[1] != scale or key[2] != angle:
+            self._mean_key = (cycle, scale, angle)
+            self._mean_forces_kept = Forces.of(cycle.thrust, scale * cycle.lift, angle)
+        return self._mean_forces_kept
 
     def _refuse(self, time: float, reasons: list[str]) -> Refusal:
         self.counters.refused += 1
@@ -469,8 +480,10 @@ class AeroEstimator:
                 and abs(airspeed - old[1]) <= tol * old[1]
                 and abs(pitch - old[2]) <= tol and abs(mean - old[5]) <= tol):
             return False
-        return all(abs(a - b) * (i // 2 + 2) <= tol
-                   for i, (a, b) in enumerate(zip(new[6:], old[6:], strict=True)))
+        for i in range(6, len(new)):
+            if abs(new[i] - old[i]) * (i // 2 - 1) > tol:  # i // 2 - 1: the order k
+                return False
+        return True
 
     # -- diagnostics -----------------------------------------------------------
 

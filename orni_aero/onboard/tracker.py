@@ -613,7 +613,9 @@ class FlapTracker:
         w = min(max(w, TWO_PI * s.min_frequency_hz), TWO_PI * s.max_frequency_hz)
         x = self._x = [m, a, theta, w, w_rate]
         self._P = P
-        if not (all(math.isfinite(v) for v in x + harmonics) and a <= MAX_FLAP_ANGLE):
+        # One sum: it is finite only if every term is (inf and NaN propagate).
+        if not (math.isfinite(m + a + theta + w + w_rate + sum(harmonics))
+                and a <= MAX_FLAP_ANGLE):
             self.restarts += 1  # never carried on: a state that diverged
             self._reset()
             return True
