@@ -611,7 +611,7 @@ class FlapTracker:
                 harmonics[i], harmonics[i + 1] = -harmonics[i], -harmonics[i + 1]
         theta %= TWO_PI
         w = min(max(w, TWO_PI * s.min_frequency_hz), TWO_PI * s.max_frequency_hz)
-        x = self._x = [m, a, theta, w, w_rate]
+        self._x = [m, a, theta, w, w_rate]
         self._P = P
         # One sum: it is finite only if every term is (inf and NaN propagate).
         if not (math.isfinite(m + a + theta + w + w_rate + sum(harmonics))
