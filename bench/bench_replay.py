@@ -57,6 +57,20 @@ def main():
               f"{ratio:6.2f}")
     print(f"lowest ratio {min(ratios):.2f}   target >= 0.70   "
           f"{'ok' if min(ratios) >= 0.7 else 'MISSED'}")
+    # Writing the bag: the demo log replayed with and without --bag, side by
+    # side (interleaved), in one process (rosbags' type store is imported by
+    # the first; the import, about 0.1 s, is once per process).
+    bag = demo.with_suffix(".mcap")
+    replay(str(demo), cfg, bag=str(bag))
+    plain, recorded = [], []
+    for _ in range(5):
+        plain.append(median_time(lambda: replay(str(demo), cfg), repeat=1)[0])
+        recorded.append(median_time(lambda: replay(str(demo), cfg, bag=str(bag)), repeat=1)[0])
+    t_plain, t_bag = statistics.median(plain), statistics.median(recorded)
+    share = t_bag / t_plain - 1
+    print(f"demo log with --bag: {t_bag:.3f} s against {t_plain:.3f} s without (median of 5): "
+          f"the bag costs {share:.0%} of the replay   target <= 20 %   "
+          f"{'ok' if share <= 0.2 else 'MISSED'}")
 
 
 if __name__ == "__main__":

@@ -261,7 +261,15 @@ def cmd_replay(args) -> int:
     from orni_aero.mavlink.replay import replay, write_replay_csv
 
     cfg = _config(args)
-    result = replay(args.log, cfg, args.flap_source, progress=not args.json)
+    topics = {}
+    for spec in args.topic:
+        name, sep, topic = spec.partition("=")
+        if not sep or not topic:
+            raise InputError(f"--topic {spec!r}: expected INPUT=TOPIC, e.g. "
+                             "flap_state=/my/joint_states")
+        topics[name] = topic
+    result = replay(args.log, cfg, args.flap_source, progress=not args.json, bag=args.bag,
+                    topics=topics)
     if args.csv:
         write_replay_csv(args.csv, result)
     if args.plot:
@@ -370,7 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_power_curve)
 
-    p = sub.add_parser("replay", help="a MAVLink log (.tlog, .bin) through the estimator")
+    p = sub.add_parser("replay", help="a MAVLink log (.tlog, .bin) or a rosbag2 bag "
+                       "(.mcap, .db3, a bag folder) through the estimator")
     p.add_argument("log", metavar="LOG")
     _add_config_arguments(p, "aero_node")
     p.add_argument("--flap-source", metavar="SPEC",
@@ -378,6 +387,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
     p.add_argument("--plot", metavar="FILE.png", help="time history")
     p.add_argument("--json", action="store_true", help="the summary as one JSON object")
+    p.add_argument("--bag", metavar="OUT.mcap", help="also write aero_node's inputs and "
+                   "outputs as a rosbag2 MCAP file, in log time")
+    p.add_argument("--topic", action="append", default=[], metavar="INPUT=TOPIC",
+                   help="a bag's topic for an input (flap_state, airspeed, velocity, imu, "
+                   "air_pressure, air_temperature)")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("make-log", help="write the synthetic demo flight as a .tlog")

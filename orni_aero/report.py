@@ -63,6 +63,11 @@ def stamp_seconds(sec: int, nanosec: int) -> float:
 
 
 def seconds_stamp(t: float) -> tuple[int, int]:
-    """Seconds as a ROS time stamp (sec, nanosec), nanosec in [0, 1e9)."""
-    total = round(t * NANOSECONDS)
-    return total // NANOSECONDS, total % NANOSECONDS
+    """Seconds as a ROS time stamp (sec, nanosec), nanosec in [0, 1e9). The
+    whole seconds are split off first (exactly), so that the nanoseconds keep
+    all the fraction has: ``stamp_seconds`` of the result gives ``t`` back."""
+    sec = math.floor(t)
+    nanosec = round((t - sec) * NANOSECONDS)
+    if nanosec == NANOSECONDS:
+        sec, nanosec = sec + 1, 0
+    return int(sec), int(nanosec)

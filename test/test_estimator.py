@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from tracking import assert_tracks
 
 from orni_aero.aero.build import model_from_config
 from orni_aero.aero.model import CycleKinematics
@@ -12,10 +13,6 @@ from orni_aero.config import load_config
 from orni_aero.mavlink.synthetic import Segment, synthesize
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, Refusal, density_from_air_data
 from orni_aero.onboard.tracker import FlapTracker, TrackerState
-
-
-def wrap(angle):
-    return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
 def track(flight, tracker=None):
@@ -29,18 +26,7 @@ def test_locks_within_two_cycles_and_tracks_accurately(seed, frequency):
     flight = synthesize([Segment(8.0, (frequency, frequency), flap_amplitude_deg=30,
                                  flap_mean_deg=2.0)], seed=seed, phase0=seed)
     estimates = track(flight)
-    locked = [i for i, e in enumerate(estimates) if e.state is TrackerState.LOCKED]
-    assert locked, "never locked"
-    assert flight.time[locked[0]] * frequency <= 2.0
-    # From two cycles on: locked all the time, and within tolerance.
-    after = [i for i in range(len(estimates)) if flight.time[i] * frequency > 2.0]
-    assert all(estimates[i].state is TrackerState.LOCKED for i in after)
-    f = np.array([estimates[i].frequency_hz for i in after])
-    a = np.array([estimates[i].amplitude for i in after])
-    phase = np.array([estimates[i].phase for i in after])
-    np.testing.assert_array_less(np.abs(f / frequency - 1), 0.01)
-    np.testing.assert_array_less(np.abs(a / math.radians(30) - 1), 0.02)
-    np.testing.assert_array_less(np.abs(np.degrees(wrap(phase - flight.phase[after]))), 5.0)
+    assert_tracks(flight, estimates, frequency)
     assert np.degrees(estimates[-1].mean_angle) == pytest.approx(2.0, abs=0.3)
 
 

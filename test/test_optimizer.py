@@ -209,3 +209,26 @@ def test_figures_and_power_curve_files(tmp_path):
     rows = list(csv.DictReader(open(csv_path)))
     assert rows[0]["trimmed"] == "0" and rows[0]["power_mech_w"] == ""
     assert rows[1]["trimmed"] == "1" and float(rows[1]["power_mech_w"]) > 0
+
+
+CRANK = ["kinematics.flap_harmonics=[[2, 0.2, 90], [3, 0.1, 200]]"]
+
+
+def test_the_design_tools_honour_the_stroke_harmonics():
+    """A sweep point and the optimizer's result are evaluations of the
+    configured stroke, harmonics included (which change the numbers)."""
+    cfg = load_config(overrides=CRANK)
+    result = sweep(cfg, "kinematics.frequency_hz", [3.0, 5.0])
+    for i, f in enumerate((3.0, 5.0)):
+        point = evaluate_config(cfg.with_values({"kinematics.frequency_hz": f}))
+        assert result.columns["thrust_n"][i] == pytest.approx(point.thrust, rel=1e-12)
+        sinusoid = evaluate_config(load_config(overrides=[f"kinematics.frequency_hz={f}"]))
+        assert abs(point.thrust / sinusoid.thrust - 1) > 0.05
+    opt = load_config(overrides=CRANK + ["optimizer.multistart=0", "optimizer.objective=min_power",
+                                         "optimizer.free_variables=[frequency_hz, "
+                                         "flap_amplitude_deg]"])
+    found = optimize(opt)
+    at = opt.with_values({f"kinematics.{k}": v for k, v in found.kinematics.items()})
+    assert found.results["power_mech_w"] == pytest.approx(evaluate_config(at).power_mech,
+                                                          rel=1e-9)
+    assert at.kinematics.flap_harmonics == opt.kinematics.flap_harmonics  # kept fixed

@@ -84,7 +84,7 @@ def test_bridge_on_a_live_udp_link(domain):
     from pymavlink import mavutil
     from sensor_msgs.msg import Imu, JointState
 
-    from orni_aero.nodes.aero_node import pitch_from_quaternion
+    from orni_aero.aero.frames import pitch_from_quaternion
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from tracking import assert_tracks, wrap
 
 from orni_aero.aero.build import model_from_config
 from orni_aero.aero.model import CycleKinematics
@@ -23,10 +24,6 @@ STROKES = [(2.0, ((2, 0.2, 0.0), (3, 0.1, 0.0))), (4.0, ((2, 0.2, 90.0), (3, 0.1
     (float(rng.uniform(2, 7)), ((2, float(rng.uniform(0, 0.2)), float(rng.uniform(-180, 180))),
                                 (3, float(rng.uniform(0, 0.1)), float(rng.uniform(-180, 180)))))
     for _ in range(6)]
-
-
-def wrap(angle):
-    return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
 def flight_of(frequency, harmonics, seconds=10.0, seed=0, **segment):
@@ -83,14 +80,7 @@ def test_tracks_the_fundamental_of_a_harmonic_stroke(frequency, harmonics, seed)
     tracker = FlapTracker()
     estimates = [tracker.update(t, b) for t, b in zip(flight.time, flight.flap_angle,
                                                        strict=True)]
-    after = [i for i, t in enumerate(flight.time) if t * frequency > 2.0]
-    assert all(estimates[i].state is TrackerState.LOCKED for i in after)
-    f = np.array([estimates[i].frequency_hz for i in after])
-    a = np.array([estimates[i].amplitude for i in after])
-    phase = np.array([estimates[i].phase for i in after])
-    np.testing.assert_array_less(np.abs(f / frequency - 1), 0.01)
-    np.testing.assert_array_less(np.abs(a / math.radians(30) - 1), 0.02)
-    np.testing.assert_array_less(np.abs(np.degrees(wrap(phase - flight.phase[after]))), 5.0)
+    assert_tracks(flight, estimates, frequency)
     last = estimates[-1]
     assert math.degrees(last.mean_angle) == pytest.approx(2.0, abs=0.3)
     tracked = {k: (h, p) for k, h, p in last.stroke_harmonics()}

@@ -34,3 +34,23 @@ def body_drag_force(dynamic_pressure: float, drag_area: float,
     """The body's drag q*CdA along the air flow (against the flight path),
     in body axes."""
     return body_force(-dynamic_pressure * drag_area, 0.0, angle)
+
+
+def quaternion_rep103(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
+    """MAVLink attitude (FRD body in NED: pitch nose up, yaw clockwise from
+    north) as an REP 103 orientation (FLU body in ENU): roll stays, pitch
+    changes sign, yaw = pi/2 - yaw. Returns (x, y, z, w), ZYX order."""
+    r, p, y = roll, -pitch, math.pi / 2 - yaw
+    cr, sr = math.cos(r / 2), math.sin(r / 2)
+    cp, sp = math.cos(p / 2), math.sin(p / 2)
+    cy, sy = math.cos(y / 2), math.sin(y / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def pitch_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Body pitch, nose up positive, from an orientation in REP 103 (FLU body,
+    ENU world): a positive rotation about +y (left) puts the nose down, so the
+    pitch is minus that rotation."""
+    sin_rotation_y = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    return -math.asin(sin_rotation_y)

@@ -15,6 +15,7 @@ import numpy as np
 
 from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.config import Config
+from orni_aero.mavlink.bag import BagRecorder, BagSource, is_bag
 from orni_aero.mavlink.source import (
     ACCEL,
     AIRSPEED,
@@ -24,6 +25,7 @@ from orni_aero.mavlink.source import (
     PRESSURE,
     TEMPERATURE,
     MavlinkSource,
+    SourceError,
 )
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.report import cell, write_csv
@@ -76,10 +78,32 @@ def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
 
 
 def replay(path: str, cfg: Config, flap_source: str | None = None,
-           progress: bool = False) -> ReplayResult:
-    """Replay a log through the estimator. Raises SourceError when the log
-    cannot be read or has no samples of the flap source."""
-    source = MavlinkSource(path, cfg, flap_source)
+           progress: bool = False, bag: str | None = None,
+           topics: dict[str, str] | None = None) -> ReplayResult:
+    """Replay a MAVLink log (.tlog, .bin) or a rosbag2 bag of aero_node's
+    input topics (``topics`` renames them) through the estimator; with
+    ``bag``, also write inputs and outputs as aero_node would have seen and
+    published them into that MCAP file. Raises SourceError when the log
+    cannot be read or has no flap samples."""
+    if is_bag(path):
+        source = BagSource(path, cfg, topics)
+    elif topics:
+        raise SourceError("--topic: only for a rosbag2 bag")
+    else:
+        source = MavlinkSource(path, cfg, flap_source)
+    recorder = BagRecorder(bag, cfg) if bag else None
+    try:
+        out, estimator = _replay(source, cfg, progress, recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    _summarize(out, source, estimator, path, cfg)
+    if recorder is not None:
+        out.summary["bag"] = {"path": bag, "messages": dict(recorder.counts)}
+    return out
+
+
+def _replay(source, cfg: Config, progress: bool, recorder):
     estimator = AeroEstimator(cfg)
     out = ReplayResult()
     bar = None
@@ -93,9 +117,14 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         t, kind, value = event.time, event.kind, event.value
         if start is None:
             start = t
+        if recorder is not None:
+            recorder.input(event)
         if kind == FLAP:
             result = estimator.flap_sample(t, value)
             _row(out.rows, t - start, result, estimator)
+            if recorder is not None:
+                recorder.outputs(t, result if isinstance(result, Estimate) else None,
+                                 estimator)
         elif kind == AIRSPEED:
             estimator.airspeed_sample(t, value)
         elif kind == ATTITUDE:
@@ -114,6 +143,12 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
             last_position = position
     if bar is not None:
         bar.close()
+    out.summary["start_time"] = start
+    return out, estimator
+
+
+def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
+               cfg: Config) -> None:
     source.check_flap_source()
     c, e = source.counts, estimator.counters
     calibration = estimator.calibration.state
@@ -136,7 +171,7 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         "other_system_messages": c.other_system,
         "system_id": c.system_id,
         "duration_s": c.duration_s,
-        "start_time": start,  # log time of time_s = 0
+        "start_time": out.summary["start_time"],  # log time of time_s = 0
         "flap_samples": e.flap_samples,
         "rejected_flap_samples": e.rejected_flap,
         "tracker_restarts": estimator.tracker.restarts,
@@ -152,7 +187,6 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         "input_events": dict(c.events),
         "message_types": dict(c.by_type.most_common()),
     }
-    return out
 
 
 def write_replay_csv(path: str, result: ReplayResult) -> None:

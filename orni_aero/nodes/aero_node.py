@@ -32,6 +32,7 @@ from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
+from orni_aero.aero.frames import pitch_from_quaternion
 from orni_aero.config import Config
 from orni_aero.nodes.cdr import joint_position
 from orni_aero.nodes.input_thread import InputThread
@@ -51,14 +52,6 @@ RED = ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9)
 BLUE = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
 #: The colours of one strip's six vertices (two triangles).
 GREEN_QUAD, RED_QUAD = (GREEN,) * 6, (RED,) * 6
-
-
-def pitch_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Body pitch, nose up positive, from an orientation in REP 103 (FLU body,
-    ENU world): a positive rotation about +y (left) puts the nose down, so the
-    pitch is minus that rotation."""
-    sin_rotation_y = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    return -math.asin(sin_rotation_y)
 
 
 class AeroNode(Node):
@@ -106,6 +99,7 @@ class AeroNode(Node):
         self.pub_lift_to_weight = self.create_publisher(Float64, "aero/lift_to_weight",
                                                         RELIABLE)
         self.pub_stall = self.create_publisher(Float64, "aero/stall_fraction", RELIABLE)
+        self.pub_frequency = self.create_publisher(Float64, "aero/flap_frequency", RELIABLE)
         self.pub_strips = self.create_publisher(MarkerArray, "aero/strips", RELIABLE)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                      RELIABLE)
@@ -238,18 +232,13 @@ class AeroNode(Node):
         # serialize and write, and with volatile durability no subscriber
         # could ever receive that sample.
         now = est.now
-        if self.pub_wrench.get_subscription_count():  # body axes
-            wrench = self._instant_wrench
-            wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
-            wrench.wrench.force.x = now.body_x
-            wrench.wrench.force.z = now.body_z
-            self.pub_wrench.publish(wrench)
-        if self.pub_wind_wrench.get_subscription_count():  # wind axes
-            wrench = self._instant_wind_wrench
-            wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
-            wrench.wrench.force.x = now.thrust
-            wrench.wrench.force.z = now.lift
-            self.pub_wind_wrench.publish(wrench)
+        for publisher, wrench, x, z in (
+                (self.pub_wrench, self._instant_wrench, now.body_x, now.body_z),
+                (self.pub_wind_wrench, self._instant_wind_wrench, now.thrust, now.lift)):
+            if publisher.get_subscription_count():
+                wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
+                wrench.wrench.force.x, wrench.wrench.force.z = x, z
+                publisher.publish(wrench)
         if self.pub_power.get_subscription_count():
             self._instant_power.data = est.instant.power_mech
             self.pub_power.publish(self._instant_power)
@@ -278,6 +267,7 @@ class AeroNode(Node):
         if math.isfinite(cycle.efficiency):
             self.pub_efficiency.publish(Float64(data=cycle.efficiency))
         self.pub_lift_to_weight.publish(Float64(data=cycle.lift_to_weight))
+        self.pub_frequency.publish(Float64(data=est.flap.frequency_hz))
         if self.pub_strips.get_subscription_count():  # the costliest message here
             self.pub_strips.publish(self._markers(est, stamp))
 

@@ -269,7 +269,8 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     write_replay_csv(str(csv_path), ros)
     plot_replay(ros, str(png_path), "Demo flight over ROS: mavlink_bridge -> aero_node",
                 cfg.mass.weight_kg * STANDARD_GRAVITY)
-    offline = replay(str(log), cfg)
+    bag_path = out / "demo.mcap"
+    offline = replay(str(log), cfg, bag=str(bag_path))  # the bag: the same flight, recorded
     received = len(ros.rows["time_s"])
     print(f"\nsummary: {received} estimates received over ROS for {flight.time.size} flap "
           f"samples in the log")
@@ -292,5 +293,6 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
               f"{cfg.synthetic.lift_factor:g}), drag area "
               f"{1e4 * calibration['drag_area_m2']:.2f} cm^2 "
               f"({1e4 * cfg.synthetic.drag_area_m2:g}), from {calibration['cycles']} cycles")
-    print(f"  wrote {csv_path} and {png_path}")
+    print(f"  wrote {csv_path}, {png_path} and {bag_path} (open it in Foxglove or "
+          "PlotJuggler with the layouts in config/)")
     return 0 if received else 1

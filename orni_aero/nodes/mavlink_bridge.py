@@ -19,7 +19,6 @@ other systems.
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -33,6 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 
+from orni_aero.aero.frames import quaternion_rep103
 from orni_aero.config import ConfigError
 from orni_aero.mavlink.source import (
     ACCEL,
@@ -54,18 +54,6 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 def to_stamp(t: float) -> Time:
     sec, nanosec = seconds_stamp(t)
     return Time(sec=sec, nanosec=nanosec)
-
-
-def quaternion_rep103(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
-    """MAVLink attitude (FRD body in NED: pitch nose up, yaw clockwise from
-    north) as an REP 103 orientation (FLU body in ENU): roll stays, pitch
-    changes sign, yaw = pi/2 - yaw. Returns (x, y, z, w), ZYX order."""
-    r, p, y = roll, -pitch, math.pi / 2 - yaw
-    cr, sr = math.cos(r / 2), math.sin(r / 2)
-    cp, sp = math.cos(p / 2), math.sin(p / 2)
-    cy, sy = math.cos(y / 2), math.sin(y / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
 
 
 class MavlinkBridge(Node):

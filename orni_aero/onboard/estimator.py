@@ -154,6 +154,8 @@ class AeroEstimator:
         self.last_refusal: Refusal | None = None
         self.last_flap_estimate: FlapEstimate | None = None
         self.tracker: FlapTracker | None = None
+        self.calibration: Calibration | None = None
+        self._calibration_settings: tuple | None = None
         self.configure(cfg)
 
     def configure(self, cfg: Config) -> None:
@@ -175,10 +177,12 @@ class AeroEstimator:
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
         self._velocity_timeout = cfg.inputs.velocity_timeout_s
         self._lift_scale_applied = cfg.calibration.apply
-        if getattr(self, "calibration", None) is None or self._calibration_settings != (
-                cfg.body.drag_area_m2, cfg.calibration.time_constant_s, cfg.mass.weight_kg):
-            self._calibration_settings = (cfg.body.drag_area_m2, cfg.calibration.time_constant_s,
-                                          cfg.mass.weight_kg)
+        # The calibration carries over a parameter change that leaves its
+        # prior and the mass as they were (as the tracker keeps its lock).
+        calibration_settings = (cfg.body.drag_area_m2, cfg.calibration.time_constant_s,
+                                cfg.mass.weight_kg)
+        if calibration_settings != self._calibration_settings:
+            self._calibration_settings = calibration_settings
             self.calibration = Calibration(cfg.body.drag_area_m2, cfg.calibration.time_constant_s,
                                            cfg.mass.weight_kg * STANDARD_GRAVITY)
             self._accelerations = CycleAverage()

@@ -1,0 +1,405 @@
+"""rosbag2 in and out, with rosbags (pure Python; no ROS needed).
+
+* :class:`BagRecorder` writes a replay into one MCAP file as a ROS system
+  would have recorded it: aero_node's inputs (``/flap_state``, ``/airspeed``,
+  ``/velocity``, ``/imu``, ``/air_pressure``, ``/air_temperature``) as
+  mavlink_bridge publishes them, and aero_node's outputs (``/aero/...`` and
+  ``/diagnostics``) at the rates it publishes them, stamped and timed in log
+  time, with the message types and the offered QoS that ``ros2 bag`` records.
+* :class:`BagSource` reads a rosbag2 bag (MCAP or sqlite3: a bag folder, a
+  ``.mcap`` or a ``.db3`` file) of those input topics as estimator input
+  events, for :func:`orni_aero.mavlink.replay.replay`.
+
+The messages are written as plain little-endian CDR by the packers below
+(the diagnostics, once a second, by rosbags' serializer): at hundreds of
+samples a second rosbags' general serializer would cost several times more
+(``bench/bench_replay.py``); the tests read every message back with rclpy's
+deserializer.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections import Counter
+from collections.abc import Iterator
+from pathlib import Path
+
+from orni_aero.aero.frames import pitch_from_quaternion, quaternion_rep103
+from orni_aero.config import Config
+from orni_aero.mavlink.source import (
+    ACCEL,
+    AIRSPEED,
+    ATTITUDE,
+    CLIMB,
+    FLAP,
+    PRESSURE,
+    TEMPERATURE,
+    Event,
+    SourceCounts,
+    SourceError,
+)
+from orni_aero.report import NANOSECONDS, seconds_stamp
+
+BAG_SUFFIXES = (".mcap", ".db3")
+#: aero_node's input topics (names as in a bag: absolute, no namespace) and types.
+INPUTS = {"flap_state": "sensor_msgs/msg/JointState",
+          "airspeed": "geometry_msgs/msg/TwistStamped",
+          "velocity": "geometry_msgs/msg/TwistStamped",
+          "imu": "sensor_msgs/msg/Imu",
+          "air_pressure": "sensor_msgs/msg/FluidPressure",
+          "air_temperature": "sensor_msgs/msg/Temperature"}
+WRENCH, FLOAT64 = "geometry_msgs/msg/WrenchStamped", "std_msgs/msg/Float64"
+OUTPUTS = {"aero/wrench": WRENCH, "aero/wind_wrench": WRENCH, "aero/power": FLOAT64,
+           "aero/stall_fraction": FLOAT64, "aero/wrench_mean": WRENCH,
+           "aero/wind_wrench_mean": WRENCH, "aero/measured_wrench_mean": WRENCH,
+           "aero/power_mean": FLOAT64, "aero/efficiency": FLOAT64,
+           "aero/lift_to_weight": FLOAT64, "aero/flap_frequency": FLOAT64,
+           "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
+
+
+def is_bag(path: str) -> bool:
+    """A rosbag2 bag: a .mcap or .db3 file, or a folder with metadata.yaml."""
+    p = Path(path)
+    return (p.suffix.lower() in BAG_SUFFIXES and p.is_file()) or (p / "metadata.yaml").is_file()
+
+
+def topic_name(name: str) -> str:
+    return name if name.startswith("/") else "/" + name
+
+
+# --- CDR of the per-sample messages (XCDR1, little endian) ----------------------
+
+_ENCAPSULATION = b"\x00\x01\x00\x00"
+
+
+def _string(text: bytes, offset: int) -> tuple[bytes, int]:
+    """A CDR string at ``offset`` (from the end of the encapsulation): its
+    uint32 length, counting the NUL, aligned to 4, then the bytes."""
+    pad = -offset % 4
+    data = b"\x00" * pad + struct.pack("<I", len(text) + 1) + text + b"\x00"
+    return data, offset + len(data)
+
+
+def _header(sec: int, nanosec: int, frame_id: bytes) -> tuple[bytes, int]:
+    stamp = struct.pack("<iI", sec, nanosec)
+    frame, offset = _string(frame_id, 8)
+    return stamp + frame, offset
+
+
+def _align(offset: int, size: int) -> bytes:
+    return b"\x00" * (-offset % size)
+
+
+def float64_cdr(value: float) -> bytes:
+    return _ENCAPSULATION + struct.pack("<d", value)
+
+
+def wrench_cdr(sec: int, nanosec: int, frame_id: bytes, x: float, z: float) -> bytes:
+    header, offset = _header(sec, nanosec, frame_id)
+    return (_ENCAPSULATION + header + _align(offset, 8)
+            + struct.pack("<6d", x, 0.0, z, 0.0, 0.0, 0.0))
+
+
+def twist_cdr(sec: int, nanosec: int, frame_id: bytes, linear: tuple[float, float, float]
+              ) -> bytes:
+    """geometry_msgs/TwistStamped: a header, then linear and angular."""
+    header, offset = _header(sec, nanosec, frame_id)
+    return (_ENCAPSULATION + header + _align(offset, 8)
+            + struct.pack("<6d", *linear, 0.0, 0.0, 0.0))
+
+
+_NOT_GIVEN = (-1.0,) + (0.0,) * 8  # a covariance of -1: the field is not given
+
+
+def imu_cdr(sec: int, nanosec: int, frame_id: bytes, orientation=None,
+            acceleration=None) -> bytes:
+    """sensor_msgs/Imu with the orientation (x, y, z, w) or the specific force
+    (x, y, z); what is not given is marked so, as mavlink_bridge sends it."""
+    header, offset = _header(sec, nanosec, frame_id)
+    given = (0.0,) * 9
+    q = orientation or (0.0, 0.0, 0.0, 1.0)
+    a = acceleration or (0.0, 0.0, 0.0)
+    return (_ENCAPSULATION + header + _align(offset, 8) + struct.pack(
+        "<4d9d3d9d3d9d", *q, *(given if orientation else _NOT_GIVEN), 0.0, 0.0, 0.0,
+        *_NOT_GIVEN, *a, *(given if acceleration else _NOT_GIVEN)))
+
+
+def scalar_cdr(sec: int, nanosec: int, value: float) -> bytes:
+    """sensor_msgs/FluidPressure or Temperature (no frame): value, variance 0."""
+    header, offset = _header(sec, nanosec, b"")
+    return _ENCAPSULATION + header + _align(offset, 8) + struct.pack("<2d", value, 0.0)
+
+
+def joint_state_cdr(sec: int, nanosec: int, joint: bytes, position: float) -> bytes:
+    header, offset = _header(sec, nanosec, b"")
+    names = _align(offset, 4) + struct.pack("<I", 1)
+    offset += len(names)
+    name, offset = _string(joint, offset)
+    count = _align(offset, 4) + struct.pack("<I", 1)
+    offset += len(count)
+    value = _align(offset, 8) + struct.pack("<d", position)
+    offset += len(value)
+    empty = _align(offset, 4) + struct.pack("<II", 0, 0)  # velocity, effort
+    return _ENCAPSULATION + header + names + name + count + value + empty
+
+
+# --- writing -----------------------------------------------------------------------
+
+
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _qos(reliable: bool):
+    """The offered QoS of a publisher: sensor data (best effort, depth 5) for
+    the inputs, reliable and volatile (depth 10) for aero_node's outputs."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+    never = QosTime(0x7FFFFFFF, 0xFFFFFFFF)
+    return Qos(QosHistory.KEEP_LAST, 10 if reliable else 5,
+               QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               QosDurability.VOLATILE, never, never, QosLiveliness.AUTOMATIC, never, False)
+
+
+class BagRecorder:
+    """Writes inputs and outputs of a replay into one MCAP file at ``path``,
+    as rosbag2's MCAP storage does: profile ``ros2``, a ``ros2msg`` schema per
+    type, ``cdr`` channels with their offered QoS and type hash (the `mcap`
+    package writes it: a few times faster per message than rosbags'
+    writer)."""
+
+    def __init__(self, path: str, cfg: Config):
+        import yaml
+        from mcap.writer import CompressionType, Writer
+        from rosbags.rosbag2.metadata import dump_qos_v9
+        self.path = Path(path)
+        self.counts: Counter = Counter()
+        self._store = _typestore()
+        try:
+            self._file = open(self.path, "wb")
+        except OSError as exc:
+            raise SourceError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        self._writer = Writer(self._file, compression=CompressionType.NONE)
+        self._writer.start(profile="ros2", library="orni_aero")
+        schemas: dict[str, int] = {}
+        self._channels = {}
+        for names, reliable in ((INPUTS, False), (OUTPUTS, True)):
+            qos = yaml.safe_dump(dump_qos_v9([_qos(reliable)]), default_flow_style=False)
+            for name, msgtype in names.items():
+                if msgtype not in schemas:
+                    msgdef, _ = self._store.generate_msgdef(msgtype, ros_version=2)
+                    schemas[msgtype] = self._writer.register_schema(msgtype, "ros2msg",
+                                                                    msgdef.encode())
+                self._channels[name] = self._writer.register_channel(
+                    topic_name(name), "cdr", schemas[msgtype],
+                    {"offered_qos_profiles": qos.strip(),
+                     "topic_type_hash": self._store.hash_rihs01(msgtype)})
+        self._cfg = cfg
+        self._joint = cfg.inputs.flap_joint.encode()
+        self._frame = cfg.inputs.frame_id.encode()
+        self._wind_frame = cfg.inputs.wind_frame_id.encode()
+        self._mean_period = 1.0 / cfg.diagnostics.mean_rate_hz
+        self._diagnostics_period = 1.0 / cfg.diagnostics.rate_hz
+        self._next_mean = self._next_diagnostics = -math.inf
+        t = self._store.types
+        self._types = t
+        self._time, self._header = t["builtin_interfaces/msg/Time"], t["std_msgs/msg/Header"]
+
+    def _write(self, name: str, t: float, data: bytes) -> None:
+        sec, nanosec = seconds_stamp(t)
+        time_ns = sec * NANOSECONDS + nanosec
+        self._writer.add_message(self._channels[name], log_time=time_ns, data=data,
+                                 publish_time=time_ns)
+        self.counts[name] += 1
+
+    def _serialized(self, name: str, msg) -> bytes:
+        return bytes(self._store.serialize_cdr(msg, (INPUTS | OUTPUTS)[name]))
+
+    def _stamped(self, t: float, frame_id: str = ""):
+        sec, nanosec = seconds_stamp(t)
+        return self._header(stamp=self._time(sec=sec, nanosec=nanosec), frame_id=frame_id)
+
+    # -- what aero_node receives ----------------------------------------------
+
+    def input(self, event: Event) -> None:
+        """One input event, as mavlink_bridge publishes it."""
+        t, kind, value = event.time, event.kind, event.value
+        sec, nanosec = seconds_stamp(t)
+        if kind == FLAP:
+            self._write("flap_state", t, joint_state_cdr(sec, nanosec, self._joint, value))
+        elif kind == AIRSPEED:
+            self._write("airspeed", t, twist_cdr(sec, nanosec, self._frame, (value, 0.0, 0.0)))
+        elif kind == CLIMB:  # a local level ENU frame
+            self._write("velocity", t, twist_cdr(sec, nanosec, b"map", (0.0, 0.0, value)))
+        elif kind == ATTITUDE:
+            self._write("imu", t, imu_cdr(sec, nanosec, self._frame,
+                                          orientation=quaternion_rep103(*value)))
+        elif kind == ACCEL:
+            self._write("imu", t, imu_cdr(sec, nanosec, self._frame, acceleration=value))
+        elif kind == PRESSURE:
+            self._write("air_pressure", t, scalar_cdr(sec, nanosec, value))
+        elif kind == TEMPERATURE:
+            self._write("air_temperature", t, scalar_cdr(sec, nanosec, value))
+
+    # -- what aero_node publishes ----------------------------------------------
+
+    def outputs(self, t: float, estimate, estimator) -> None:
+        """After a flap sample at ``t``: the per-sample outputs of its estimate
+        (if any); the means at diagnostics.mean_rate_hz while estimating; the
+        diagnostics at diagnostics.rate_hz. All in log time."""
+        sec, nanosec = seconds_stamp(t)
+        if estimate is not None:
+            now = estimate.now
+            self._write("aero/wrench", t, wrench_cdr(sec, nanosec, self._frame, now.body_x,
+                                                     now.body_z))
+            self._write("aero/wind_wrench", t, wrench_cdr(sec, nanosec, self._wind_frame,
+                                                          now.thrust, now.lift))
+            self._write("aero/power", t, float64_cdr(estimate.instant.power_mech))
+            self._write("aero/stall_fraction", t, float64_cdr(estimate.instant.stall_fraction))
+            if t >= self._next_mean:
+                self._next_mean = t + self._mean_period
+                self._means(t, sec, nanosec, estimate, estimator)
+        if t >= self._next_diagnostics:
+            self._next_diagnostics = t + self._diagnostics_period
+            self._diagnostics(t, estimator)
+
+    def _means(self, t, sec, nanosec, estimate, estimator) -> None:
+        mean, cycle = estimate.mean, estimate.cycle
+        self._write("aero/wrench_mean", t, wrench_cdr(sec, nanosec, self._frame, mean.body_x,
+                                                      mean.body_z))
+        self._write("aero/wind_wrench_mean", t, wrench_cdr(sec, nanosec, self._wind_frame,
+                                                           mean.thrust, mean.lift))
+        if estimate.measured_mean is not None:
+            self._write("aero/measured_wrench_mean", t, wrench_cdr(
+                sec, nanosec, self._frame, *estimate.measured_mean))
+        self._write("aero/power_mean", t, float64_cdr(cycle.power_mech))
+        if math.isfinite(cycle.efficiency):
+            self._write("aero/efficiency", t, float64_cdr(cycle.efficiency))
+        self._write("aero/lift_to_weight", t, float64_cdr(cycle.lift_to_weight))
+        self._write("aero/flap_frequency", t, float64_cdr(estimate.flap.frequency_hz))
+
+    def _diagnostics(self, t: float, estimator) -> None:
+        from orni_aero.onboard.diagnostics import with_estimate_policy
+        types = self._types
+        statuses = with_estimate_policy(estimator.diagnostics(t), estimator, t)
+        array = types["diagnostic_msgs/msg/DiagnosticArray"](
+            header=self._stamped(t), status=[types["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=level, name=name, message=message, hardware_id="aero_node",
+                values=[types["diagnostic_msgs/msg/KeyValue"](key=k, value=v)
+                        for k, v in values.items()])
+                for name, level, message, values in statuses])
+        self._write("/diagnostics", t, self._serialized("/diagnostics", array))
+
+    def close(self) -> None:
+        """Finish the MCAP file (its summary and index)."""
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+
+# --- reading -----------------------------------------------------------------------
+
+
+class BagSource:
+    """Estimator input events from a rosbag2 bag of aero_node's input topics,
+    in the order of the bag's log time, with the counts MavlinkSource keeps.
+    ``topics`` renames inputs (``{"flap_state": "/my/joint_states"}``)."""
+
+    def __init__(self, path: str, cfg: Config, topics: dict[str, str] | None = None):
+        from rosbags.highlevel import AnyReader
+        self.url = path
+        self.log = True
+        self.flap_kind, self.flap_arg = "joint", cfg.inputs.flap_joint
+        self.counts = SourceCounts()
+        self._joint = cfg.inputs.flap_joint
+        self._names = {name: topic_name((topics or {}).get(name, name)) for name in INPUTS}
+        unknown = set(topics or {}) - set(INPUTS)
+        if unknown:
+            raise SourceError(f"--topic {', '.join(sorted(unknown))}: not an input; inputs are "
+                              + ", ".join(INPUTS))
+        try:
+            self._reader = AnyReader([Path(path)], default_typestore=_typestore())
+            self._reader.open()
+        except Exception as exc:  # rosbags raises its own kinds for a bad bag
+            raise SourceError(f"{path}: cannot read as a rosbag2 bag: {exc}") from None
+        present = {c.topic: c.msgtype for c in self._reader.connections}
+        flap = self._names["flap_state"]
+        if present.get(flap) != INPUTS["flap_state"] or (
+                present.get(self._names["airspeed"]) != INPUTS["airspeed"]):
+            have = ", ".join(f"{t} ({m})" for t, m in sorted(present.items())) or "nothing"
+            self._reader.close()
+            raise SourceError(
+                f"{path}: needs {flap} ({INPUTS['flap_state']}) and "
+                f"{self._names['airspeed']} ({INPUTS['airspeed']}) (rename with --topic "
+                f"flap_state=... airspeed=...); the bag has {have}")
+        self._by_topic = {self._names[name]: name for name in INPUTS}
+        self._connections = [c for c in self._reader.connections
+                             if c.topic in self._by_topic
+                             and c.msgtype == INPUTS[self._by_topic[c.topic]]]
+
+    @property
+    def size(self) -> int:
+        return 0
+
+    def position(self) -> int:
+        return 0
+
+    def events(self) -> Iterator[Event]:
+        counts = self.counts
+        try:
+            for connection, timestamp, data in self._reader.messages(self._connections):
+                t = timestamp / NANOSECONDS
+                counts.messages += 1
+                counts.by_type[connection.topic] += 1
+                if math.isnan(counts.first_time):
+                    counts.first_time = t
+                counts.last_time = t
+                try:
+                    msg = self._reader.deserialize(data, connection.msgtype)
+                    produced = list(self._events(self._by_topic[connection.topic], msg))
+                except Exception:  # a message that does not decode: count it, go on
+                    counts.undecodable += 1
+                    continue
+                for event in produced:
+                    counts.events[event.kind] += 1
+                    yield event
+        finally:
+            self._reader.close()
+
+    def _events(self, name: str, msg) -> Iterator[Event]:
+        """A message as input events, stamped with its header (as aero_node
+        takes them)."""
+        stamp = msg.header.stamp
+        t = stamp.sec + 1e-9 * stamp.nanosec
+        if name == "flap_state":
+            if self._joint in msg.name:
+                yield Event(t, FLAP, float(msg.position[list(msg.name).index(self._joint)]))
+        elif name == "airspeed":
+            yield Event(t, AIRSPEED, float(msg.twist.linear.x))
+        elif name == "velocity":
+            yield Event(t, CLIMB, float(msg.twist.linear.z))
+        elif name == "imu":
+            if msg.orientation_covariance[0] != -1.0:
+                q = msg.orientation
+                yield Event(t, ATTITUDE, (0.0, pitch_from_quaternion(q.x, q.y, q.z, q.w), 0.0))
+            if msg.linear_acceleration_covariance[0] != -1.0:
+                a = msg.linear_acceleration
+                yield Event(t, ACCEL, (float(a.x), float(a.y), float(a.z)))
+        elif name == "air_pressure":
+            yield Event(t, PRESSURE, float(msg.fluid_pressure))
+        elif name == "air_temperature":
+            yield Event(t, TEMPERATURE, float(msg.temperature))
+
+    def check_flap_source(self) -> None:
+        if self.counts.events[FLAP] == 0:
+            raise SourceError(f"{self.url}: no flap samples: no joint '{self._joint}' in "
+                              f"{self._names['flap_state']} (inputs.flap_joint)")
