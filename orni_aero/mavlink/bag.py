@@ -27,6 +27,7 @@ from pathlib import Path
 
 from orni_aero.aero.frames import pitch_from_quaternion, quaternion_rep103
 from orni_aero.config import Config
+from orni_aero.mavlink.mcap_writer import McapWriter
 from orni_aero.mavlink.source import (
     ACCEL,
     AIRSPEED,
@@ -172,13 +173,11 @@ def _qos(reliable: bool):
 class BagRecorder:
     """Writes inputs and outputs of a replay into one MCAP file at ``path``,
     as rosbag2's MCAP storage does: profile ``ros2``, a ``ros2msg`` schema per
-    type, ``cdr`` channels with their offered QoS and type hash (the `mcap`
-    package writes it: a few times faster per message than rosbags'
-    writer)."""
+    type, ``cdr`` channels with their offered QoS and type hash
+    (:class:`~orni_aero.mavlink.mcap_writer.McapWriter`)."""
 
     def __init__(self, path: str, cfg: Config):
         import yaml
-        from mcap.writer import CompressionType, Writer
         from rosbags.rosbag2.metadata import dump_qos_v9
         self.path = Path(path)
         self.counts: Counter = Counter()
@@ -187,8 +186,7 @@ class BagRecorder:
             self._file = open(self.path, "wb")
         except OSError as exc:
             raise SourceError(f"{path}: cannot write: {exc.strerror or exc}") from None
-        self._writer = Writer(self._file, compression=CompressionType.NONE)
-        self._writer.start(profile="ros2", library="orni_aero")
+        self._writer = McapWriter(self._file, profile="ros2", library="orni_aero")
         schemas: dict[str, int] = {}
         self._channels = {}
         for names, reliable in ((INPUTS, False), (OUTPUTS, True)):
@@ -196,9 +194,9 @@ class BagRecorder:
             for name, msgtype in names.items():
                 if msgtype not in schemas:
                     msgdef, _ = self._store.generate_msgdef(msgtype, ros_version=2)
-                    schemas[msgtype] = self._writer.register_schema(msgtype, "ros2msg",
-                                                                    msgdef.encode())
-                self._channels[name] = self._writer.register_channel(
+                    schemas[msgtype] = self._writer.schema(msgtype, "ros2msg",
+                                                           msgdef.encode())
+                self._channels[name] = self._writer.channel(
                     topic_name(name), "cdr", schemas[msgtype],
                     {"offered_qos_profiles": qos.strip(),
                      "topic_type_hash": self._store.hash_rihs01(msgtype)})
@@ -213,11 +211,8 @@ class BagRecorder:
         self._types = t
         self._time, self._header = t["builtin_interfaces/msg/Time"], t["std_msgs/msg/Header"]
 
-    def _write(self, name: str, t: float, data: bytes) -> None:
-        sec, nanosec = seconds_stamp(t)
-        time_ns = sec * NANOSECONDS + nanosec
-        self._writer.add_message(self._channels[name], log_time=time_ns, data=data,
-                                 publish_time=time_ns)
+    def _write(self, name: str, time_ns: int, data: bytes) -> None:
+        self._writer.message(self._channels[name], time_ns, data)
         self.counts[name] += 1
 
     def _serialized(self, name: str, msg) -> bytes:
@@ -231,8 +226,9 @@ class BagRecorder:
 
     def input(self, event: Event) -> None:
         """One input event, as mavlink_bridge publishes it."""
-        t, kind, value = event.time, event.kind, event.value
-        sec, nanosec = seconds_stamp(t)
+        kind, value = event.kind, event.value
+        sec, nanosec = seconds_stamp(event.time)
+        t = sec * NANOSECONDS + nanosec  # the log time of the message [ns]
         if kind == FLAP:
             self._write("flap_state", t, joint_state_cdr(sec, nanosec, self._joint, value))
         elif kind == AIRSPEED:
@@ -256,22 +252,25 @@ class BagRecorder:
         (if any); the means at diagnostics.mean_rate_hz while estimating; the
         diagnostics at diagnostics.rate_hz. All in log time."""
         sec, nanosec = seconds_stamp(t)
+        time_ns = sec * NANOSECONDS + nanosec
         if estimate is not None:
             now = estimate.now
-            self._write("aero/wrench", t, wrench_cdr(sec, nanosec, self._frame, now.body_x,
+            self._write("aero/wrench", time_ns, wrench_cdr(sec, nanosec, self._frame, now.body_x,
                                                      now.body_z))
-            self._write("aero/wind_wrench", t, wrench_cdr(sec, nanosec, self._wind_frame,
+            self._write("aero/wind_wrench", time_ns, wrench_cdr(sec, nanosec, self._wind_frame,
                                                           now.thrust, now.lift))
-            self._write("aero/power", t, float64_cdr(estimate.instant.power_mech))
-            self._write("aero/stall_fraction", t, float64_cdr(estimate.instant.stall_fraction))
+            self._write("aero/power", time_ns, float64_cdr(estimate.instant.power_mech))
+            self._write("aero/stall_fraction", time_ns,
+                        float64_cdr(estimate.instant.stall_fraction))
             if t >= self._next_mean:
                 self._next_mean = t + self._mean_period
-                self._means(t, sec, nanosec, estimate, estimator)
+                self._means(time_ns, sec, nanosec, estimate)
         if t >= self._next_diagnostics:
             self._next_diagnostics = t + self._diagnostics_period
-            self._diagnostics(t, estimator)
+            self._diagnostics(t, time_ns, estimator)
 
-    def _means(self, t, sec, nanosec, estimate, estimator) -> None:
+    def _means(self, t: int, sec: int, nanosec: int, estimate) -> None:
+        """The cycle means, at log time ``t`` [ns], as aero_node's timer sends them."""
         mean, cycle = estimate.mean, estimate.cycle
         self._write("aero/wrench_mean", t, wrench_cdr(sec, nanosec, self._frame, mean.body_x,
                                                       mean.body_z))
@@ -286,7 +285,7 @@ class BagRecorder:
         self._write("aero/lift_to_weight", t, float64_cdr(cycle.lift_to_weight))
         self._write("aero/flap_frequency", t, float64_cdr(estimate.flap.frequency_hz))
 
-    def _diagnostics(self, t: float, estimator) -> None:
+    def _diagnostics(self, t: float, time_ns: int, estimator) -> None:
         from orni_aero.onboard.diagnostics import with_estimate_policy
         types = self._types
         statuses = with_estimate_policy(estimator.diagnostics(t), estimator, t)
@@ -296,7 +295,7 @@ class BagRecorder:
                 values=[types["diagnostic_msgs/msg/KeyValue"](key=k, value=v)
                         for k, v in values.items()])
                 for name, level, message, values in statuses])
-        self._write("/diagnostics", t, self._serialized("/diagnostics", array))
+        self._write("/diagnostics", time_ns, self._serialized("/diagnostics", array))
 
     def close(self) -> None:
         """Finish the MCAP file (its summary and index)."""
