@@ -28,9 +28,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-pymavlink</exec_depend>
-  <!-- rosbag2 in and out (orni-aero replay with a bag); the MCAP writer is
-       PyPI's mcap package (pip: requirements.txt), which has no rosdep key
-       we could verify -->
+  <!-- rosbag2 in and out (orni-aero replay with a bag): rosbags reads bags
+       and provides the message definitions; MCAP is written by our own
+       writer. The tests also read bags with PyPI's mcap package. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- launch/orni_aero.launch.py only -->
   <exec_depend>launch</exec_depend>

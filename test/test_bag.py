@@ -172,3 +172,24 @@ def test_the_layouts_name_only_topics_and_fields_the_bag_has(demo_bag):
             assert isinstance(value, float), (topic, fields)
         checked += 1
     assert checked >= 20
+
+
+@pytest.mark.parametrize("name", [b"", b"f", b"wind", b"flap", b"abcde", b"base_link",
+                                  b"wing_joint_7"])
+def test_the_fast_packers_write_what_rclpy_reads(name):
+    """The precompiled packers against rclpy's own deserializer, for names
+    that shift every alignment."""
+    rclpy_serialization = pytest.importorskip("rclpy.serialization")
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+
+    from orni_aero.mavlink.bag import joint_state_packer, wrench_packer
+    wrench = rclpy_serialization.deserialize_message(
+        wrench_packer(name)(12, 345, 0.25, -1.5), WrenchStamped)
+    assert (wrench.header.stamp.sec, wrench.header.stamp.nanosec) == (12, 345)
+    assert wrench.header.frame_id == name.decode()
+    assert (wrench.wrench.force.x, wrench.wrench.force.z) == (0.25, -1.5)
+    joints = rclpy_serialization.deserialize_message(
+        joint_state_packer(name)(12, 345, 0.375), JointState)
+    assert list(joints.name) == [name.decode()] and list(joints.position) == [0.375]
+    assert len(joints.velocity) == len(joints.effort) == 0

@@ -92,8 +92,41 @@ def _align(offset: int, size: int) -> bytes:
     return b"\x00" * (-offset % size)
 
 
+def wrench_packer(frame_id: bytes):
+    """A fast ``wrench_cdr`` for one frame: the layout depends on the frame's
+    length alone, so one precompiled struct packs a whole message."""
+    text = frame_id + b"\x00"
+    pad = -(12 + len(text)) % 8
+    layout = struct.Struct(f"<4siII{len(text)}s{pad}x6d")
+
+    def pack(sec: int, nanosec: int, x: float, z: float) -> bytes:
+        return layout.pack(_ENCAPSULATION, sec, nanosec, len(text), text, x, 0.0, z, 0.0, 0.0,
+                           0.0)
+    return pack
+
+
+def joint_state_packer(joint: bytes):
+    """A fast ``joint_state_cdr`` for one joint and an empty frame."""
+    name = joint + b"\x00"
+    offset = 12 + 1  # stamp, frame length, the empty frame's NUL
+    pad_names = -offset % 4
+    offset += pad_names + 4 + 4 + len(name)  # count, length, name
+    pad_count = -offset % 4
+    offset += pad_count + 4
+    pad_value = -offset % 8
+    layout = struct.Struct(f"<4siIIs{pad_names}xII{len(name)}s{pad_count}xI{pad_value}xdII")
+
+    def pack(sec: int, nanosec: int, position: float) -> bytes:
+        return layout.pack(_ENCAPSULATION, sec, nanosec, 1, b"\x00", 1, len(name), name, 1,
+                           position, 0, 0)
+    return pack
+
+
+_FLOAT64 = struct.Struct("<4sd")
+
+
 def float64_cdr(value: float) -> bytes:
-    return _ENCAPSULATION + struct.pack("<d", value)
+    return _FLOAT64.pack(_ENCAPSULATION, value)
 
 
 def wrench_cdr(sec: int, nanosec: int, frame_id: bytes, x: float, z: float) -> bytes:
@@ -203,7 +236,9 @@ class BagRecorder:
         self._cfg = cfg
         self._joint = cfg.inputs.flap_joint.encode()
         self._frame = cfg.inputs.frame_id.encode()
-        self._wind_frame = cfg.inputs.wind_frame_id.encode()
+        self._flap_state = joint_state_packer(self._joint)
+        self._body_wrench = wrench_packer(self._frame)
+        self._wind_wrench = wrench_packer(cfg.inputs.wind_frame_id.encode())
         self._mean_period = 1.0 / cfg.diagnostics.mean_rate_hz
         self._diagnostics_period = 1.0 / cfg.diagnostics.rate_hz
         self._next_mean = self._next_diagnostics = -math.inf
@@ -230,7 +265,7 @@ class BagRecorder:
         sec, nanosec = seconds_stamp(event.time)
         t = sec * NANOSECONDS + nanosec  # the log time of the message [ns]
         if kind == FLAP:
-            self._write("flap_state", t, joint_state_cdr(sec, nanosec, self._joint, value))
+            self._write("flap_state", t, self._flap_state(sec, nanosec, value))
         elif kind == AIRSPEED:
             self._write("airspeed", t, twist_cdr(sec, nanosec, self._frame, (value, 0.0, 0.0)))
         elif kind == CLIMB:  # a local level ENU frame
@@ -255,10 +290,10 @@ class BagRecorder:
         time_ns = sec * NANOSECONDS + nanosec
         if estimate is not None:
             now = estimate.now
-            self._write("aero/wrench", time_ns, wrench_cdr(sec, nanosec, self._frame, now.body_x,
-                                                     now.body_z))
-            self._write("aero/wind_wrench", time_ns, wrench_cdr(sec, nanosec, self._wind_frame,
-                                                          now.thrust, now.lift))
+            self._write("aero/wrench", time_ns, self._body_wrench(sec, nanosec, now.body_x,
+                                                                 now.body_z))
+            self._write("aero/wind_wrench", time_ns, self._wind_wrench(sec, nanosec, now.thrust,
+                                                                      now.lift))
             self._write("aero/power", time_ns, float64_cdr(estimate.instant.power_mech))
             self._write("aero/stall_fraction", time_ns,
                         float64_cdr(estimate.instant.stall_fraction))
@@ -272,13 +307,13 @@ class BagRecorder:
     def _means(self, t: int, sec: int, nanosec: int, estimate) -> None:
         """The cycle means, at log time ``t`` [ns], as aero_node's timer sends them."""
         mean, cycle = estimate.mean, estimate.cycle
-        self._write("aero/wrench_mean", t, wrench_cdr(sec, nanosec, self._frame, mean.body_x,
-                                                      mean.body_z))
-        self._write("aero/wind_wrench_mean", t, wrench_cdr(sec, nanosec, self._wind_frame,
-                                                           mean.thrust, mean.lift))
+        self._write("aero/wrench_mean", t, self._body_wrench(sec, nanosec, mean.body_x,
+                                                             mean.body_z))
+        self._write("aero/wind_wrench_mean", t, self._wind_wrench(sec, nanosec, mean.thrust,
+                                                                  mean.lift))
         if estimate.measured_mean is not None:
-            self._write("aero/measured_wrench_mean", t, wrench_cdr(
-                sec, nanosec, self._frame, *estimate.measured_mean))
+            self._write("aero/measured_wrench_mean", t, self._body_wrench(
+                sec, nanosec, *estimate.measured_mean))
         self._write("aero/power_mean", t, float64_cdr(cycle.power_mech))
         if math.isfinite(cycle.efficiency):
             self._write("aero/efficiency", t, float64_cdr(cycle.efficiency))
