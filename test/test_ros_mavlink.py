@@ -62,7 +62,7 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
 
 
 def test_demo_runs_end_to_end(tmp_path, domain):
-    proc = subprocess.run([str(installed("orni-aero")), "demo", "--rate", "4", "--out",
+    proc = subprocess.run([str(installed("orni-aero")), "demo", "--rate", "2", "--out",
                            str(tmp_path), "--domain", str(domain)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
