@@ -93,8 +93,9 @@ def _align(offset: int, size: int) -> bytes:
 
 
 def wrench_packer(frame_id: bytes):
-    """A fast ``wrench_cdr`` for one frame: the layout depends on the frame's
-    length alone, so one precompiled struct packs a whole message."""
+    """geometry_msgs/WrenchStamped in one frame (force x, z; no torque): the
+    layout depends on the frame's length alone, so one precompiled struct
+    packs a whole message."""
     text = frame_id + b"\x00"
     pad = -(12 + len(text)) % 8
     layout = struct.Struct(f"<4siII{len(text)}s{pad}x6d")
@@ -106,7 +107,8 @@ def wrench_packer(frame_id: bytes):
 
 
 def joint_state_packer(joint: bytes):
-    """A fast ``joint_state_cdr`` for one joint and an empty frame."""
+    """sensor_msgs/JointState of one joint's position (an empty frame, no
+    velocity or effort), precompiled as the wrench's."""
     name = joint + b"\x00"
     offset = 12 + 1  # stamp, frame length, the empty frame's NUL
     pad_names = -offset % 4
@@ -127,12 +129,6 @@ _FLOAT64 = struct.Struct("<4sd")
 
 def float64_cdr(value: float) -> bytes:
     return _FLOAT64.pack(_ENCAPSULATION, value)
-
-
-def wrench_cdr(sec: int, nanosec: int, frame_id: bytes, x: float, z: float) -> bytes:
-    header, offset = _header(sec, nanosec, frame_id)
-    return (_ENCAPSULATION + header + _align(offset, 8)
-            + struct.pack("<6d", x, 0.0, z, 0.0, 0.0, 0.0))
 
 
 def twist_cdr(sec: int, nanosec: int, frame_id: bytes, linear: tuple[float, float, float]
@@ -163,19 +159,6 @@ def scalar_cdr(sec: int, nanosec: int, value: float) -> bytes:
     """sensor_msgs/FluidPressure or Temperature (no frame): value, variance 0."""
     header, offset = _header(sec, nanosec, b"")
     return _ENCAPSULATION + header + _align(offset, 8) + struct.pack("<2d", value, 0.0)
-
-
-def joint_state_cdr(sec: int, nanosec: int, joint: bytes, position: float) -> bytes:
-    header, offset = _header(sec, nanosec, b"")
-    names = _align(offset, 4) + struct.pack("<I", 1)
-    offset += len(names)
-    name, offset = _string(joint, offset)
-    count = _align(offset, 4) + struct.pack("<I", 1)
-    offset += len(count)
-    value = _align(offset, 8) + struct.pack("<d", position)
-    offset += len(value)
-    empty = _align(offset, 4) + struct.pack("<II", 0, 0)  # velocity, effort
-    return _ENCAPSULATION + header + names + name + count + value + empty
 
 
 # --- writing -----------------------------------------------------------------------
