@@ -79,6 +79,7 @@ class _Listener:
                                 (WrenchStamped, "aero/wrench_mean"),
                                 (WrenchStamped, "aero/measured_wrench_mean"),
                                 (Float64, "aero/power_mean"), (Float64, "aero/lift_to_weight"),
+                                (Float64, "aero/flap_frequency"),
                                 (DiagnosticArray, "/diagnostics")):
             store = self.data.setdefault(topic, [])
             self.node.create_subscription(msg_type, topic, store.append, qos)
@@ -168,7 +169,9 @@ def _as_result(data: dict) -> ReplayResult:
         def per_sample(topic, i=i):  # sent with the i-th instantaneous wrench
             return data[topic][i].data if i < len(data[topic]) else math.nan
         force = mean.wrench.force if mean else None
-        row = {"time_s": t - t0, "status": "ok", "tracker": state, "frequency_hz": frequency,
+        tracked = nth("aero/flap_frequency")  # sent with the means, at 10 Hz
+        row = {"time_s": t - t0, "status": "ok", "tracker": state,
+               "frequency_hz": tracked if math.isfinite(tracked) else frequency,
                "lift_n": w.wrench.force.z, "thrust_n": w.wrench.force.x,
                "power_w": per_sample("aero/power"),
                "stall_fraction": per_sample("aero/stall_fraction"),
