@@ -96,10 +96,12 @@ def test_estimates_match_the_offline_model(domain):
     assert last_wind.wrench.force.x == pytest.approx(offline.thrust, rel=0.02)
     assert (last_body.wrench.force.x, last_body.wrench.force.z) == pytest.approx(
         body_force(last_wind.wrench.force.x, last_wind.wrench.force.z, PITCH), abs=1e-12)
-    # Power and stall share follow the model too (averaged over whole cycles).
-    late_power = [m.data for _, m in power[-400:]]
+    # Power and stall share follow the model too, averaged over the last three
+    # quarters of the flight (about 15 cycles), so that a few samples lost at
+    # one phase of a cycle do not bias the mean.
+    late_power = [m.data for _, m in power[len(power) // 4:]]
     assert np.mean(late_power) == pytest.approx(offline.power_mech, rel=0.05)
-    assert np.mean([m.data for _, m in stall[-400:]]) == pytest.approx(
+    assert np.mean([m.data for _, m in stall[len(stall) // 4:]]) == pytest.approx(
         offline.stall_fraction, abs=0.03)
     # The last two seconds of strip markers (about 5 % of the span stalls
     # over a cycle here, so some of them show separated strips).
