@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from orni_aero.aero.model import STANDARD_GRAVITY
-from orni_aero.config import load_config
+from orni_aero.config import harmonic_triples, load_config
 from orni_aero.errors import InputError
 from orni_aero.report import cell, json_text, write_csv
 
@@ -85,9 +85,8 @@ def write_timeseries(path: str, result, flapping: bool) -> None:
 
 def stroke_text(k) -> str:
     """The stroke beyond its fundamental, for a title ('' for the paper's)."""
-    flat = k.flap_harmonics
-    parts = [f"h{int(flat[i])} = {flat[i + 1]:g} at {flat[i + 2]:g} deg"
-             for i in range(0, len(flat), 3)]
+    parts = [f"h{order} = {h:g} at {p:g} deg"
+             for order, h, p in harmonic_triples(k.flap_harmonics)]
     if k.flap_mean_deg:
         parts.insert(0, f"mean {k.flap_mean_deg:g} deg")
     return "; stroke " + ", ".join(parts) if parts else ""

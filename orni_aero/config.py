@@ -401,6 +401,11 @@ def _check_harmonics(name: str, key: Key, value: Any) -> list[float]:
     return [x for triple in sorted(triples) for x in triple]
 
 
+def harmonic_triples(flat: list[float]) -> tuple[tuple[int, float, float], ...]:
+    """kinematics.flap_harmonics, as validated (flat), as (k, h_k, p_k_deg)."""
+    return tuple((int(flat[i]), flat[i + 1], flat[i + 2]) for i in range(0, len(flat), 3))
+
+
 def _excerpt(value: Any, limit: int = 80) -> str:
     """A value as an error quotes it: its repr, cut short."""
     text = repr(value)

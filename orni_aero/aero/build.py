@@ -8,7 +8,7 @@ import numpy as np
 
 from orni_aero.aero.model import AeroParameters, CycleKinematics, CycleResult, StripModel
 from orni_aero.aero.wing import Wing, make_wing
-from orni_aero.config import Config
+from orni_aero.config import Config, harmonic_triples
 
 
 def wing_from_config(cfg: Config) -> Wing:
@@ -48,9 +48,8 @@ def stroke_from_config(cfg: Config) -> dict:
     angle and the harmonics (k, h_k, p_k [rad]), as keyword arguments of
     :func:`kinematics_from_values`."""
     k = cfg.kinematics
-    flat = k.flap_harmonics
-    harmonics = tuple((int(flat[i]), flat[i + 1], math.radians(flat[i + 2]))
-                      for i in range(0, len(flat), 3))
+    harmonics = tuple((order, h, math.radians(p))
+                      for order, h, p in harmonic_triples(k.flap_harmonics))
     return {"flap_mean": math.radians(k.flap_mean_deg), "flap_harmonics": harmonics}
 
 

@@ -18,7 +18,7 @@ import struct
 import numpy as np
 
 from orni_aero.aero.build import model_from_config
-from orni_aero.config import Config, parse_flap_source
+from orni_aero.config import Config, harmonic_triples, parse_flap_source
 from orni_aero.mavlink.source import MILLI_G
 from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, specific_force, synthesize
 
@@ -47,8 +47,7 @@ def with_stroke(segments, cfg: Config) -> tuple[Segment, ...]:
     and harmonics (kinematics.flap_mean_deg, kinematics.flap_harmonics), so
     that a synthetic flight can fly a crank-rocker's stroke."""
     k = cfg.kinematics
-    flat = k.flap_harmonics
-    harmonics = tuple((int(flat[i]), flat[i + 1], flat[i + 2]) for i in range(0, len(flat), 3))
+    harmonics = harmonic_triples(k.flap_harmonics)
     return tuple(segment if segment.gliding else
                  dataclasses.replace(segment, flap_mean_deg=k.flap_mean_deg,
                                      flap_harmonics=harmonics)

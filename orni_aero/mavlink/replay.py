@@ -93,11 +93,11 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         source = MavlinkSource(path, cfg, flap_source)
     recorder = BagRecorder(bag, cfg) if bag else None
     try:
-        out, estimator = _replay(source, cfg, progress, recorder)
+        out, estimator, start = _replay(source, cfg, progress, recorder)
     finally:
         if recorder is not None:
             recorder.close()
-    _summarize(out, source, estimator, path, cfg)
+    _summarize(out, source, estimator, path, cfg, start)
     if recorder is not None:
         out.summary["bag"] = {"path": bag, "messages": dict(recorder.counts)}
     return out
@@ -143,12 +143,11 @@ def _replay(source, cfg: Config, progress: bool, recorder):
             last_position = position
     if bar is not None:
         bar.close()
-    out.summary["start_time"] = start
-    return out, estimator
+    return out, estimator, start
 
 
 def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
-               cfg: Config) -> None:
+               cfg: Config, start: float | None) -> None:
     source.check_flap_source()
     c, e = source.counts, estimator.counters
     calibration = estimator.calibration.state
@@ -171,7 +170,7 @@ def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
         "other_system_messages": c.other_system,
         "system_id": c.system_id,
         "duration_s": c.duration_s,
-        "start_time": out.summary["start_time"],  # log time of time_s = 0
+        "start_time": start,  # log time of time_s = 0
         "flap_samples": e.flap_samples,
         "rejected_flap_samples": e.rejected_flap,
         "tracker_restarts": estimator.tracker.restarts,

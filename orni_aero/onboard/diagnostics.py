@@ -55,8 +55,7 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
             level, problems = max(level, WARN), problems + [f"{name} late"]
     _, imu_fresh = estimator.body_pitch_at(now)
     _, air_fresh = estimator.density_at(now)
-    airspeed = estimator.airspeed.value if estimator.airspeed.valid else 1.0
-    _, climb_fresh = estimator.flight_path_at(now, airspeed)
+    climb_fresh = estimator.climb_fresh(now)
     values["body pitch source"] = "imu" if imu_fresh else "parameter"
     values["flight path source"] = "climb rate" if climb_fresh else "level flight assumed"
     values["density source"] = "air data" if air_fresh else "parameter"

@@ -172,7 +172,8 @@ class AeroEstimator:
         self._cycle_key: tuple | None = None
         self._cycle_kinematics_used: CycleKinematics | None = None
         self._mean_key: tuple | None = None
-        self._averaged: list[float] | None = None  # frequency, amplitude, mean
+        # frequency, amplitude, mean, harmonic coefficients
+        self._averaged: list[float] | None = None
         # Settings read at every sample, looked up once.
         self._airspeed_timeout = cfg.inputs.airspeed_error_timeout_s
         self._velocity_timeout = cfg.inputs.velocity_timeout_s
@@ -285,10 +286,13 @@ class AeroEstimator:
             return self.pitch.value, True
         return self._default_pitch, False
 
+    def climb_fresh(self, now: float) -> bool:
+        return self.climb.valid and self.climb.age(now) <= self._velocity_timeout
+
     def flight_path_at(self, now: float, airspeed: float) -> tuple[float, bool]:
         """The flight-path angle gamma from a fresh climb rate, else 0
         (level flight assumed)."""
-        if self.climb.valid and self.climb.age(now) <= self._velocity_timeout:
+        if self.climb_fresh(now):
             return flight_path_angle(self.climb.value, airspeed), True
         return 0.0, False
 

@@ -82,10 +82,8 @@ class Calibration:
         self._covariance = [[0.25, 0.0], [0.0, 2.5e-7]]
         self._noise = (0.02 * weight_n) ** 2
         self.cycles = 0
-
-    @property
-    def state(self) -> CalibrationState:
-        return CalibrationState(self._estimate[0], self._estimate[1], self.cycles)
+        #: The calibration so far (read at every flap sample, built per cycle).
+        self.state = CalibrationState(1.0, drag_area_m2, 0)
 
     def update(self, measured: tuple[float, float], thrust: float, lift: float,
                dynamic_pressure: float, angle: float, period: float) -> None:
@@ -109,3 +107,4 @@ class Calibration:
         if all(math.isfinite(v) for v in x):
             self._estimate, self._covariance = x, P
             self.cycles += 1
+            self.state = CalibrationState(x[0], x[1], self.cycles)

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from orni_aero.aero.frames import body_force
 from orni_aero.aero.wing import Wing
 
 #: The corners of a quad (0..3) that make its two triangles.
@@ -51,9 +52,7 @@ class StripGeometry:
         rotated by the angle of attack [rad], as the wrench is) at ``scale``
         metres per newton; a line keeps its start's y. Shapes (2n,)."""
         cos_b, sin_b = math.cos(flap_angle), math.sin(flap_angle)
-        cos_a, sin_a = math.cos(angle_of_attack), math.sin(angle_of_attack)
-        force_x = thrust * cos_a + lift * sin_a  # orni_aero.aero.frames.body_force, on arrays
-        force_z = lift * cos_a - thrust * sin_a
+        force_x, force_z = body_force(thrust, lift, angle_of_attack)  # arrays serve too
         start_y = self._line_side * self._line_span * cos_b
         start_z = self._line_span * sin_b
         end_x = self.line_x + scale * np.tile(force_x, 2)
