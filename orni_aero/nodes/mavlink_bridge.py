@@ -49,6 +49,8 @@ from orni_aero.nodes.run import run_node
 from orni_aero.report import seconds_stamp
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: How long a log replay waits for a subscriber to flap_state before it starts.
+LOG_SUBSCRIBER_WAIT_S = 10.0
 
 
 def to_stamp(t: float) -> Time:
@@ -90,6 +92,13 @@ class MavlinkBridge(Node):
     def _run(self) -> None:
         rate = self.cfg.mavlink.replay_rate
         log_start = wall_start = None
+        if self.source.log:
+            # A log's first seconds would go to nobody while discovery runs:
+            # wait (a while) for a subscriber to the flap samples.
+            deadline = time.monotonic() + LOG_SUBSCRIBER_WAIT_S
+            while (self.pub_flap.get_subscription_count() == 0 and rclpy.ok()
+                   and time.monotonic() < deadline):
+                time.sleep(0.05)
         try:
             for event in self.source.events(blocking=True):
                 if not rclpy.ok():
