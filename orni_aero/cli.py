@@ -10,15 +10,32 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from orni_aero.aero.model import STANDARD_GRAVITY
-from orni_aero.config import harmonic_triples, load_config
+from orni_aero.config import (
+    MAX_AIRSPEED,
+    MIN_AIRSPEED,
+    MIN_REPLAY_RATE,
+    ConfigError,
+    harmonic_triples,
+    load_config,
+    parse_flap_source,
+)
+from orni_aero.design.sweep import MAX_SWEEP_POINTS
 from orni_aero.errors import InputError
-from orni_aero.report import cell, json_text, write_csv
+from orni_aero.report import PLOT_FORMATS, cell, json_text, output_file, write_csv
+
+#: Exit status of an unexpected exception (a bug): not 0, 1 or 2.
+INTERNAL_ERROR = 3
+#: The most rows a replay's plot draws (the CSV has every row).
+REPLAY_PLOT_ROWS = 20_000
+#: The most points of a power curve (each one a trim).
+MAX_TRIM_POINTS = 200
 
 RESULT_LABELS = {
     "lift_n": ("mean lift", "N"),
@@ -69,6 +86,37 @@ def _config(args):
     return load_config(args.config, args.overrides, args.node)
 
 
+def bounded(kind: type, low: float, high: float):
+    """An argparse type: a finite number of ``kind`` in [low, high]."""
+    def convert(text: str):
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and low <= value <= high) or (
+                kind is int and not value.is_integer()):
+            noun, shown = ("an integer", int) if kind is int else ("a number", float)
+            raise argparse.ArgumentTypeError(f"got {text!r}, expected {noun} in "
+                                             f"[{shown(low)}, {shown(high)}]")
+        return kind(value)
+    return convert
+
+
+def flap_source_argument(text: str) -> str:
+    try:
+        parse_flap_source(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc).partition(": ")[2]) from None
+    return text
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line (exit 2, as every bad input)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 # --- evaluate ----------------------------------------------------------------
 
 
@@ -97,6 +145,7 @@ def cmd_evaluate(args) -> int:
     from orni_aero.aero.performance import body_axes
 
     cfg = _config(args)
+    output_file("--timeseries", args.timeseries)
     result = evaluate_config(cfg)
     if args.timeseries:
         write_timeseries(args.timeseries, result, cfg.kinematics.frequency_hz > 0)
@@ -167,6 +216,8 @@ def cmd_sweep(args) -> int:
     from orni_aero.design.sweep import COLUMNS, design_point, sweep, sweep_values
 
     cfg = _config(args)
+    output_file("--csv", args.csv)
+    output_file("--plot", args.plot, PLOT_FORMATS)
     values = sweep_values(args.key, args.start, args.stop, args.n)
     result = sweep(cfg, args.key, values)
     header = [args.key, *COLUMNS]
@@ -198,7 +249,7 @@ def cmd_figures(args) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{out}: cannot create: {exc.strerror}") from None
+        raise InputError(f"--out {out}: cannot create: {exc.strerror or exc}") from None
     design = design_point(cfg)
     for name, label, result in paper_figure_sweeps(cfg, args.points):
         path = out / f"{name}.png"
@@ -215,11 +266,11 @@ def cmd_power_curve(args) -> int:
     from orni_aero.design.plots import plot_power_curve
 
     cfg = _config(args)
-    if not 0 < args.from_speed < args.to_speed:
+    if not args.from_speed < args.to_speed:
         raise InputError(f"--from/--to: got {args.from_speed:g}..{args.to_speed:g}, "
-                         "expected 0 < from < to")
-    if args.points < 2:
-        raise InputError(f"--points: got {args.points}, expected at least 2")
+                         "expected from < to")
+    output_file("--csv", args.csv)
+    output_file("--plot", args.plot, PLOT_FORMATS)
     speeds = np.linspace(args.from_speed, args.to_speed, args.points)
     trims = power_required(cfg, speeds)
     names = list(KINEMATICS_UNITS)
@@ -257,9 +308,12 @@ def cmd_power_curve(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from orni_aero.mavlink.replay import replay, write_replay_csv
+    from orni_aero.mavlink.replay import replay
 
     cfg = _config(args)
+    output_file("--csv", args.csv)
+    output_file("--plot", args.plot, PLOT_FORMATS)
+    output_file("--bag", args.bag, ("mcap",))
     topics = {}
     for spec in args.topic:
         name, sep, topic = spec.partition("=")
@@ -267,10 +321,10 @@ def cmd_replay(args) -> int:
             raise InputError(f"--topic {spec!r}: expected INPUT=TOPIC, e.g. "
                              "flap_state=/my/joint_states")
         topics[name] = topic
+    # Rows stream to the CSV; memory holds only what the plot draws.
     result = replay(args.log, cfg, args.flap_source, progress=not args.json, bag=args.bag,
-                    topics=topics)
-    if args.csv:
-        write_replay_csv(args.csv, result)
+                    topics=topics, csv_path=args.csv,
+                    keep_rows=REPLAY_PLOT_ROWS if args.plot else 0)
     if args.plot:
         from orni_aero.design.plots import plot_replay
         plot_replay(result, args.plot, f"Replay of {Path(args.log).name} "
@@ -288,11 +342,10 @@ def cmd_replay(args) -> int:
           f"tracker restarts")
     print(f"  estimates: {summary['estimates']} ({summary['no_estimate_samples']} samples "
           f"without), {summary['cycle_evaluations']} cycle evaluations")
-    mean_lift = [v for v in result.rows["lift_mean_n"] if math.isfinite(v)]
-    if mean_lift:
-        lw = [v for v in result.rows["lift_to_weight"] if math.isfinite(v)]
-        print(f"  mean lift {min(mean_lift):.3f}..{max(mean_lift):.3f} N, "
-              f"L/W {min(lw):.2f}..{max(lw):.2f}")
+    if summary["lift_mean_n"] is not None:
+        (lift_low, lift_high), (lw_low, lw_high) = summary["lift_mean_n"], \
+            summary["lift_to_weight"]
+        print(f"  mean lift {lift_low:.3f}..{lift_high:.3f} N, L/W {lw_low:.2f}..{lw_high:.2f}")
     say_written(args.csv, args.plot)
     return 0
 
@@ -333,7 +386,7 @@ def cmd_demo(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="orni-aero",
         description="Flapping-wing aerodynamics by DeLaurier's Modified Strip Theory.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -354,7 +407,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("key", metavar="KEY", help="a numeric key, e.g. kinematics.frequency_hz")
     p.add_argument("start", metavar="START", type=float)
     p.add_argument("stop", metavar="STOP", type=float)
-    p.add_argument("n", metavar="N", type=int, help="number of points")
+    p.add_argument("n", metavar="N", type=bounded(int, 2, MAX_SWEEP_POINTS),
+                   help=f"number of points (2 to {MAX_SWEEP_POINTS})")
     _add_config_arguments(p, "optimizer_node")
     p.add_argument("--csv", metavar="FILE", help="write every result column")
     p.add_argument("--plot", metavar="FILE.png", help="L/W, T/D, C_P and eta against KEY")
@@ -363,16 +417,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("figures", help="the paper's Figures 4-7 as PNG files")
     _add_config_arguments(p, "optimizer_node")
     p.add_argument("--out", metavar="DIR", default="figures", help="default: figures/")
-    p.add_argument("--points", type=int, default=50, help="points per sweep (50)")
+    p.add_argument("--points", type=bounded(int, 2, MAX_SWEEP_POINTS), default=50,
+                   help=f"points per sweep (50; at most {MAX_SWEEP_POINTS})")
     p.set_defaults(func=cmd_figures)
 
     p = sub.add_parser("power-curve", help="minimum-power trim against airspeed")
     _add_config_arguments(p, "optimizer_node")
-    p.add_argument("--from", dest="from_speed", type=float, default=4.0,
+    airspeed = bounded(float, MIN_AIRSPEED, MAX_AIRSPEED)
+    p.add_argument("--from", dest="from_speed", type=airspeed, default=4.0,
                    metavar="U0", help="first airspeed, m/s (4)")
-    p.add_argument("--to", dest="to_speed", type=float, default=15.0,
+    p.add_argument("--to", dest="to_speed", type=airspeed, default=15.0,
                    metavar="U1", help="last airspeed, m/s (15)")
-    p.add_argument("--points", type=int, default=12, help="number of airspeeds (12)")
+    p.add_argument("--points", type=bounded(int, 2, MAX_TRIM_POINTS), default=12,
+                   help=f"number of airspeeds (12; at most {MAX_TRIM_POINTS})")
     p.add_argument("--csv", metavar="FILE")
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_power_curve)
@@ -381,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "(.mcap, .db3, a bag folder) through the estimator")
     p.add_argument("log", metavar="LOG")
     _add_config_arguments(p, "aero_node")
-    p.add_argument("--flap-source", metavar="SPEC",
+    p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
                    help="servo:N, named:NAME or rpm:N (default: mavlink.flap_source)")
     p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
     p.add_argument("--plot", metavar="FILE.png", help="time history")
@@ -396,15 +453,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("make-log", help="write the synthetic demo flight as a .tlog")
     p.add_argument("out", metavar="OUT.tlog")
     _add_config_arguments(p, "aero_node")
-    p.add_argument("--flap-source", metavar="SPEC", help="servo:N, named:NAME or rpm:N")
-    p.add_argument("--rate", type=float, default=100.0, help="flap samples per second (100)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
+                   help="servo:N, named:NAME or rpm:N")
+    p.add_argument("--rate", type=bounded(float, 10, 1000), default=100.0,
+                   help="flap samples per second (100; 10 to 1000)")
+    p.add_argument("--seed", type=bounded(int, 0, 2**32 - 1), default=0)
     p.set_defaults(func=cmd_make_log)
 
     p = sub.add_parser("demo", help="the demo flight through mavlink_bridge and aero_node")
     _add_config_arguments(p, "aero_node")
     p.add_argument("--out", metavar="DIR", default="out", help="where the files go (out/)")
-    p.add_argument("--rate", type=float, default=2.0, help="replay speed, x real time (2)")
+    p.add_argument("--rate", type=bounded(float, MIN_REPLAY_RATE, 100), default=2.0,
+                   help=f"replay speed, x real time (2; {MIN_REPLAY_RATE:g} to 100)")
     p.add_argument("--domain", type=int, choices=range(0, 102), metavar="ID",
                    help="ROS domain (default: ROS_DOMAIN_ID, else one from the process id)")
     p.set_defaults(func=cmd_demo)
@@ -421,6 +481,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:  # noqa: BLE001 - the last line of defence
+        # A bug, not bad input: one line that says so (ORNI_AERO_DEBUG=1 for
+        # the traceback), and an exit status of its own.
+        if os.environ.get("ORNI_AERO_DEBUG"):
+            raise
+        print(f"orni-aero: internal error (please report it): {type(exc).__name__}: "
+              f"{str(exc)[:200]}", file=sys.stderr)
+        return INTERNAL_ERROR
 
 
 if __name__ == "__main__":

@@ -46,6 +46,9 @@ class Key:
     high_open: bool = False
     choices: tuple[str, ...] | None = None
     length: int | None = None  # lists: exact number of items
+    max_items: int = 16  # lists: most items
+    max_chars: int = 256  # strings: longest
+    zero: bool = False  # numbers: 0 is valid too, below the range (0: off)
     read_only: bool = False  # taken at start only: a ROS node refuses changes
     kind_name: str | None = None  # a structured value with a checker of its own
 
@@ -60,7 +63,7 @@ class Key:
                     f"{HARMONIC_ORDERS[1]}, each once; |h_k| <= {MAX_HARMONIC}; p_k in "
                     "[-360, 360]; and the stroke within +-90 deg")
         if self.kind is list:
-            count = str(self.length) if self.length else "two or more"
+            count = str(self.length) if self.length else f"2 to {self.max_items}"
             if self.choices is not None:
                 return "a list of names from " + ", ".join(self.choices)
             return f"a list of {count} numbers" + (
@@ -70,9 +73,10 @@ class Key:
         if self.kind is bool:
             return "true or false"
         if self.kind is str:
-            return "a non-empty name"
+            return f"a non-empty printable text of at most {self.max_chars} characters"
         noun = "an integer" if self.kind is int else "a finite number"
-        return f"{noun} in {self._range()}" if self._range() else noun
+        return ("0 or " if self.zero else "") + (
+            f"{noun} in {self._range()}" if self._range() else noun)
 
     def _range(self) -> str:
         if self.low is None and self.high is None:
@@ -84,6 +88,8 @@ class Key:
         return f"{left}{lo}, {hi}{right}"
 
     def in_range(self, value: float) -> bool:
+        if self.zero and value == 0:
+            return True
         too_low = self.low is not None and (
             value <= self.low if self.low_open else value < self.low)
         too_high = self.high is not None and (
@@ -95,8 +101,22 @@ def _num(default, help, **bounds) -> Key:
     return Key(float(default), help, **bounds)
 
 
+#: The airspeeds the model is evaluated at [m/s]: below 0.1 m/s there is no
+#: flight to estimate (and the reduced frequency runs away), above 100 m/s no
+#: ornithopter. A live airspeed outside is invalid.
+MIN_AIRSPEED, MAX_AIRSPEED = 0.1, 100.0
+#: The most stations of a chord table.
+MAX_TABLE_ITEMS = 64
+#: The smallest Reynolds number of a strip, rho*U*c/mu: Hoerner's friction
+#: law (Eq. 36), 0.89/(log10 Re)^2.58, grows without bound as Re falls to 1.
+MIN_REYNOLDS = 100.0
+#: The slowest log replay, times real time (a slower one never ends), and
+#: the slowest flapping [Hz] (a slower one is a glide: 0).
+MIN_REPLAY_RATE = 0.01
+MIN_FREQUENCY = 0.01
 #: Harmonic orders a stroke may have, and the largest relative amplitude.
 HARMONIC_ORDERS = (2, 8)
+MAX_HARMONIC_TERMS = HARMONIC_ORDERS[1] - HARMONIC_ORDERS[0] + 1
 MAX_HARMONIC = 1.0
 PLANFORMS = ("semi_elliptical", "rectangular", "tapered", "table")
 OBJECTIVES = ("max_thrust", "min_power", "max_efficiency")
@@ -118,22 +138,25 @@ def _optimizer_section() -> dict[str, Key]:
                               choices=DESIGN_VARIABLES),
     }
     for name, (low, high, initial) in TABLE3.items():
+        # Within the kinematics key's own range (check_consistency says so).
         keys[f"{name}_bounds"] = Key([low, high], f"lower and upper bound of "
-                                     f"kinematics.{name} (Table 3)", length=2)
+                                     f"kinematics.{name} (Table 3)", length=2,
+                                     low=-1000, high=1000)
         keys[f"{name}_initial"] = _num(initial, f"initial guess of kinematics.{name} "
-                                       "(Table 3)")
+                                       "(Table 3)", low=-1000, high=1000)
     keys.update({
         "min_lift_to_weight": _num(1.0, "constraint L/W >= this (the paper's L >= W)",
-                                   low=0),
+                                   low=0, high=100),
         "efficiency_constraint": Key(True, "constrain 0 < eta < 1 (the paper's)"),
         "efficiency_margin": _num(1e-3, "eta is kept in [margin, 1 - margin]", low=0,
                                   high=0.5, high_open=True),
         "tolerance": _num(1e-6, "SLSQP convergence tolerance on the scaled problem",
-                          low=0, low_open=True),
-        "max_iterations": Key(100, "SLSQP iterations per start", low=1),
+                          low=1e-12, high=1),
+        "max_iterations": Key(100, "SLSQP iterations per start", low=1, high=10000),
         "multistart": Key(4, "extra starts from a Latin hypercube over the bounds, "
-                          "against local optima (0: the initial guess only)", low=0),
-        "seed": Key(0, "seed of the Latin hypercube (results are deterministic)", low=0),
+                          "against local optima (0: the initial guess only)", low=0, high=100),
+        "seed": Key(0, "seed of the Latin hypercube (results are deterministic)", low=0,
+                    high=2**32 - 2),
         "niceness": Key(10, "CPU niceness optimizer_node optimizes at (0 normal, 19 "
                         "lowest), so that an optimization yields the CPU to aero_node",
                         low=0, high=19),
@@ -144,40 +167,42 @@ def _optimizer_section() -> dict[str, Key]:
 #: Tables 1-3 (docs/configuration.md).
 SCHEMA: dict[str, dict[str, Key]] = {
     "wing": {
-        "span_m": _num(0.4, "tip-to-tip span b", low=0, low_open=True),
-        "root_chord_m": _num(0.08, "root chord c0", low=0, low_open=True),
+        "span_m": _num(0.4, "tip-to-tip span b", low=0.01, high=10),
+        "root_chord_m": _num(0.08, "root chord c0", low=1e-3, high=2),
         "planform": Key("semi_elliptical", "chord distribution", choices=PLANFORMS),
         "taper_ratio": _num(0.5, "tip/root chord ratio (planform: tapered)", low=0, high=1),
         "chord_table_m": Key(
             [0.08, 0.08],
             "chords at equally spaced stations from root to tip, linearly "
-            "interpolated (planform: table)", low=0, low_open=True,
+            "interpolated (planform: table)", low=1e-3, high=2, max_items=MAX_TABLE_ITEMS,
         ),
-        "n_strips": Key(20, "strips per half-wing", low=1),
+        "n_strips": Key(20, "strips per half-wing", low=1, high=500),
     },
     "airfoil": {
         "alpha0_deg": _num(0.5, "angle of the zero-lift line", low=-90, high=90,
                            low_open=True, high_open=True),
         "eta_s": _num(0.98, "leading-edge suction efficiency (Eq. 33)", low=0, high=1),
-        "cmac": _num(0.025, "moment coefficient about the aerodynamic centre"),
+        "cmac": _num(0.025, "moment coefficient about the aerodynamic centre", low=-1, high=1),
         "alpha_stall_max_deg": _num(13.0, "static stall angle, positive side (Eq. 24)",
                                     low=-90, high=90, low_open=True, high_open=True),
         "alpha_stall_min_deg": _num(-13.0, "static stall angle, negative side (Eq. 24)",
                                     low=-90, high=90, low_open=True, high_open=True),
         "xi": _num(0.0, "Prouty's dynamic-stall delay factor (Eq. 23); 0 = static stall",
-                   low=0),
-        "cd_cf": _num(1.98, "cross-flow drag coefficient of separated flow (Eq. 30)", low=0),
+                   low=0, high=10),
+        "cd_cf": _num(1.98, "cross-flow drag coefficient of separated flow (Eq. 30)", low=0,
+                      high=5),
         "skin_friction": Key(True, "include skin-friction drag (Eqs. 35-36)"),
     },
     "mass": {
-        "weight_kg": _num(0.040, "all-up mass whose weight lift must carry", low=0,
-                          low_open=True),
+        "weight_kg": _num(0.040, "all-up mass whose weight lift must carry", low=1e-3,
+                          high=100),
         "wing_areal_density_kg_m2": _num(0.0, "wing mass per area rho_w*t_w (Eqs. 46-47)",
-                                         low=0),
+                                         low=0, high=100),
     },
     "kinematics": {
-        "frequency_hz": _num(4.0, "flap frequency f", low=0),
-        "airspeed_m_s": _num(7.0, "true airspeed U", low=0, low_open=True),
+        "frequency_hz": _num(4.0, "flap frequency f (0: gliding)", low=MIN_FREQUENCY,
+                             high=50, zero=True),
+        "airspeed_m_s": _num(7.0, "true airspeed U", low=MIN_AIRSPEED, high=MAX_AIRSPEED),
         "flap_amplitude_deg": _num(30.0, "flap amplitude beta0, tip up positive", low=0,
                                    high=90, high_open=True),
         "twist_rate_deg_per_m": _num(33.0, "dynamic twist amplitude per metre of span "
@@ -197,13 +222,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
                               kind_name="harmonics"),
     },
     "air": {
-        "density_kg_m3": _num(1.225, "air density rho", low=0, low_open=True),
-        "viscosity_pa_s": _num(1.81e-5, "dynamic viscosity mu", low=0, low_open=True),
+        "density_kg_m3": _num(1.225, "air density rho", low=1e-3, high=10),
+        "viscosity_pa_s": _num(1.81e-5, "dynamic viscosity mu", low=1e-6, high=1e-3),
     },
     "model": {
         "variant": Key("seed", "seed: the paper as written; delaurier1993: DeLaurier's "
                        "original suction and stall criterion", choices=VARIANTS),
-        "n_time_steps": Key(100, "uniform time steps per flap cycle", low=8),
+        "n_time_steps": Key(100, "uniform time steps per flap cycle", low=8, high=2000),
     },
     "power": {
         "alpha_e": _num(0.0, "Kurdi: share of negative power stored elastically", low=0,
@@ -214,25 +239,25 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "body": {
         "drag_area_m2": _num(5e-4, "drag area Cd*A of the body without wings: body "
                              "drag D = 0.5*rho*U^2*CdA, for trim and thrust-to-drag",
-                             low=0),
+                             low=0, high=10),
     },
     "optimizer": _optimizer_section(),
     "tracker": {
-        "angle_noise_deg": _num(0.5, "flap-angle sensor noise (1 sigma)", low=0,
-                                low_open=True),
+        "angle_noise_deg": _num(0.5, "flap-angle sensor noise (1 sigma)", low=1e-3,
+                                high=45),
         "min_amplitude_deg": _num(3.0, "flap amplitude below which the wing glides",
-                                  low=0, low_open=True),
+                                  low=0.01, high=90, high_open=True),
         "min_frequency_hz": _num(0.5, "slowest flapping tracked; no turn for 1.5 of "
-                                 "its periods means gliding", low=0, low_open=True),
-        "max_frequency_hz": _num(20.0, "fastest flapping tracked", low=0, low_open=True),
+                                 "its periods means gliding", low=0.01, high=50),
+        "max_frequency_hz": _num(20.0, "fastest flapping tracked", low=0.1, high=100),
         "frequency_rate_hz_per_s": _num(0.07, "filter tuning: how fast the rate of "
                                         "frequency change may itself change, Hz/s per "
                                         "sqrt(s) (steady ramps are followed at any rate)",
-                                        low=0, low_open=True),
+                                        low=1e-4, high=100),
         "max_gap_s": _num(0.25, "a longer gap between flap samples restarts the "
-                          "tracker", low=0, low_open=True),
+                          "tracker", low=1e-3, high=60),
         "cycle_tolerance": _num(0.005, "relative change of the tracked kinematics that "
-                                "triggers a new cycle evaluation", low=0, low_open=True),
+                                "triggers a new cycle evaluation", low=1e-6, high=1),
         "harmonics": Key(3, "harmonics of the stroke tracked besides the fundamental "
                          "(k = 2 .. 1 + harmonics; 0: a sinusoid)", low=0, high=7),
         "gate_sigmas": _num(6.0, "a flap sample further than this many sigmas from what "
@@ -248,24 +273,25 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "input_thread": Key(True, "aero_node serves its sensor inputs on a thread of their "
                             "own, off the executor (saves a quarter of a core at 500 Hz); "
                             "read at start", read_only=True),
-        "flap_warn_timeout_s": _num(0.05, "flap input age that warns", low=0, low_open=True),
-        "flap_error_timeout_s": _num(0.2, "flap input age that stops estimates", low=0,
-                                     low_open=True),
-        "airspeed_warn_timeout_s": _num(0.5, "airspeed age that warns", low=0,
-                                        low_open=True),
-        "airspeed_error_timeout_s": _num(2.0, "airspeed age that stops estimates", low=0,
-                                         low_open=True),
+        "flap_warn_timeout_s": _num(0.05, "flap input age that warns", low=1e-3, high=3600),
+        "flap_error_timeout_s": _num(0.2, "flap input age that stops estimates", low=1e-3,
+                                     high=3600),
+        "airspeed_warn_timeout_s": _num(0.5, "airspeed age that warns", low=1e-3,
+                                        high=3600),
+        "airspeed_error_timeout_s": _num(2.0, "airspeed age that stops estimates", low=1e-3,
+                                         high=3600),
         "imu_timeout_s": _num(1.0, "imu age after which the angle of attack falls back to "
                               "kinematics.body_pitch_deg (and the accelerometer is not "
-                              "used)", low=0, low_open=True),
+                              "used)", low=1e-3, high=3600),
         "velocity_timeout_s": _num(1.0, "climb-rate age after which level flight is "
-                                   "assumed", low=0, low_open=True),
+                                   "assumed", low=1e-3, high=3600),
         "air_data_timeout_s": _num(5.0, "pressure/temperature age after which density "
-                                   "falls back to air.density_kg_m3", low=0, low_open=True),
+                                   "falls back to air.density_kg_m3", low=1e-3, high=3600),
     },
     "mavlink": {
         "url": Key("-", "MAVLink link or log for mavlink_bridge: udpin:0.0.0.0:14550, "
-                   "tcp:host:port, /dev/ttyACM0,921600, or a .tlog/.bin file ('-': none)"),
+                   "tcp:host:port, /dev/ttyACM0,921600, or a .tlog/.bin file ('-': none)",
+                   max_chars=4096),
         "flap_source": Key("servo:1", "where the flap angle comes from: servo:N "
                            "(SERVO_OUTPUT_RAW/RCOU channel N), named:NAME "
                            "(NAMED_VALUE_FLOAT, rad) or rpm:N (RPM/ESC_TELEMETRY, integrated)"),
@@ -280,44 +306,45 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                     low=-90, high=90),
         "servo_angle_max_deg": _num(45.0, "servo calibration: flap angle at the max PWM",
                                     low=-90, high=90),
-        "gear_ratio": _num(1.0, "rpm source: motor revolutions per flap cycle", low=0,
-                           low_open=True),
+        "gear_ratio": _num(1.0, "rpm source: motor revolutions per flap cycle", low=1e-3,
+                           high=1000),
         "crank_amplitude_deg": _num(30.0, "rpm source: flap amplitude of the crank", low=0,
                                     high=90),
         "crank_mean_deg": _num(0.0, "rpm source: mean flap angle of the crank", low=-90,
                                high=90),
         "replay_rate": _num(1.0, "mavlink_bridge log replay speed, times real time "
-                            "(0: as fast as possible)", low=0),
+                            "(0: as fast as possible)", low=MIN_REPLAY_RATE, high=1000,
+                            zero=True),
     },
     "calibration": {
         "time_constant_s": _num(30.0, "forgetting time of the calibration from flight "
-                                "(recursive least squares over cycle means)", low=0,
-                                low_open=True),
+                                "(recursive least squares over cycle means)", low=0.1,
+                                high=86400),
         "apply": Key(False, "scale the published estimates with the calibration (lift "
                      "factor; the drag area enters the predicted body force)"),
     },
     "synthetic": {
         "lift_factor": _num(1.0, "make-log/demo: the truth aircraft's lift over the "
-                            "model's (its accelerometer shows it)", low=0, low_open=True),
+                            "model's (its accelerometer shows it)", low=0.01, high=10),
         "drag_area_m2": _num(5e-4, "make-log/demo: the truth aircraft's body drag area",
-                             low=0),
+                             low=0, high=10),
     },
     "diagnostics": {
         "min_airspeed_m_s": _num(2.0, "airspeed below which the envelope is an error",
-                                 low=0),
+                                 low=0, high=MAX_AIRSPEED),
         "max_reduced_frequency": _num(1.5, "largest root-chord k = w*c0/(2U) the model is "
-                                      "trusted at", low=0, low_open=True),
+                                      "trusted at", low=0.01, high=100),
         "max_flap_amplitude_deg": _num(60.0, "largest flap amplitude the model is trusted at",
-                                       low=0, low_open=True),
+                                       low=0.1, high=90),
         "stall_warn_fraction": _num(0.3, "stalled share of the span that warns", low=0,
                                     high=1),
         "lift_margin_warn": _num(0.0, "warn when L/W - 1 is below this", low=-1, high=10),
         "accelerometer_warn_share": _num(0.1, "model vs accelerometer: residual of the "
                                          "cycle-mean force, as a share of the weight, "
-                                         "that warns", low=0, low_open=True),
-        "rate_hz": _num(1.0, "diagnostics publishing rate", low=0, low_open=True),
+                                         "that warns", low=1e-3, high=10),
+        "rate_hz": _num(1.0, "diagnostics publishing rate", low=0.01, high=100),
         "mean_rate_hz": _num(10.0, "publishing rate of the cycle means and strip markers",
-                                low=0, low_open=True),
+                                low=0.01, high=100),
     },
 }
 
@@ -333,30 +360,35 @@ def _yaml11_number(value: Any) -> Any:
     return value
 
 
+def _wrong(name: str, key: Key, value: Any) -> ConfigError:
+    return ConfigError(f"{name}: got {_excerpt(value)}, expected {key.allowed()}")
+
+
 def _check_number(name: str, key: Key, value: Any) -> Any:
+    given = value
     value = _yaml11_number(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _wrong(name, key, given)
+    # Range first, on the float: an integer key given 1e308 is out of range,
+    # not a 309-digit integer.
+    if not math.isfinite(value) or not key.in_range(float(value)):
+        raise _wrong(name, key, given)
     if key.kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
-                value = int(value)
-            else:
-                raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
-    else:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
-    if not key.in_range(value):
-        raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
-    return value
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise _wrong(name, key, given)
+            value = int(value)
+        return value
+    return float(value)
 
 
 def _check_list(name: str, key: Key, value: Any) -> list:
-    wrong = ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+    wrong = _wrong(name, key, value)
     if not isinstance(value, (list, tuple)):
         raise wrong
     if key.length is not None and len(value) != key.length:
+        raise wrong
+    if len(value) > max(key.max_items, len(key.choices or ())):
         raise wrong
     if key.choices is not None:
         if any(item not in key.choices for item in value) or len(set(value)) != len(value):
@@ -378,7 +410,7 @@ def _check_harmonics(name: str, key: Key, value: Any) -> list[float]:
     wrong = ConfigError(f"{name}: got {_excerpt(value)}, expected {key.allowed()}")
     if value is None:  # null; and rcl reads an empty sequence in a params file as unset
         return []
-    if not isinstance(value, (list, tuple)):
+    if not isinstance(value, (list, tuple)) or len(value) > 3 * MAX_HARMONIC_TERMS:
         raise wrong
     if all(isinstance(item, (list, tuple)) for item in value):
         if any(len(item) != 3 for item in value):
@@ -427,16 +459,17 @@ def validate_value(name: str, value: Any) -> Any:
     if key.kind is list:
         return _check_list(name, key, value)
     if key.choices is not None:
-        if value not in key.choices:
-            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+        if not isinstance(value, str) or value not in key.choices:
+            raise _wrong(name, key, value)
         return value
     if key.kind is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+            raise _wrong(name, key, value)
         return value
     if key.kind is str:
-        if not isinstance(value, str) or not value:
-            raise ConfigError(f"{name}: got {value!r}, expected {key.allowed()}")
+        if (not isinstance(value, str) or not value or len(value) > key.max_chars
+                or not value.isprintable()):
+            raise _wrong(name, key, value)
         return value
     return _check_number(name, key, value)
 
@@ -475,6 +508,7 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             f"expected a stroke within +-90 deg: |flap_mean_deg| + flap_amplitude_deg*(1 + "
             f"sum |h_k|) is {reach:.1f} deg")
 
+    _check_reynolds_number(values)
     parse_flap_source(values["mavlink"]["flap_source"])
     mav = values["mavlink"]
     if mav["servo_pwm_min_us"] == mav["servo_pwm_max_us"]:
@@ -499,6 +533,24 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
         )
 
 
+def _check_reynolds_number(values: Mapping[str, Mapping[str, Any]]) -> None:
+    """The smallest strip's Reynolds number at the configured airspeed, air
+    and wing (Eq. 36 needs it well above 1)."""
+    from orni_aero.aero.wing import make_wing  # numpy only; no import cycle
+
+    wing, air = values["wing"], values["air"]
+    chords = make_wing(wing["span_m"], wing["root_chord_m"], wing["planform"],
+                       wing["n_strips"], wing["taper_ratio"], wing["chord_table_m"]).chord
+    airspeed = values["kinematics"]["airspeed_m_s"]
+    reynolds = air["density_kg_m3"] * airspeed * float(min(chords)) / air["viscosity_pa_s"]
+    if not reynolds >= MIN_REYNOLDS:
+        raise ConfigError(
+            f"kinematics.airspeed_m_s: got {airspeed!r}, with this wing and air the "
+            f"smallest strip's Reynolds number rho*U*c/mu is {reynolds:.3g}; expected at "
+            f"least {MIN_REYNOLDS:g} (Eq. 36): a faster airspeed, a larger chord or fewer "
+            "strips")
+
+
 FLAP_SOURCE_FORMS = ("servo:N (N 1-16, a SERVO_OUTPUT_RAW channel), rpm:N (N 1-8, RPM "
                      "sensor 1-2 or ESC 1-8), or named:NAME (1-10 characters)")
 #: The channels MAVLink carries: SERVO_OUTPUT_RAW has 16 servos, ESC
@@ -514,7 +566,8 @@ def parse_flap_source(spec: str) -> tuple[str, int | str]:
         return kind, int(arg)
     if sep and kind == "named" and 1 <= len(arg) <= 10 and arg.isprintable():
         return kind, arg
-    raise ConfigError(f"mavlink.flap_source: got {spec!r}, expected {FLAP_SOURCE_FORMS}")
+    raise ConfigError(f"mavlink.flap_source: got {_excerpt(spec)}, expected "
+                      f"{FLAP_SOURCE_FORMS}")
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -522,12 +575,88 @@ def parse_override(text: str) -> tuple[str, Any]:
     ``seed``, ``[0.08, 0.05]``)."""
     name, sep, raw = text.partition("=")
     if not sep or "." not in name:
-        raise ConfigError(f"{text!r}: expected section.key=value")
+        raise ConfigError(f"{_excerpt(text)}: expected section.key=value")
+    return name.strip(), read_yaml(raw, name.strip())
+
+
+#: Bounds on what a configuration file may hold: its size, and the nodes of
+#: its document with every alias expanded (a 300-byte "billion laughs" file
+#: of nested aliases otherwise expands to gigabytes when validated or quoted).
+MAX_CONFIG_BYTES = 1 << 20
+MAX_YAML_NODES = 100_000
+MAX_YAML_DEPTH = 32
+
+
+def read_yaml_file(path: str | Path) -> Any:
+    """A YAML file's document, or a ConfigError that says why not (unreadable,
+    too large, not UTF-8, not YAML, too deep or too many nodes)."""
     try:
-        value = yaml.safe_load(raw)
+        with open(path, "rb") as stream:
+            data = stream.read(MAX_CONFIG_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{path}: larger than {MAX_CONFIG_BYTES // 1024} KiB: not a "
+                          "configuration file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}): not a "
+                          "configuration file") from None
+    return read_yaml(text, str(path))
+
+
+def read_yaml(text: str, where: str) -> Any:
+    """One YAML document, as yaml.safe_load reads it, after checking that it
+    expands to at most MAX_YAML_NODES nodes, MAX_YAML_DEPTH deep."""
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_expansion(node, where)
+        return loader.construct_document(node)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{name.strip()}: cannot read value {raw!r}: {exc}") from None
-    return name.strip(), value
+        reason = " ".join(str(exc).split())
+        reason = reason if len(reason) <= 200 else reason[:197] + "..."
+        raise ConfigError(f"{where}: not valid YAML: {reason}") from None
+    finally:
+        loader.dispose()
+
+
+def _check_expansion(root: yaml.Node, where: str) -> None:
+    sizes: dict[int, tuple[int, int]] = {}  # id(node) -> (expanded nodes, depth)
+    open_nodes: set[int] = set()
+
+    def visit(node: yaml.Node, depth: int) -> tuple[int, int]:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in open_nodes:
+            raise ConfigError(f"{where}: a recursive alias: not a configuration")
+        if depth > MAX_YAML_DEPTH:
+            raise ConfigError(f"{where}: nested deeper than {MAX_YAML_DEPTH} levels: not "
+                              "a configuration")
+        open_nodes.add(key)
+        if isinstance(node, yaml.MappingNode):
+            children = [child for pair in node.value for child in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        else:
+            children = []
+        total, height = 1, 1
+        for child in children:
+            size, child_height = visit(child, depth + 1)
+            total += size
+            height = max(height, child_height + 1)
+            if total > MAX_YAML_NODES:
+                raise ConfigError(f"{where}: more than {MAX_YAML_NODES} values once its "
+                                  "aliases are expanded: not a configuration")
+        open_nodes.discard(key)
+        sizes[key] = (total, height)
+        return sizes[key]
+
+    visit(root, 0)
 
 
 class Section(Mapping[str, Any]):
@@ -565,7 +694,8 @@ class Config(Mapping[str, Section]):
                   for sec, keys in SCHEMA.items()}
         for section, leaves in (values or {}).items():
             if not isinstance(leaves, Mapping):
-                raise ConfigError(f"{section}: expected a mapping of keys, got {leaves!r}")
+                raise ConfigError(f"{_excerpt(section)}: expected a mapping of keys, got "
+                                  f"{_excerpt(leaves)}")
             for leaf, value in leaves.items():
                 name = f"{section}.{leaf}"
                 merged[section][leaf] = validate_value(name, value)
@@ -628,14 +758,7 @@ def load_config(path: str | Path | None = None,
     (``/**``), then the node's own (``node``, ``/node``, ``/**/node``)."""
     values: dict[str, Any] = {}
     if path is not None:
-        try:
-            text = Path(path).read_text()
-        except OSError as exc:
-            raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
-        try:
-            loaded = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        loaded = read_yaml_file(path)
         if loaded is None:
             loaded = {}
         if not isinstance(loaded, dict):
@@ -662,6 +785,8 @@ def _node_parameters(loaded: dict, node: str | None, path) -> dict:
             if not isinstance(section, dict) or "ros__parameters" not in section:
                 continue
             params = section["ros__parameters"]
+            if params is None:  # "ros__parameters:" with nothing under it
+                continue
             if not isinstance(params, dict):
                 raise ConfigError(f"{path}: {name}: ros__parameters must be a mapping of "
                                   f"parameters, got {type(params).__name__}")

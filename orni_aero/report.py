@@ -7,6 +7,7 @@ import csv
 import json
 import math
 from collections.abc import Iterable
+from pathlib import Path
 
 import numpy as np
 
@@ -55,6 +56,29 @@ def write_csv(path: str, header: Iterable[str], rows: Iterable[Iterable]) -> Non
             writer.writerows(rows)
     except OSError as exc:
         raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+
+
+#: What ``--plot`` writes: matplotlib's formats that a user opens.
+PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg")
+
+
+def output_file(option: str, path: str | None, formats: tuple[str, ...] = ()) -> str | None:
+    """Check, before any work is done, that ``path`` can be written as a file:
+    its folder exists, it is not a folder, and it ends in one of ``formats``
+    (any name where none are given). Returns it; raises InputError naming the
+    option."""
+    if path is None:
+        return None
+    where = Path(path)
+    if formats and where.suffix.lower().lstrip(".") not in formats:
+        raise InputError(f"{option} {path}: expected a file name ending in "
+                         + ", ".join("." + f for f in formats))
+    if where.is_dir():
+        raise InputError(f"{option} {path}: is a folder; expected a file name")
+    folder = where.parent
+    if not folder.is_dir():
+        raise InputError(f"{option} {path}: folder {folder} does not exist")
+    return path
 
 
 def stamp_seconds(sec: int, nanosec: int) -> float:

@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 from scipy.special import hankel2
 
-from orni_aero.aero.build import evaluate_config, kinematics_from_config, model_from_config
+from orni_aero.aero.build import (
+    evaluate_config,
+    kinematics_from_config,
+    model_from_config,
+    parameters_from_config,
+)
 from orni_aero.aero.model import (
     AeroParameters,
     CycleKinematics,
@@ -205,8 +210,11 @@ def test_inertial_power_has_zero_mean_with_full_elastic_recovery():
 def test_inertial_power_matches_eqs_44_and_48():
     """P_beta = Ix*betadot*betaddot with Ix = 2 m_a c0 s^3 pi/16 for the
     semi-ellipse, P_theta of Eq. 48 with its integral in closed form."""
-    cfg = load_config(overrides=["mass.wing_areal_density_kg_m2=0.3", "wing.n_strips=4000"])
-    model, kin = model_from_config(cfg), kinematics_from_config(cfg)
+    # 4000 strips (beyond the schema's 500) for the closed form's 1e-5.
+    cfg = load_config(overrides=["mass.wing_areal_density_kg_m2=0.3"])
+    wing = make_wing(cfg.wing.span_m, cfg.wing.root_chord_m, n_strips=4000)
+    model = StripModel(wing, parameters_from_config(cfg), cfg.mass.weight_kg)
+    kin = kinematics_from_config(cfg)
     m_a, c0, s, w = 0.3, 0.08, 0.2, 2 * np.pi * 4.0
     t = np.linspace(0, 0.25, 7)
     b0, th0, phi = kin.flap_amplitude, kin.twist_amplitude, kin.twist_phase

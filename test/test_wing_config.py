@@ -54,12 +54,12 @@ def test_plain_yaml_and_overrides(tmp_path):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("wing.span_m=0", "wing.span_m: got 0.0, expected a finite number in (0, inf)"),
+    ("wing.span_m=0", "wing.span_m: got 0, expected a finite number in [0.01, 10]"),
     ("wing.root_chord_m=-0.1", "wing.root_chord_m"),
-    ("wing.n_strips=0", "wing.n_strips: got 0, expected an integer in [1, inf)"),
+    ("wing.n_strips=0", "wing.n_strips: got 0, expected an integer in [1, 500]"),
     ("wing.n_strips=2.5", "wing.n_strips"),
     ("wing.planform=delta", "one of semi_elliptical, rectangular, tapered, table"),
-    ("model.n_time_steps=7", "model.n_time_steps: got 7, expected an integer in [8, inf)"),
+    ("model.n_time_steps=7", "model.n_time_steps: got 7, expected an integer in [8, 2000]"),
     ("model.variant=kim2011", "model.variant: got 'kim2011', expected one of seed, delaurier1993"),
     ("kinematics.airspeed_m_s=0", "kinematics.airspeed_m_s"),
     ("kinematics.frequency_hz=-1", "kinematics.frequency_hz"),

@@ -226,10 +226,12 @@ def optimize(cfg: Config) -> OptimizationResult:
     if opt.multistart > 0:
         sampler = qmc.LatinHypercube(d=len(problem.free), seed=opt.seed)
         starts += list(sampler.random(opt.multistart))
+    starts.append(feasibility_scan(problem, opt.seed))
     constraints = [{"type": "ineq", "fun": problem.constraint_values,
                     "jac": problem.constraint_jacobian}]
     n_converged = 0
     iterations = 0
+    exits: set[str] = set()  # SLSQP's own words on how each start ended
     for z0 in starts:
         run = minimize(problem.objective_value, z0, jac=problem.objective_gradient,
                        method="SLSQP", bounds=[(0.0, 1.0)] * len(problem.free),
@@ -238,6 +240,7 @@ def optimize(cfg: Config) -> OptimizationResult:
         iterations += int(run.nit)
         problem.evaluate(np.clip(run.x, 0.0, 1.0))  # the end point is a candidate too
         n_converged += bool(run.success)
+        exits.add(str(run.message))
     # The answer is the best feasible point evaluated anywhere (an iterate, a
     # difference point or an end point are all real designs), else the least
     # infeasible one, for the failure report.
@@ -248,8 +251,33 @@ def optimize(cfg: Config) -> OptimizationResult:
         if n_converged == 0:
             message += " (iteration limit): more iterations or starts may improve it"
     else:
-        z, feasible, message = problem.least_infeasible[1], False, ""
+        z, feasible = problem.least_infeasible[1], False
+        message = "SLSQP: " + "; ".join(sorted(exits))
     return _report(problem, z, feasible, message, iterations, starts)
+
+
+#: Points of the feasibility scan: one cycle evaluation each.
+SCAN_POINTS = 64
+
+
+def feasibility_scan(problem: KinematicProblem, seed: int) -> np.ndarray:
+    """One more start, found without SLSQP: the best feasible point of a Latin
+    hypercube over the bounds, else its least infeasible one.
+
+    SLSQP's line search on this step-wise problem (the stall switch) differs
+    between scipy builds: 1.11 fails to trim the paper's aircraft at 9 m/s
+    from the starts where 1.17 trims it. A start inside the feasible set,
+    found by evaluating the model alone, makes the answer depend on the model
+    rather than on the build."""
+    sampler = qmc.LatinHypercube(d=len(problem.free), seed=seed + 1)
+    best, best_key = None, None
+    for z in sampler.random(SCAN_POINTS):
+        vector, _ = problem.evaluate(z)
+        violation = float(np.sum(np.maximum(-vector[1:], 0.0)))
+        key = (violation > FEASIBILITY_TOLERANCE, violation, vector[0])
+        if best_key is None or key < best_key:
+            best, best_key = z, key
+    return best
 
 
 def _report(problem: KinematicProblem, z: np.ndarray, feasible: bool, message: str,
@@ -272,7 +300,8 @@ def _report(problem: KinematicProblem, z: np.ndarray, feasible: bool, message: s
                    + "; ".join(_violation(problem, name, slack[name], result, airspeed)
                                for name in failed)
                    + "; met there: " + (", ".join(n for n in slack if n not in failed)
-                                        or "nothing"))
+                                        or "nothing") + f" ({message}, {iterations} "
+                   "iterations)")
     return OptimizationResult(
         success=success, message=message, objective=problem.objective,
         kinematics=values, results=performance(problem.cfg, result, airspeed,

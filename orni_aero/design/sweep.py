@@ -31,6 +31,10 @@ COLUMNS = ("lift_n", "thrust_n", "power_aero_w", "power_inertial_w", "power_mech
            "stall_fraction", "body_drag_n")
 
 
+#: The most points of one sweep.
+MAX_SWEEP_POINTS = 1000
+
+
 @dataclass
 class SweepResult:
     key: str
@@ -47,8 +51,14 @@ def sweep_values(key: str, start: float, stop: float, n: int) -> np.ndarray:
         raise ConfigError(f"{key}: unknown key")
     if declared.kind not in (int, float):
         raise ConfigError(f"{key}: not a numeric key, cannot sweep it")
-    if n < 2:
-        raise ConfigError(f"N: got {n}, expected at least 2 points")
+    if not 2 <= n <= MAX_SWEEP_POINTS:
+        raise ConfigError(f"N: got {n}, expected 2 to {MAX_SWEEP_POINTS} points")
+    # START and STOP within the key's range, as the key states it, before
+    # any arithmetic on them (an integer key given 1e308 is out of range, not
+    # an integer overflow).
+    for end in (start, stop):
+        if not (math.isfinite(end) and declared.in_range(end)):
+            raise ConfigError(f"{key}: got {end:g}, expected {declared.allowed()}")
     values = np.linspace(start, stop, n)
     if declared.kind is int:
         values = np.unique(np.round(values).astype(int))

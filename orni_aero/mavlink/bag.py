@@ -377,9 +377,7 @@ class BagSource:
                 t = timestamp / NANOSECONDS
                 counts.messages += 1
                 counts.by_type[connection.topic] += 1
-                if math.isnan(counts.first_time):
-                    counts.first_time = t
-                counts.last_time = t
+                counts.note_time(t)
                 try:
                     msg = self._reader.deserialize(data, connection.msgtype)
                     produced = list(self._events(self._by_topic[connection.topic], msg))

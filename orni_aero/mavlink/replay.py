@@ -8,6 +8,7 @@ power, the stalled share and the status), and a summary with every count.
 
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass, field
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.config import Config
+from orni_aero.errors import InputError
 from orni_aero.mavlink.bag import BagRecorder, BagSource, is_bag
 from orni_aero.mavlink.source import (
     ACCEL,
@@ -24,6 +26,7 @@ from orni_aero.mavlink.source import (
     FLAP,
     PRESSURE,
     TEMPERATURE,
+    TIME_REVERSAL_S,
     MavlinkSource,
     SourceError,
 )
@@ -43,6 +46,8 @@ COLUMNS = ("time_s", "status", "tracker", "frequency_hz", "amplitude_deg", "mean
 
 @dataclass
 class ReplayResult:
+    """The summary, and the rows kept (all, a decimated share, or none)."""
+
     rows: dict[str, list] = field(default_factory=lambda: {c: [] for c in COLUMNS})
     summary: dict = field(default_factory=dict)
 
@@ -50,7 +55,73 @@ class ReplayResult:
         return np.array(self.rows[name], dtype=float)
 
 
-def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
+class RowStore:
+    """The rows a replay keeps in memory: every row (``limit`` None), none
+    (0), or at most ``limit`` evenly spaced ones: when full, every other row
+    is dropped and the stride doubles, so that memory is bounded by the
+    limit, not by the log."""
+
+    def __init__(self, rows: dict[str, list], limit: int | None):
+        self.rows, self.limit = rows, limit
+        self.stride, self._seen = 1, 0
+
+    def add(self, values: tuple) -> None:
+        seen, self._seen = self._seen, self._seen + 1
+        if self.limit == 0 or seen % self.stride:
+            return
+        for name, value in zip(COLUMNS, values, strict=True):
+            self.rows[name].append(value)
+        if self.limit is not None and len(self.rows["time_s"]) >= self.limit:
+            for name in COLUMNS:
+                del self.rows[name][1::2]
+            self.stride *= 2
+
+
+class CsvStream:
+    """The replay's CSV, written row by row as the log is read."""
+
+    def __init__(self, path: str):
+        self.path = path
+        try:
+            self._file = open(path, "w", newline="")  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(COLUMNS)
+
+    def add(self, values: tuple) -> None:
+        self._writer.writerow([cell(v, 7) for v in values])
+
+    def close(self) -> None:
+        self._file.close()
+
+
+class Extremes:
+    """Smallest and largest of the estimates' cycle-mean lift and L/W."""
+
+    def __init__(self):
+        self.lift_mean = [math.inf, -math.inf]
+        self.lift_to_weight = [math.inf, -math.inf]
+
+    def add(self, values: tuple) -> None:
+        if values[1] != "ok":
+            return
+        for span, value in ((self.lift_mean, values[LIFT_MEAN]),
+                            (self.lift_to_weight, values[LIFT_TO_WEIGHT])):
+            span[0], span[1] = min(span[0], value), max(span[1], value)
+
+    def summary(self) -> dict:
+        def pair(span):
+            return span if math.isfinite(span[0]) else None
+        return {"lift_mean_n": pair(self.lift_mean),
+                "lift_to_weight": pair(self.lift_to_weight)}
+
+
+LIFT_MEAN, LIFT_TO_WEIGHT = COLUMNS.index("lift_mean_n"), COLUMNS.index("lift_to_weight")
+
+
+def _row(t: float, result, estimator: AeroEstimator) -> tuple:
+    """One row of COLUMNS for a flap sample."""
     flap = estimator.last_flap_estimate
     if isinstance(result, Estimate):
         i, c, now, mean = result.instant, result.cycle, result.now, result.mean
@@ -72,40 +143,53 @@ def _row(rows: dict, t: float, result, estimator: AeroEstimator) -> None:
         if flap is not None:
             values = values[:2] + (flap.frequency_hz, math.degrees(flap.amplitude),
                                    math.degrees(flap.mean_angle)) + values[5:]
-    rows["time_s"].append(t)
-    for name, value in zip(COLUMNS[1:], values, strict=True):
-        rows[name].append(value)
+    return (t, *values)
 
 
 def replay(path: str, cfg: Config, flap_source: str | None = None,
            progress: bool = False, bag: str | None = None,
-           topics: dict[str, str] | None = None) -> ReplayResult:
+           topics: dict[str, str] | None = None, csv_path: str | None = None,
+           keep_rows: int | None = None) -> ReplayResult:
     """Replay a MAVLink log (.tlog, .bin) or a rosbag2 bag of aero_node's
-    input topics (``topics`` renames them) through the estimator; with
-    ``bag``, also write inputs and outputs as aero_node would have seen and
-    published them into that MCAP file. Raises SourceError when the log
-    cannot be read or has no flap samples."""
+    input topics (``topics`` renames them) through the estimator.
+
+    Rows stream as the log is read: into ``csv_path`` (every row), and into
+    the result's ``rows`` (every row when ``keep_rows`` is None, else at most
+    that many, evenly spaced; 0 keeps none), so that memory is bounded by
+    what is kept, not by the log. With ``bag``, the inputs and outputs are
+    also written as aero_node would have seen and published them into that
+    MCAP file. Where the log's time goes back (logs concatenated), the
+    estimator starts afresh. Raises SourceError when the log cannot be read
+    or has no flap samples."""
     if is_bag(path):
         source = BagSource(path, cfg, topics)
     elif topics:
         raise SourceError("--topic: only for a rosbag2 bag")
     else:
         source = MavlinkSource(path, cfg, flap_source)
+    out = ReplayResult()
+    extremes = Extremes()
+    sinks = [RowStore(out.rows, keep_rows), extremes]
+    stream = CsvStream(csv_path) if csv_path else None
+    if stream is not None:
+        sinks.append(stream)
     recorder = BagRecorder(bag, cfg) if bag else None
     try:
-        out, estimator, start = _replay(source, cfg, progress, recorder)
+        estimator, start = _replay(source, cfg, progress, recorder, sinks)
     finally:
         if recorder is not None:
             recorder.close()
+        if stream is not None:
+            stream.close()
     _summarize(out, source, estimator, path, cfg, start)
+    out.summary.update(extremes.summary())
     if recorder is not None:
         out.summary["bag"] = {"path": bag, "messages": dict(recorder.counts)}
     return out
 
 
-def _replay(source, cfg: Config, progress: bool, recorder):
+def _replay(source, cfg: Config, progress: bool, recorder, sinks):
     estimator = AeroEstimator(cfg)
-    out = ReplayResult()
     bar = None
     if progress and source.size > 2_000_000:
         from tqdm import tqdm
@@ -113,15 +197,23 @@ def _replay(source, cfg: Config, progress: bool, recorder):
                    leave=False)
     start = None
     last_position = 0
+    latest = -math.inf
     for n, event in enumerate(source.events()):
         t, kind, value = event.time, event.kind, event.value
         if start is None:
             start = t
+        if t < latest - TIME_REVERSAL_S:  # another log's time: start afresh
+            estimator.start_afresh()
+            latest = t
+        else:
+            latest = max(latest, t)
         if recorder is not None:
             recorder.input(event)
         if kind == FLAP:
             result = estimator.flap_sample(t, value)
-            _row(out.rows, t - start, result, estimator)
+            row = _row(t - start, result, estimator)
+            for sink in sinks:
+                sink.add(row)
             if recorder is not None:
                 recorder.outputs(t, result if isinstance(result, Estimate) else None,
                                  estimator)
@@ -143,7 +235,7 @@ def _replay(source, cfg: Config, progress: bool, recorder):
             last_position = position
     if bar is not None:
         bar.close()
-    return out, estimator, start
+    return estimator, start
 
 
 def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
@@ -170,6 +262,7 @@ def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
         "other_system_messages": c.other_system,
         "system_id": c.system_id,
         "duration_s": c.duration_s,
+        "time_reversals": c.time_reversals,
         "start_time": start,  # log time of time_s = 0
         "flap_samples": e.flap_samples,
         "rejected_flap_samples": e.rejected_flap,
@@ -189,7 +282,7 @@ def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
 
 
 def write_replay_csv(path: str, result: ReplayResult) -> None:
-    """One row per flap sample, numbers to 7 significant digits."""
+    """The rows kept, one per flap sample, numbers to 7 significant digits."""
     rows = result.rows
     write_csv(path, COLUMNS, ([cell(rows[c][i], 7) for c in COLUMNS]
                               for i in range(len(rows["time_s"]))))

@@ -51,6 +51,11 @@ VEHICLE_TYPES = {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED
 MAV_TYPE_GCS = 6
 
 
+#: A step back in a log's time stamps larger than this [s] starts a new piece
+#: (smaller ones are the jitter of interleaved messages).
+TIME_REVERSAL_S = 1.0
+
+
 class SourceError(InputError):
     """The log or link cannot give what was asked (with what it does have)."""
 
@@ -75,10 +80,28 @@ class SourceCounts:
     first_time: float = math.nan
     last_time: float = math.nan
     system_id: int | None = None
+    #: Times the log's clock went back by more than TIME_REVERSAL_S (logs
+    #: concatenated, a reboot): each starts a new piece of the log.
+    time_reversals: int = 0
+    _earlier_pieces_s: float = 0.0
+    _piece_start: float = math.nan
+
+    def note_time(self, t: float) -> None:
+        if math.isnan(self.first_time):
+            self.first_time = self._piece_start = self.last_time = t
+        elif t < self.last_time - TIME_REVERSAL_S:
+            self.time_reversals += 1
+            self._earlier_pieces_s += self.last_time - self._piece_start
+            self._piece_start = self.last_time = t
+        else:
+            self.last_time = max(self.last_time, t)
 
     @property
     def duration_s(self) -> float:
-        return 0.0 if math.isnan(self.first_time) else self.last_time - self.first_time
+        """The time the log covers: the sum over its pieces."""
+        if math.isnan(self.first_time):
+            return 0.0
+        return self._earlier_pieces_s + self.last_time - self._piece_start
 
 
 def is_log(url: str) -> bool:
@@ -324,9 +347,7 @@ class MavlinkSource:
             t = getattr(msg, "_timestamp", None)
             if t is None or not math.isfinite(t):
                 continue
-            if math.isnan(counts.first_time):
-                counts.first_time = t
-            counts.last_time = t
+            counts.note_time(t)
             if not self._accept(msg, mtype):  # every message: selection, counts
                 continue
             handler = handlers.get(mtype)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.config import Config, parse_override
+from orni_aero.errors import InputError
 from orni_aero.mavlink.flightlog import START_TIME, write_tlog
 from orni_aero.mavlink.replay import COLUMNS, ReplayResult, replay, write_replay_csv
 from orni_aero.report import stamp_seconds
@@ -192,7 +193,13 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     from orni_aero.design.plots import plot_replay
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / ".write-test").touch()
+        (out / ".write-test").unlink()
+    except OSError as exc:
+        raise InputError(f"--out {out_dir}: cannot write there: {exc.strerror or exc}") \
+            from None
     log, csv_path, png_path = (out / "demo_flight.tlog", out / "demo_estimates.csv",
                                out / "demo_estimates.png")
     flight = write_tlog(str(log), cfg, flap_rate_hz=200.0)

@@ -42,7 +42,7 @@ def descriptor_of(name: str, key: Key, read_only: bool = False) -> ParameterDesc
     descriptor = ParameterDescriptor(name=name, description=f"{key.help}; {key.allowed()}",
                                      dynamic_typing=True, read_only=read_only or key.read_only)
     if key.kind is float and (key.low is not None or key.high is not None):
-        low = -FLOAT_MAX if key.low is None else key.low
+        low = -FLOAT_MAX if key.low is None else 0.0 if key.zero else key.low
         high = FLOAT_MAX if key.high is None else key.high
         descriptor.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                               to_value=float(high))]

@@ -24,7 +24,7 @@ from orni_aero.aero.model import (
     InstantResult,
     KinematicState,
 )
-from orni_aero.config import Config
+from orni_aero.config import MAX_AIRSPEED, MIN_AIRSPEED, Config, ConfigError
 from orni_aero.onboard.diagnostics import Status, estimator_statuses
 from orni_aero.onboard.flight import Calibration, CalibrationState, CycleAverage
 from orni_aero.onboard.tracker import (
@@ -129,6 +129,7 @@ class Counters:
     cycle_evaluations: int = 0
     estimates: int = 0
     refused: int = 0
+    model_failures: int = 0
 
 
 @dataclass
@@ -137,6 +138,37 @@ class Refusal:
 
     time: float
     reasons: list[str] = field(default_factory=list)
+
+
+#: On board, the most strip-instants (wing.n_strips x model.n_time_steps) of
+#: one cycle evaluation: about 25 ms on a Raspberry Pi 4 class core, where a
+#: cycle is evaluated whenever the tracked flapping changes.
+MAX_ONBOARD_STRIP_STEPS = 200_000
+
+
+def check_onboard(cfg: Config) -> None:
+    """Refuse (ConfigError) a valid configuration that the estimator cannot
+    run on: a cycle evaluation too large to keep up, or a model that fails
+    or gives a non-finite result at the configured kinematics."""
+    size = cfg.wing.n_strips * cfg.model.n_time_steps
+    if size > MAX_ONBOARD_STRIP_STEPS:
+        raise ConfigError(
+            f"wing.n_strips x model.n_time_steps: got {cfg.wing.n_strips} x "
+            f"{cfg.model.n_time_steps} = {size}, expected at most "
+            f"{MAX_ONBOARD_STRIP_STEPS} on board (a cycle is evaluated whenever the "
+            "flapping changes)")
+    from orni_aero.aero.build import evaluate_config
+
+    try:
+        result = evaluate_config(cfg)
+        finite = math.isfinite(result.lift + result.thrust + result.power_mech)
+    except (ArithmeticError, ValueError) as exc:
+        finite, reason = False, f"the model failed ({type(exc).__name__})"
+    else:
+        reason = "the model gives a non-finite result"
+    if not finite:
+        raise ConfigError(f"kinematics: {reason} at the configured kinematics; the "
+                          "configuration is refused")
 
 
 class AeroEstimator:
@@ -202,10 +234,20 @@ class AeroEstimator:
         self._twist_phase = math.radians(k.twist_phase_deg)
         self._default_pitch = math.radians(k.body_pitch_deg)
 
+    def start_afresh(self) -> None:
+        """Forget every input, the tracking and the calibration, as at start,
+        keeping the counters (a log whose time went back: another flight)."""
+        counters, restarts = self.counters, self.tracker.restarts + 1
+        self.__init__(self.cfg)
+        self.counters, self.tracker.restarts = counters, restarts
+
     # -- inputs -------------------------------------------------------------
 
     def airspeed_sample(self, time: float, airspeed: float) -> bool:
-        ok = math.isfinite(airspeed) and airspeed > 0.0 and math.isfinite(time)
+        """The true airspeed [m/s]; valid from MIN_AIRSPEED to MAX_AIRSPEED
+        (the range of kinematics.airspeed_m_s), else counted as invalid."""
+        ok = (math.isfinite(airspeed) and MIN_AIRSPEED <= airspeed <= MAX_AIRSPEED
+              and math.isfinite(time))
         self.airspeed = Sample(airspeed, time, ok)
         if not ok:
             self.counters.invalid_airspeed += 1
@@ -364,6 +406,17 @@ class AeroEstimator:
         U = self.airspeed.value
         pitch, gamma = self.angle_of_attack_at(time, U)
         density, _ = self.density_at(time)
+        try:
+            return self._estimate(time, flap, interval, U, pitch, gamma, density)
+        except (ArithmeticError, ValueError) as exc:
+            # Inputs each within range whose combination the model cannot
+            # take: no estimate, with the reason, never an exception.
+            self.counters.model_failures += 1
+            return self._refuse(time, [f"the model failed at the tracked kinematics "
+                                       f"({type(exc).__name__})"])
+
+    def _estimate(self, time: float, flap: FlapEstimate, interval: float, U: float,
+                  pitch: float, gamma: float, density: float) -> Estimate | Refusal:
         model = self._model_for(density)
         gliding = flap.state is TrackerState.GLIDING
         cycle = self._cycle_at(model, flap, interval, U, pitch, gliding)
