@@ -182,7 +182,7 @@ def test_joint_states_without_the_flap_joint_are_counted_never_published(live_ae
     assert int(live.values(INPUTS)["samples without the flap joint"]) >= 20
 
 
-@pytest.mark.parametrize("airspeed", [0.0, -3.0, math.nan])
+@pytest.mark.parametrize("airspeed", [0.0, -3.0, math.nan, 1e308, 1e-300])
 def test_invalid_airspeed_stops_estimates_with_an_error(live_aero_node, airspeed):
     live = live_aero_node
     live.fly_until_estimating()
@@ -255,6 +255,37 @@ def test_a_bad_parameter_at_run_time_is_refused_and_the_old_value_kept(live_aero
     # Still running, and estimating once the inputs are good.
     assert live.node.alive()
     live.fly_until_estimating()
+
+
+def _integer(value):
+    return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+
+
+@pytest.mark.parametrize(("name", "value", "reason"), [
+    # Each passed the schema once, then killed or crippled the node.
+    ("diagnostics.rate_hz", _double(1e-300), ("[0.01, 100]", "Min: 0.01, Max: 100.0")),
+    ("diagnostics.mean_rate_hz", _double(1e308), ("[0.01, 100]", "Min: 0.01, Max: 100.0")),
+    ("wing.n_strips", _integer(10**9), ("[1, 500]", "Min: 1, Max: 500")),
+    ("model.n_time_steps", _double(1e9), ("expected an integer in [8, 2000]",)),
+    # Valid alone, too large on board: refused by check_onboard.
+    ("model.n_time_steps", _integer(2000), ("expected at most 200000 on board",)),
+])
+def test_what_would_kill_the_node_is_refused_and_it_keeps_estimating(live_aero_node, name,
+                                                                      value, reason):
+    live = live_aero_node
+    if name == "model.n_time_steps" and value.type == ParameterType.PARAMETER_INTEGER:
+        assert _set_parameter(live, "wing.n_strips", _integer(101)).successful
+    try:
+        before = _get_parameter(live, name)
+        refused = _set_parameter(live, name, value)
+        assert not refused.successful and name in refused.reason
+        # The schema's words, or rclpy's own check of the descriptor's range.
+        assert any(text in refused.reason for text in reason), refused.reason
+        assert _get_parameter(live, name) == before
+        assert live.node.alive()
+        live.fly_until_estimating()
+    finally:
+        _set_parameter(live, "wing.n_strips", _integer(20))
 
 
 def test_a_key_read_at_start_only_is_refused_at_run_time(live_aero_node):
@@ -344,6 +375,54 @@ def test_bad_parameter_at_start_exits_with_the_reason(domain):
     node = NodeProcess("aero_node", domain, ["-p", "airfoil.eta_s:=1.5"])
     assert node.process.wait(20) == 2
     assert "airfoil.eta_s: got 1.5, expected a finite number in [0, 1]" in node.output()
+
+
+@pytest.mark.parametrize(("executable", "parameter", "message"), [
+    ("aero_node", "diagnostics.rate_hz:=1e-300",
+     "diagnostics.rate_hz: got 1e-300, expected a finite number in [0.01, 100]"),
+    ("aero_node", "wing.n_strips:=1000000000",
+     "wing.n_strips: got 1000000000, expected an integer in [1, 500]"),
+    ("optimizer_node", "optimizer.max_iterations:=1e308",
+     "optimizer.max_iterations: got 1e+308, expected an integer in [1, 10000]"),
+    ("optimizer_node", "optimizer.multistart:=1000000000",
+     "optimizer.multistart: got 1000000000, expected an integer in [0, 100]"),
+])
+def test_what_would_kill_a_node_at_start_exits_with_the_reason(domain, tmp_path, executable,
+                                                                parameter, message):
+    # In a params file of its own: after the installed one, it wins (a -p
+    # does not win over a params file's value of the same key).
+    name, _, value = parameter.partition(":=")
+    section, _, leaf = name.partition(".")
+    params = tmp_path / "bad.yaml"
+    params.write_text(f"/**:\n  ros__parameters:\n    {section}:\n      {leaf}: {value}\n")
+    node = NodeProcess(executable, domain, ["--params-file", str(params)])
+    assert node.process.wait(20) == 2
+    assert message in node.output()
+
+
+def test_every_optimizer_call_is_answered_a_failure_with_its_reason(domain):
+    """An optimization that cannot succeed (L/W >= 100) answers success:
+    false, with the reason, and the node goes on answering."""
+    node = NodeProcess("optimizer_node", domain, ["-p", "optimizer.multistart:=0",
+                                                  "-p", "optimizer.min_lift_to_weight:=100.0",
+                                                  "-p", "optimizer.max_iterations:=20"])
+    peer = RosPeer(domain)
+    try:
+        client = peer.node.create_client(Trigger, "optimize_kinematics")
+        peer.wait_for(client.service_is_ready, 20.0, "the optimize_kinematics service")
+        answers = []
+        for _ in range(2):
+            future = client.call_async(Trigger.Request())
+            peer.wait_for(future.done, 60.0, "the optimization")
+            answers.append(future.result())
+    finally:
+        peer.close()
+        node.stop()
+    for response in answers:
+        assert not response.success
+        result = json.loads(response.message)
+        assert result["success"] is False
+        assert "lift >= 100 x weight fails" in result["message"]
 
 
 @pytest.mark.parametrize("executable", ["aero_node", "optimizer_node"])

@@ -39,7 +39,7 @@ from orni_aero.nodes.input_thread import InputThread
 from orni_aero.nodes.parameters import declare_config, watch_config
 from orni_aero.nodes.run import run_node
 from orni_aero.onboard.diagnostics import with_estimate_policy
-from orni_aero.onboard.estimator import AeroEstimator, Estimate
+from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
 from orni_aero.report import stamp_seconds
 
@@ -58,10 +58,11 @@ class AeroNode(Node):
     def __init__(self):
         super().__init__("aero_node")
         self.cfg = declare_config(self)
+        check_onboard(self.cfg)  # a configuration it cannot run on: exit 2
         self.estimator = AeroEstimator(self.cfg)
         # The inputs may arrive on a thread of their own; the estimator is shared.
         self._lock = threading.Lock()
-        watch_config(self, lambda: self.cfg, self._reconfigure)
+        watch_config(self, lambda: self.cfg, self._reconfigure, check_onboard)
         self.missing_joint = 0
         # The latest published instant and its stamp, one tuple so that the
         # timer thread reads a matching pair.

@@ -31,6 +31,7 @@ class InputThread:
 
     def __init__(self, owner: Node, inputs: list[tuple], qos, name: str = "inputs"):
         self._owner = owner
+        self.errors = 0  # callbacks that raised (logged, at most every 5 s)
         self._node = Node(f"{owner.get_name()}_{name}", namespace=owner.get_namespace(),
                           context=owner.context, start_parameter_services=False,
                           enable_rosout=False)
@@ -75,7 +76,9 @@ class InputThread:
         try:
             callback(taken[0])
         except Exception as exc:  # a bad message must not end the inputs
-            self._owner.get_logger().error(f"{self._thread.name}: {exc!r}")
+            self.errors += 1
+            self._owner.get_logger().error(f"{self._thread.name}: {exc!r} ({self.errors} "
+                                           "so far)", throttle_duration_sec=5.0)
 
     def stop(self) -> None:
         self._running = False

@@ -57,9 +57,15 @@ class OptimizerNode(Node):
         start = time.perf_counter()
         try:
             result = optimize(self.cfg)
-        except ValueError as exc:  # e.g. no free variables
+        except Exception as exc:  # noqa: BLE001 - every call gets an answer
+            # ValueError: a problem with nothing to optimize; anything else is
+            # a failure of ours, answered rather than left unanswered.
+            reason = str(exc) if isinstance(exc, ValueError) else \
+                f"the optimization failed: {type(exc).__name__}: {str(exc)[:200]}"
+            self.get_logger().error(f"optimize_kinematics: {reason}",
+                                    throttle_duration_sec=5.0)
             response.success, response.message = False, json_text(
-                {"success": False, "message": str(exc)}, indent=None)
+                {"success": False, "message": reason}, indent=None)
             return response
         response.success = result.success
         response.message = json_text(result.to_json(), indent=None)

@@ -82,9 +82,12 @@ def declare_config(node: Node, read_only: bool = False) -> Config:
 
 
 def watch_config(node: Node, current: Callable[[], Config],
-                 apply: Callable[[Config], None]) -> None:
-    """Validate every parameter change against the schema; refuse a bad one
-    with the reason (the old value stays), apply a good one."""
+                 apply: Callable[[Config], None],
+                 check: Callable[[Config], None] | None = None) -> None:
+    """Validate every parameter change against the schema, then with
+    ``check`` (which raises ConfigError for a configuration the node cannot
+    run on); refuse a bad one with the reason (the old value stays), apply a
+    good one."""
     def on_set(parameters) -> SetParametersResult:
         updates = {p.name: _plain(p.value) for p in parameters
                    if p.name.partition(".")[0] in SCHEMA}
@@ -92,8 +95,11 @@ def watch_config(node: Node, current: Callable[[], Config],
             return SetParametersResult(successful=True)
         try:
             new = current().with_values(updates)
+            if check is not None:
+                check(new)
         except ConfigError as exc:
-            node.get_logger().warning(f"parameter change refused: {exc}")
+            node.get_logger().warning(f"parameter change refused: {exc}",
+                                      throttle_duration_sec=1.0)
             return SetParametersResult(successful=False, reason=str(exc))
         apply(new)
         return SetParametersResult(successful=True)

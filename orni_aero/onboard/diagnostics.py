@@ -64,6 +64,7 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
                    "invalid airspeed samples": str(c.invalid_airspeed),
                    "invalid imu samples": str(c.invalid_imu),
                    "invalid velocity samples": str(c.invalid_velocity),
+                   "model failures": str(c.model_failures),
                    "tracker restarts": str(estimator.tracker.restarts)})
     if not imu_fresh and level == OK:
         problems.append("no fresh imu: angle of attack from kinematics.body_pitch_deg")
