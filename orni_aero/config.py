@@ -110,6 +110,9 @@ MAX_TABLE_ITEMS = 64
 #: The smallest Reynolds number of a strip, rho*U*c/mu: Hoerner's friction
 #: law (Eq. 36), 0.89/(log10 Re)^2.58, grows without bound as Re falls to 1.
 MIN_REYNOLDS = 100.0
+#: The largest root-chord reduced frequency pi*f*c0/U of a configuration: the
+#: wake of a quasi-steady model (Eq. 9's C(k)) is far from reality beyond.
+MAX_REDUCED_FREQUENCY = 10.0
 #: The slowest log replay, times real time (a slower one never ends), and
 #: the slowest flapping [Hz] (a slower one is a glide: 0).
 MIN_REPLAY_RATE = 0.01
@@ -501,6 +504,21 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
                               f"within optimizer.{name}_bounds [{low:g}, {high:g}]")
 
     kinematics = values["kinematics"]
+    tip_twist = abs(kinematics["twist_rate_deg_per_m"]) * values["wing"]["span_m"] / 2
+    if tip_twist >= 90.0:
+        raise ConfigError(
+            f"kinematics.twist_rate_deg_per_m: got {kinematics['twist_rate_deg_per_m']!r}, "
+            f"expected a dynamic twist at the tip |theta0|*b/2 below 90 deg (it is "
+            f"{tip_twist:.0f} deg on this {values['wing']['span_m']:g} m wing)")
+    reduced = (math.pi * kinematics["frequency_hz"] * values["wing"]["root_chord_m"]
+               / kinematics["airspeed_m_s"])
+    if reduced > MAX_REDUCED_FREQUENCY:
+        raise ConfigError(
+            f"kinematics.frequency_hz: got {kinematics['frequency_hz']!r}, expected a reduced "
+            f"frequency k = pi*f*c0/U of at most {MAX_REDUCED_FREQUENCY:g} (it is "
+            f"{reduced:.3g} at U = {kinematics['airspeed_m_s']:g} m/s, c0 = "
+            f"{values['wing']['root_chord_m']:g} m): quasi-steady strip theory does not "
+            "reach that far")
     reach = stroke_reach_deg(kinematics, kinematics["flap_amplitude_deg"])
     if kinematics["flap_harmonics"] and reach >= 90.0:
         raise ConfigError(

@@ -108,6 +108,27 @@ def is_log(url: str) -> bool:
     return url.lower().endswith(LOG_SUFFIXES) and os.path.isfile(url)
 
 
+def open_log(path: str):
+    """A log file, opened by its reader, never through pymavlink's URL
+    parser: mavlink_connection executes any existing file whose path holds
+    ``/bin/`` (a log folder named bin would run its logs as programs), and
+    indexes a .tlog in memory before the first message (32 bytes a message:
+    memory grown by the log). A .tlog streams through mavlogfile; DataFlash
+    logs go to DFReader, which indexes them (pymavlink has no streaming
+    DataFlash reader)."""
+    from pymavlink import DFReader, mavutil
+
+    lower = path.lower()
+    if lower.endswith(".tlog"):
+        return mavutil.mavlogfile(path, robust_parsing=True, source_system=254)
+    if lower.endswith(".bin"):
+        return DFReader.DFReader_binary(path)
+    if DFReader.DFReader_is_text_log(path):
+        return DFReader.DFReader_text(path)
+    raise SourceError(f"{path}: not a DataFlash text log (a .log file starts with FMT "
+                      "lines)")
+
+
 class MavlinkSource:
     """Reads MAVLink messages and yields estimator input events."""
 
@@ -135,9 +156,13 @@ class MavlinkSource:
         self._size = os.path.getsize(url) if self.log else 0
         self._best_rank: dict[str, int] = {}
         self._stopped = False
+        if not self.log and os.path.isfile(url):
+            raise SourceError(f"{url}: not a log type known here; expected a MAVLink "
+                              "telemetry log (.tlog), an ArduPilot DataFlash log (.bin, "
+                              ".log) or a rosbag2 bag (.mcap, .db3, a bag folder)")
         try:
-            self.connection = mavutil.mavlink_connection(url, robust_parsing=True,
-                                                         source_system=254)
+            self.connection = open_log(url) if self.log else mavutil.mavlink_connection(
+                url, robust_parsing=True, source_system=254)
         except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
             raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
@@ -150,8 +175,10 @@ class MavlinkSource:
         return self._size
 
     def position(self) -> int:
+        handle = getattr(self.connection, "filehandle", None) or getattr(
+            self.connection, "f", None)
         try:
-            return int(self.connection.filehandle.tell())
+            return int(handle.tell())
         except (AttributeError, OSError, ValueError):
             return int(getattr(self.connection, "offset", 0) or 0)
 

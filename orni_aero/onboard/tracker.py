@@ -574,6 +574,8 @@ class FlapTracker:
             if self._gated_since is None:
                 self._gated_since = time
             self._track_residual(dt, gate)
+            if self.state is not TrackerState.LOCKED:  # the lock detector let go
+                return False
             if ((time - self._gated_since) * w >= TWO_PI * GATED_RUN_CYCLES
                     or self._gated_share > GATED_SHARE_LIMIT):
                 # Not a spike: the stroke has changed beyond what the filter
