@@ -55,6 +55,7 @@ def test_the_bag_replays_to_the_same_estimates(demo_bag, tmp_path):
     assert summary["calibration"]["lift_factor"] == pytest.approx(1.3, abs=0.03)
 
 
+@pytest.mark.ros
 def test_every_message_deserializes_with_rclpy_and_counts_match_the_csv(demo_bag):
     """A second reader: the `mcap` package's raw records, each deserialized
     by rclpy into the type its schema declares; the counts are the CSV's."""
@@ -174,6 +175,7 @@ def test_the_layouts_name_only_topics_and_fields_the_bag_has(demo_bag):
     assert checked >= 20
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("name", [b"", b"f", b"wind", b"flap", b"abcde", b"base_link",
                                   b"wing_joint_7"])
 def test_the_fast_packers_write_what_rclpy_reads(name):

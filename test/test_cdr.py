@@ -6,10 +6,13 @@ import random
 import struct
 
 import pytest
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
 
-from orni_aero.nodes.cdr import joint_position
+pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from orni_aero.nodes.cdr import joint_position  # noqa: E402
 
 
 def joint_state(rng: random.Random) -> JointState:

@@ -10,6 +10,8 @@ import contextlib
 import io
 import math
 import shutil
+import subprocess
+import sys
 import tracemalloc
 from pathlib import Path
 
@@ -228,25 +230,32 @@ def test_the_row_store_keeps_at_most_its_limit_evenly_spaced():
     assert times[-1] >= 2000 - 2 * np.diff(times)[0]  # to the end
 
 
+def peak_memory_of_replay(*argv: str) -> int:
+    """The peak resident memory [kB] of ``orni-aero replay ARGV``, in a
+    process of its own."""
+    code = ("import resource, sys\n"
+            "from orni_aero.cli import main\n"
+            "status = main(sys.argv[1:])\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+            "sys.exit(status)\n")
+    proc = subprocess.run([sys.executable, "-c", code, "replay", *argv], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return int(proc.stderr.strip().splitlines()[-1])
+
+
 def test_replay_memory_is_bounded_by_what_is_kept_not_by_the_log(tmp_path, demo_log):
-    one, four = demo_log, tmp_path / "four.tlog"
-    with open(four, "wb") as out:
-        for _ in range(4):
-            out.write(demo_log.read_bytes())
-    peaks = []
-    for path in (one, four):
-        tracemalloc.start()
-        try:
-            result = replay(str(path), load_config(), csv_path=str(tmp_path / "rows.csv"),
-                            keep_rows=0)
-            peaks.append(tracemalloc.get_traced_memory()[1])
-        finally:
-            tracemalloc.stop()
-    assert result.rows["time_s"] == []
-    # Every row went to the CSV, and memory did not grow with them.
-    with open(tmp_path / "rows.csv") as f:
-        assert sum(1 for _ in f) == 1 + result.summary["flap_samples"]
-    assert peaks[1] < 1.25 * peaks[0], peaks
+    """Eight flights in one log take the memory of one: rows stream to the
+    CSV, every one of them (a plot keeps at most REPLAY_PLOT_ROWS of them:
+    the row store's test)."""
+    eight = tmp_path / "eight.tlog"
+    eight.write_bytes(demo_log.read_bytes() * 8)
+    peaks = [peak_memory_of_replay(str(path), "--json", "--csv",
+                                   str(tmp_path / f"{path.stem}.csv"))
+             for path in (demo_log, eight)]
+    with open(tmp_path / "eight.csv") as f:
+        assert sum(1 for _ in f) == 1 + 8 * 2000
+    assert peaks[1] < 1.15 * peaks[0], peaks
 
 
 def test_concatenated_logs_are_summed_per_piece(tmp_path, demo_log):

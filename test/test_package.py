@@ -25,6 +25,7 @@ def installed_executable(name):
     return Path(get_package_prefix("orni_aero")) / "lib" / "orni_aero" / name
 
 
+@pytest.mark.ros
 def test_ament_index_finds_the_installed_config():
     share = share_directory()
     installed = share / "config" / "ornithopter.yaml"
@@ -54,6 +55,7 @@ def console_scripts() -> set[str]:
     return {item.value.split("=")[0].strip() for item in items}
 
 
+@pytest.mark.ros
 def test_launch_file_starts_installed_executables_with_its_arguments():
     """ROS 2's launch is not installable from PyPI here, so the installed
     launch file is read as Python source: every Node is one of this
@@ -111,6 +113,7 @@ def test_package_xml_is_format_3_with_the_runtime_dependencies():
         assert key in depends, key
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("name", ["orni-aero"])  # the nodes: test_ros_nodes.py
 def test_installed_executable_runs_like_ros2_run(name):
     exe = installed_executable(name)

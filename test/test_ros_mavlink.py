@@ -13,6 +13,7 @@ from orni_aero.mavlink.replay import replay
 from orni_aero.mavlink.synthetic import Segment
 
 pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from helpers import NodeProcess, RosPeer, installed  # noqa: E402
 

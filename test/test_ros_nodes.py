@@ -15,6 +15,7 @@ from orni_aero.aero.model import CycleKinematics
 from orni_aero.config import load_config
 
 pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
