@@ -27,7 +27,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-pymavlink</exec_depend>
+  <!-- rosdep keys checked against ros/rosdistro rosdep/python.yaml (2026-08):
+       pymavlink is only there as a pip key. -->
+  <exec_depend>python3-pymavlink-pip</exec_depend>
   <!-- rosbag2 in and out (orni-aero replay with a bag): rosbags reads bags
        and provides the message definitions; MCAP is written by our own
        writer. The tests also read bags with PyPI's mcap package. -->
@@ -37,6 +39,7 @@
   <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

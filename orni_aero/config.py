@@ -763,6 +763,25 @@ class Config(Mapping[str, Section]):
         return f"Config({self._values!r})"
 
 
+def schema_markdown() -> str:
+    """The schema as the Markdown table of docs/configuration.md (a test
+    keeps the two the same): key, default, what is allowed, meaning."""
+    def cell(text: Any) -> str:
+        return str(text).replace("|", "\\|")
+
+    rows = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    for section, keys in SCHEMA.items():
+        for leaf, key in keys.items():
+            default = key.default
+            if isinstance(default, bool):
+                default = str(default).lower()
+            elif isinstance(default, float):
+                default = f"{default:g}"
+            rows.append(f"| `{section}.{leaf}` | {cell(default)} | {cell(key.allowed())} | "
+                        f"{cell(key.help)} |")
+    return "\n".join(rows) + "\n"
+
+
 #: Node names in a ROS params file that apply to every node (rcl's wildcards).
 WILDCARD_NODES = ("/**", "/*", "**", "*")
 

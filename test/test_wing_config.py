@@ -96,3 +96,11 @@ def test_unreadable_and_malformed_files(tmp_path):
     bad.write_text("wing: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_config(bad)
+
+
+def test_the_documented_table_is_the_schema():
+    from pathlib import Path
+
+    from orni_aero.config import schema_markdown
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "configuration.md").read_text()
+    assert schema_markdown() in docs
