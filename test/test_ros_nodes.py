@@ -187,8 +187,11 @@ def test_joint_states_without_the_flap_joint_are_counted_never_published(live_ae
 def test_invalid_airspeed_stops_estimates_with_an_error(live_aero_node, airspeed):
     live = live_aero_node
     live.fly_until_estimating()
+    lines_before = len(live.node.output().splitlines())
     got = live.outputs_during(live.flight.fly, 0.4, airspeed=airspeed)
     assert len(got) <= 2  # at most what was in flight when it turned bad
+    # Hundreds of bad samples, and not a log line for each.
+    assert len(live.node.output().splitlines()) - lines_before <= 2
     inputs = live.status(INPUTS)
     assert inputs.level == b"\x02"
     assert f"airspeed invalid ({airspeed!r} m/s)" in inputs.message
@@ -270,6 +273,9 @@ def _integer(value):
     ("model.n_time_steps", _double(1e9), ("expected an integer in [8, 2000]",)),
     # Valid alone, too large on board: refused by check_onboard.
     ("model.n_time_steps", _integer(2000), ("expected at most 200000 on board",)),
+    ("mavlink.flap_source", ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                           string_value="servo:\u00b2"),
+     ("expected servo:N (N 1-16",)),
 ])
 def test_what_would_kill_the_node_is_refused_and_it_keeps_estimating(live_aero_node, name,
                                                                       value, reason):
