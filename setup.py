@@ -8,6 +8,9 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=[package_name, package_name + ".*"]),
+    # The validation's data: the measured wing of Yeo et al. (2011, MIT licence,
+    # with its README) and the stored UVLM results.
+    package_data={package_name + ".validation": ["data/*.json", "data/yeo2011/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

@@ -382,6 +382,29 @@ def cmd_demo(args) -> int:
     return run_demo(cfg, args.overrides, args.out, args.rate, args.domain)
 
 
+# --- validation ----------------------------------------------------------------
+
+
+def cmd_validate(args) -> int:
+    from orni_aero.validation.cases import run_cases
+    from orni_aero.validation.report import write_figures, write_markdown
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot create: {exc.strerror or exc}") from None
+    checks, details = run_cases()
+    width = max(len(f"{c.case}: {c.quantity}") for c in checks)
+    for c in checks:
+        print(f"{c.case + ': ' + c.quantity:<{width}s} {c.value:10.4g}  (tolerance "
+              f"{c.limit:.3g})  {'ok' if c.passed else 'FAILED'}  {c.reference}")
+    say_written(*write_figures(details, out), write_markdown(checks, details, out))
+    failed = [c for c in checks if not c.passed]
+    print(f"{len(checks) - len(failed)} of {len(checks)} checks within tolerance")
+    return 1 if failed else 0
+
+
 # --- entry point ---------------------------------------------------------------
 
 
@@ -459,6 +482,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="flap samples per second (100; 10 to 1000)")
     p.add_argument("--seed", type=bounded(int, 0, 2**32 - 1), default=0)
     p.set_defaults(func=cmd_make_log)
+
+    p = sub.add_parser("validate", help="the model against measurement (Yeo 2011), UVLM "
+                       "and exact theory: a table, validation.md and figures")
+    p.add_argument("--out", metavar="DIR", default="validation",
+                   help="where the report goes (validation/)")
+    p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("demo", help="the demo flight through mavlink_bridge and aero_node")
     _add_config_arguments(p, "aero_node")

@@ -177,7 +177,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "chord_table_m": Key(
             [0.08, 0.08],
             "chords at equally spaced stations from root to tip, linearly "
-            "interpolated (planform: table)", low=1e-3, high=2, max_items=MAX_TABLE_ITEMS,
+            "interpolated (planform: table)", low=0, high=2, max_items=MAX_TABLE_ITEMS,
         ),
         "n_strips": Key(20, "strips per half-wing", low=1, high=500),
     },

@@ -1,0 +1,1 @@
+"""Validation: the model against measurement and a higher-fidelity method."""

@@ -1,0 +1,112 @@
+"""The validation report: a table on stdout, ``validation.md`` and figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from orni_aero.aero.model import VARIANTS
+from orni_aero.validation import yeo2011
+from orni_aero.validation.cases import Check
+
+FIGURES = ("yeo2011_lift.png", "yeo2011_stations.png", "uvlm_means.png")
+
+
+def table_lines(checks: list[Check]) -> list[str]:
+    rows = ["| case | quantity | value | tolerance | reference | |", "|---|---|---|---|---|---|"]
+    for c in checks:
+        rows.append(f"| {c.case} | {c.quantity} | {c.value:.4g} | {c.limit:.3g} | "
+                    f"{c.reference} | {'ok' if c.passed else '**FAILED**'} |")
+    return rows
+
+
+def write_figures(details: dict, out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    styles = {"seed": ("tab:red", "-"), "delaurier1993": ("tab:blue", "--")}
+    yeo = details["yeo2011"]
+    measured = yeo["measured"]
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(measured.phase, measured.lift, "k.", label="measured (Yeo et al. 2011, case C)")
+    for variant in VARIANTS:
+        model, metrics = yeo["model"][variant], yeo[variant]
+        color, line = styles[variant]
+        ax.plot(model.phase, model.lift, color=color, ls=line,
+                label=f"MST {variant}: mean |error| {metrics['mean_absolute_error_n']:.3f} N")
+    ax.plot([], [], " ", label=f"UVLM (PteraSoftware's study): mean |error| "
+            f"{yeo2011.UVLM_MEAN_ABSOLUTE_ERROR:g} N")
+    ax.axvspan(0.25, 0.75, color="0.93", zorder=0)
+    ax.set(xlabel="t/T (shaded: downstroke)", ylabel="lift of both wings [N]",
+           title="Rigid flapping wing, 3.3 Hz, 2.9 m/s, alpha = 0")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / FIGURES[0])
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
+    for ax, station in zip(axes, yeo2011.STATIONS, strict=True):
+        y = yeo2011.PORTS[yeo2011.STATIONS[station]][0][1]
+        ax.plot(measured.phase, measured.normal_per_span[station], "k.", label="measured")
+        for variant in VARIANTS:
+            color, line = styles[variant]
+            model = yeo["model"][variant]
+            ax.plot(model.phase, model.normal_per_span[station], color=color, ls=line,
+                    label=f"MST {variant}")
+        ax.set(title=f"{station} station, y = {y * 1000:.0f} mm", xlabel="t/T",
+               ylabel="normal force per span [N/m]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(out / FIGURES[1])
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    uvlm = details["uvlm"]
+    names = sorted({label.split()[1] for label in uvlm})
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    width = 0.18
+    x = np.arange(len(names))
+    series = [("UVLM", None)] + [(f"MST {v}, stall {s}", (v, s)) for v in VARIANTS
+                                 for s in ("on", "off")]
+    for ax, force in zip(axes, ("lift_n", "thrust_n"), strict=True):
+        for i, (label, key) in enumerate(series):
+            values = []
+            for name in names:
+                if key is None:
+                    values.append(uvlm[f"uvlm {name} seed stall on"]["uvlm"][force])
+                else:
+                    values.append(uvlm[f"uvlm {name} {key[0]} stall {key[1]}"]["model"][force])
+            ax.bar(x + (i - 2) * width, values, width, label=label)
+        ax.set_xticks(x, names, rotation=20, fontsize=8)
+        ax.set(ylabel=f"mean {force[:-2]} [N]", title=f"mean {force[:-2]}, paper's wing, 7 m/s")
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    paths.append(out / FIGURES[2])
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def write_markdown(checks: list[Check], details: dict, out: Path) -> Path:
+    reference = details.get("uvlm_reference", {})
+    failed = [c for c in checks if not c.passed]
+    lines = ["# orni_aero validation", "",
+             f"{len(checks) - len(failed)} of {len(checks)} checks within tolerance"
+             + (f"; **{len(failed)} failed**." if failed else "."), "",
+             f"![lift over the cycle]({FIGURES[0]})", "",
+             f"![normal force per span]({FIGURES[1]})", "",
+             f"![mean forces against UVLM]({FIGURES[2]})", "",
+             f"UVLM: PteraSoftware {reference.get('pterasoftware_version', '?')}, stored in "
+             "`orni_aero/validation/data/uvlm_reference.json` (tools/uvlm_reference.py).", "",
+             *table_lines(checks), ""]
+    path = out / "validation.md"
+    path.write_text("\n".join(lines))
+    return path
