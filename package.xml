@@ -30,6 +30,8 @@
   <!-- rosdep keys checked against ros/rosdistro rosdep/python.yaml (2026-08):
        pymavlink is only there as a pip key. -->
   <exec_depend>python3-pymavlink-pip</exec_depend>
+  <!-- serial links (/dev/ttyACM0,921600) -->
+  <exec_depend>python3-serial</exec_depend>
   <!-- rosbag2 in and out (orni-aero replay with a bag): rosbags reads bags
        and provides the message definitions; MCAP is written by our own
        writer. The tests also read bags with PyPI's mcap package. -->

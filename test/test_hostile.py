@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import math
 import shutil
 import subprocess
@@ -475,3 +476,30 @@ def test_any_sample_stream_gives_finite_estimates_or_reasons(events):
         else:
             estimator.air_data_sample(t, temperature_c=value)
     event("estimated" if estimates else "no estimate")
+
+
+def test_a_log_under_a_bin_folder_is_read_never_executed(tmp_path, demo_log):
+    """pymavlink's mavlink_connection runs any existing file whose path holds
+    /bin/ as a program; a log is opened by its reader instead."""
+    folder = tmp_path / "bin"
+    folder.mkdir()
+    marker = tmp_path / "executed"
+    evil = folder / "flight.tlog"
+    evil.write_text(f"#!/bin/sh\ntouch {marker}\n")
+    evil.chmod(0o755)
+    status, _, err = cli("replay", str(evil), "--json")
+    assert_refused(status, err, "no flap samples")
+    assert not marker.exists()
+    good = folder / "demo.tlog"
+    good.write_bytes(demo_log.read_bytes())
+    status, out, err = cli("replay", str(good), "--json")
+    assert status == 0, err
+    expected = replay(str(demo_log), load_config(), keep_rows=0).summary["estimates"]
+    assert json.loads(out)["estimates"] == expected > 1000
+
+
+def test_a_file_of_unknown_type_is_an_error_naming_the_accepted_ones(tmp_path, demo_log):
+    other = tmp_path / "flight.ulg"
+    other.write_bytes(demo_log.read_bytes())
+    status, _, err = cli("replay", str(other), "--json")
+    assert_refused(status, err, "not a log type known here", ".tlog", ".bin", ".mcap")

@@ -150,8 +150,8 @@ def run_case(name: str) -> dict:
 
 def convergence() -> dict:
     """How far the stored means are from converged: the steady case on a mesh
-    about twice as fine each way, and the 4 Hz flapping over two cycles
-    instead of three."""
+    about twice as fine each way; the 4 Hz flapping over two cycles instead
+    of three, and on a mesh about half as fine each way."""
     fine = {"sections": 17, "spanwise_panels_per_section": 6, "chordwise_panels": 12}
     steady_fine = steady(4.0, fine["sections"], fine["chordwise_panels"],
                          fine["spanwise_panels_per_section"])
@@ -159,9 +159,17 @@ def convergence() -> dict:
                              spanwise_per=MESH["spanwise_panels_per_section"],
                              sections=MESH["sections"])
     force = np.sum(problem.finalMeanForces_W, axis=0)
+    coarse = {"sections": 5, "spanwise_panels_per_section": 2, "chordwise_panels": 4}
+    problem, _, _ = flapping(30.0, 4.0, cycles=2, chordwise=coarse["chordwise_panels"],
+                             spanwise_per=coarse["spanwise_panels_per_section"],
+                             sections=coarse["sections"])
+    coarse_force = np.sum(problem.finalMeanForces_W, axis=0)
     return {"steady_alpha4_fine_mesh": {"mesh": fine, **steady_fine},
             "flap30_4hz_two_cycles": {"lift_n": float(-force[2]),
-                                      "thrust_n": float(force[0]), "cycles": 2}}
+                                      "thrust_n": float(force[0]), "cycles": 2},
+            "flap30_4hz_coarse_mesh_two_cycles": {
+                "mesh": coarse, "lift_n": float(-coarse_force[2]),
+                "thrust_n": float(coarse_force[0]), "cycles": 2}}
 
 
 def main() -> None:
