@@ -73,8 +73,27 @@ def test_every_case_is_within_its_tolerance():
     assert names == {"exact", "yeo2011", "uvlm"}
     # Both variants, and every stored UVLM case with stall on and off.
     reference = cases.uvlm_reference()
+    assert set(reference["cases"]) == set(cases.UVLM_FORCE_SHARE)
     assert len(details["uvlm"]) == 4 * len(reference["cases"])
     assert reference["pterasoftware_version"]
+
+
+def test_the_stored_uvlm_results_are_converged_in_cycles_and_near_it_in_mesh():
+    """What the generator recorded: the 4 Hz flapping's means over two cycles
+    and three agree to 0.1 %; half the mesh moves the thrust by under 5 %,
+    twice the steady mesh the lift by under 1 %."""
+    reference = cases.uvlm_reference()
+    stored, convergence = reference["cases"], reference["convergence"]
+    flapping = stored["flap30_4hz"]["thrust_n"]
+    assert convergence["flap30_4hz_two_cycles"]["thrust_n"] == pytest.approx(flapping,
+                                                                             rel=1e-3)
+    assert convergence["flap30_4hz_coarse_mesh_two_cycles"]["thrust_n"] == pytest.approx(
+        flapping, rel=0.05)
+    assert convergence["steady_alpha4_fine_mesh"]["lift_n"] == pytest.approx(
+        stored["steady_alpha4"]["lift_n"], rel=0.01)
+    # Feathering (+90 deg) takes thrust away, in the UVLM as in the model.
+    assert stored["flap30_4hz"]["thrust_n"] > stored["flap30_4hz_twist75"]["thrust_n"] > 0 \
+        > stored["flap30_4hz_twist165"]["thrust_n"]
 
 
 def test_strip_theory_is_within_the_published_uvlm_error_on_the_measured_wing():

@@ -85,10 +85,16 @@ def yeo_case() -> tuple[list[Check], dict]:
 
 # --- higher fidelity ----------------------------------------------------------------
 
-#: Tolerance of the UVLM comparison: the difference of mean lift and thrust,
-#: as a share of the reference dynamic force 0.5*rho*U^2*S (2.8 N here), from
-#: today's largest difference with a margin.
-UVLM_FORCE_SHARE = 0.03
+#: Tolerances of the UVLM comparison, per case: the difference of mean lift
+#: and thrust as a share of the dynamic force 0.5*rho*U^2*S (0.754 N), today's
+#: largest over both variants and stall on and off (in brackets) with a margin.
+UVLM_FORCE_SHARE = {
+    "steady_alpha4": 0.03,  # (0.020: the lift slope 2 pi AR/(AR + 2) of Eq. 12)
+    "flap30_4hz": 0.04,  # (0.026: seed variant, stall off: thrust +49 %)
+    "flap10_2hz": 0.002,  # (0.0008)
+    "flap30_4hz_twist75": 0.006,  # (0.0038)
+    "flap30_4hz_twist165": 0.016,  # (0.0106: delaurier1993)
+}
 
 
 def uvlm_reference() -> dict:
@@ -129,7 +135,7 @@ def uvlm_case() -> tuple[list[Check], dict]:
                 for force in ("lift_n", "thrust_n"):
                     share = (model[force] - case[force]) / model["dynamic_force_n"]
                     checks.append(Check(label, f"{force[:-2]} difference / (q S)", share,
-                                        UVLM_FORCE_SHARE,
+                                        UVLM_FORCE_SHARE[name],
                                         f"UVLM {case[force]:.4f} N, model {model[force]:.4f} N"))
     return checks, table
 
