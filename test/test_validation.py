@@ -114,3 +114,10 @@ def test_validate_writes_its_report(tmp_path):
     assert "checks within tolerance" in report and "FAILED" not in report
     for name in ("yeo2011_lift.png", "yeo2011_stations.png", "uvlm_means.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_validate_exits_1_when_a_case_leaves_its_tolerance(tmp_path, monkeypatch):
+    from orni_aero.cli import main
+    monkeypatch.setattr(cases, "YEO_LIFT_MAE", 0.001)  # tighter than the model is
+    assert main(["validate", "--out", str(tmp_path)]) == 1
+    assert "**FAILED**" in (tmp_path / "validation.md").read_text()

@@ -89,7 +89,7 @@ def yeo_case() -> tuple[list[Check], dict]:
 #: and thrust as a share of the dynamic force 0.5*rho*U^2*S (0.754 N), today's
 #: largest over both variants and stall on and off (in brackets) with a margin.
 UVLM_FORCE_SHARE = {
-    "steady_alpha4": 0.03,  # (0.020: the lift slope 2 pi AR/(AR + 2) of Eq. 12)
+    "steady_alpha4": 0.03,  # (0.020: the lift slope 2 pi AR/(AR + 2), Eqs. 14-15)
     "flap30_4hz": 0.04,  # (0.026: seed variant, stall off: thrust +49 %)
     "flap10_2hz": 0.002,  # (0.0008)
     "flap30_4hz_twist75": 0.006,  # (0.0038)
