@@ -510,6 +510,18 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             f"kinematics.twist_rate_deg_per_m: got {kinematics['twist_rate_deg_per_m']!r}, "
             f"expected a dynamic twist at the tip |theta0|*b/2 below 90 deg (it is "
             f"{tip_twist:.0f} deg on this {values['wing']['span_m']:g} m wing)")
+    # The tip's largest flapping speed, beta' * b/2 with |beta'| <= beta0*w*(1 +
+    # sum k |h_k|): an ornithopter's wing tip stays far below the speed of sound.
+    harmonics = kinematics["flap_harmonics"]
+    rate_bound = 1.0 + sum(abs(k * h) for k, h in zip(harmonics[0::3], harmonics[1::3],
+                                                      strict=True))
+    tip_speed = (2 * math.pi * kinematics["frequency_hz"] * math.radians(
+        kinematics["flap_amplitude_deg"]) * rate_bound * values["wing"]["span_m"] / 2)
+    if tip_speed > MAX_AIRSPEED:
+        raise ConfigError(
+            f"kinematics.frequency_hz: got {kinematics['frequency_hz']!r}, expected the "
+            f"wing tip's flapping speed at most {MAX_AIRSPEED:g} m/s (it reaches "
+            f"{tip_speed:.0f} m/s with this amplitude and span)")
     reduced = (math.pi * kinematics["frequency_hz"] * values["wing"]["root_chord_m"]
                / kinematics["airspeed_m_s"])
     if reduced > MAX_REDUCED_FREQUENCY:

@@ -146,6 +146,15 @@ def test_the_reynolds_number_of_the_smallest_strip_is_checked():
     load_config(overrides=overrides[1:])  # at 7 m/s it is fine
 
 
+def test_a_wing_tip_flapping_near_the_speed_of_sound_is_refused():
+    # 10 m span, 34 Hz, 90 deg: each within range, the tip at 1700 m/s.
+    overrides = ["wing.span_m=10", "kinematics.frequency_hz=34",
+                 "kinematics.flap_amplitude_deg=89", "kinematics.twist_rate_deg_per_m=0"]
+    with pytest.raises(ConfigError, match="wing tip's flapping speed at most 100 m/s"):
+        load_config(overrides=overrides)
+    load_config(overrides=overrides[1:])  # on the paper's 0.4 m wing: 66 m/s
+
+
 def test_the_largest_configuration_evaluates_in_bounded_memory():
     cfg = load_config(overrides=["wing.n_strips=500", "model.n_time_steps=2000"])
     tracemalloc.start()
@@ -414,7 +423,8 @@ def test_any_command_line_exits_0_1_or_2_with_no_traceback(tmp_path_factory, dem
                                                            argv):
     tmp = tmp_path_factory.mktemp("cli")
     argv = [a.format(tmp=tmp, log=demo_log) for a in argv]
-    status, out, err = cli(*argv)
+    with contextlib.chdir(tmp):  # a relative output file lands in tmp, not here
+        status, out, err = cli(*argv)
     event(f"exit {status}")
     assert status in (0, 1, 2) and status != INTERNAL_ERROR, (argv, err)
     assert "Traceback" not in err, (argv, err)
