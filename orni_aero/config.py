@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from orni_aero.aero.model import VARIANTS
+from orni_aero.aero.wing import make_wing
 from orni_aero.errors import InputError
 
 
@@ -566,8 +567,6 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
 def _check_reynolds_number(values: Mapping[str, Mapping[str, Any]]) -> None:
     """The smallest strip's Reynolds number at the configured airspeed, air
     and wing (Eq. 36 needs it well above 1)."""
-    from orni_aero.aero.wing import make_wing  # numpy only; no import cycle
-
     wing, air = values["wing"], values["air"]
     chords = make_wing(wing["span_m"], wing["root_chord_m"], wing["planform"],
                        wing["n_strips"], wing["taper_ratio"], wing["chord_table_m"]).chord

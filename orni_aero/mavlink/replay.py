@@ -26,7 +26,6 @@ from orni_aero.mavlink.source import (
     FLAP,
     PRESSURE,
     TEMPERATURE,
-    TIME_REVERSAL_S,
     MavlinkSource,
     SourceError,
 )
@@ -197,16 +196,14 @@ def _replay(source, cfg: Config, progress: bool, recorder, sinks):
                    leave=False)
     start = None
     last_position = 0
-    latest = -math.inf
+    pieces = 0  # the source's count of times its clock went back
     for n, event in enumerate(source.events()):
         t, kind, value = event.time, event.kind, event.value
         if start is None:
             start = t
-        if t < latest - TIME_REVERSAL_S:  # another log's time: start afresh
+        if source.counts.time_reversals != pieces:  # another log's time: start afresh
+            pieces = source.counts.time_reversals
             estimator.start_afresh()
-            latest = t
-        else:
-            latest = max(latest, t)
         if recorder is not None:
             recorder.input(event)
         if kind == FLAP:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from orni_aero.aero.build import model_from_config, wing_from_config
+from orni_aero.aero.build import evaluate_config, model_from_config, wing_from_config
 from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle
 from orni_aero.aero.model import (
     STANDARD_GRAVITY,
@@ -157,8 +157,6 @@ def check_onboard(cfg: Config) -> None:
             f"{cfg.model.n_time_steps} = {size}, expected at most "
             f"{MAX_ONBOARD_STRIP_STEPS} on board (a cycle is evaluated whenever the "
             "flapping changes)")
-    from orni_aero.aero.build import evaluate_config
-
     try:
         result = evaluate_config(cfg)
         finite = math.isfinite(result.lift + result.thrust + result.power_mech)

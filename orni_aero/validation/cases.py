@@ -22,7 +22,7 @@ from importlib import resources
 
 import numpy as np
 
-from orni_aero.aero.build import evaluate_config
+from orni_aero.aero.build import kinematics_from_config, model_from_config
 from orni_aero.aero.model import VARIANTS, AeroParameters, CycleKinematics, StripModel
 from orni_aero.aero.wing import make_wing
 from orni_aero.config import load_config
@@ -117,9 +117,9 @@ def uvlm_model_point(case: dict, stall: bool, variant: str) -> dict:
     if not stall:  # stall angles at the edge of their range: never reached
         overrides += ["airfoil.alpha_stall_max_deg=89.9", "airfoil.alpha_stall_min_deg=-89.9"]
     cfg = load_config(overrides=overrides)
-    result = evaluate_config(cfg)
-    q_s = 0.5 * cfg.air.density_kg_m3 * cfg.kinematics.airspeed_m_s**2 * \
-        math.pi / 4 * cfg.wing.span_m * cfg.wing.root_chord_m
+    model = model_from_config(cfg)
+    result = model.cycle(kinematics_from_config(cfg), cfg.model.n_time_steps)
+    q_s = 0.5 * cfg.air.density_kg_m3 * cfg.kinematics.airspeed_m_s**2 * model.wing.area
     return {"lift_n": result.lift, "thrust_n": result.thrust, "dynamic_force_n": q_s}
 
 
@@ -131,7 +131,7 @@ def uvlm_case() -> tuple[list[Check], dict]:
             for variant in VARIANTS:
                 model = uvlm_model_point(case, stall, variant)
                 label = f"uvlm {name} {variant} stall {'on' if stall else 'off'}"
-                table[label] = {"model": model, "uvlm": case}
+                table[name, variant, stall] = {"model": model, "uvlm": case}
                 for force in ("lift_n", "thrust_n"):
                     share = (model[force] - case[force]) / model["dynamic_force_n"]
                     checks.append(Check(label, f"{force[:-2]} difference / (q S)", share,
@@ -159,18 +159,15 @@ def exact_case() -> list[Check]:
     checks = []
     cfg = load_config(overrides=["kinematics.flap_amplitude_deg=0",
                                  "kinematics.twist_rate_deg_per_m=0"])
-    result = evaluate_config(cfg)
-    wing = make_wing(cfg.wing.span_m, cfg.wing.root_chord_m, n_strips=cfg.wing.n_strips)
-    ar = wing.aspect_ratio
+    model = model_from_config(cfg)
+    result = model.cycle(kinematics_from_config(cfg), 8, with_strips=True)
+    ar = model.wing.aspect_ratio
     angle = math.radians(cfg.airfoil.alpha0_deg + cfg.kinematics.body_pitch_deg
                          + cfg.kinematics.wing_pitch_deg)
     # Attached steady flow: dN = 0.5*rho*U*V*c*dy * 2*pi*AR/(AR+2)*(alpha0+theta).
-    from orni_aero.aero.build import kinematics_from_config, model_from_config
-    strips = model_from_config(cfg).cycle(kinematics_from_config(cfg), 8,
-                                          with_strips=True).strips
     cn = 2 * math.pi * ar / (ar + 2) * angle
     checks.append(Check("exact steady wing", "normal coefficient, relative error",
-                        float(np.max(np.abs(strips.normal_coefficient / cn - 1))), 1e-9,
+                        float(np.max(np.abs(result.strips.normal_coefficient / cn - 1))), 1e-9,
                         f"2 pi AR/(AR+2) (alpha0 + theta) = {cn:.4f}"))
     checks.append(Check("exact steady wing", "stalled share", result.stall_fraction, 0.0))
     for variant in VARIANTS:

@@ -68,21 +68,21 @@ def write_figures(details: dict, out: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    uvlm = details["uvlm"]
-    names = sorted({label.split()[1] for label in uvlm})
+    uvlm = details["uvlm"]  # (case, variant, stall) -> model and UVLM results
+    names = sorted({name for name, _, _ in uvlm})
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     width = 0.18
     x = np.arange(len(names))
-    series = [("UVLM", None)] + [(f"MST {v}, stall {s}", (v, s)) for v in VARIANTS
-                                 for s in ("on", "off")]
+    series = [("UVLM", None)] + [(f"MST {v}, stall {'on' if s else 'off'}", (v, s))
+                                 for v in VARIANTS for s in (True, False)]
     for ax, force in zip(axes, ("lift_n", "thrust_n"), strict=True):
         for i, (label, key) in enumerate(series):
             values = []
             for name in names:
                 if key is None:
-                    values.append(uvlm[f"uvlm {name} seed stall on"]["uvlm"][force])
+                    values.append(uvlm[name, VARIANTS[0], True]["uvlm"][force])
                 else:
-                    values.append(uvlm[f"uvlm {name} {key[0]} stall {key[1]}"]["model"][force])
+                    values.append(uvlm[name, *key]["model"][force])
             ax.bar(x + (i - 2) * width, values, width, label=label)
         ax.set_xticks(x, names, rotation=20, fontsize=8)
         ax.set(ylabel=f"mean {force[:-2]} [N]", title=f"mean {force[:-2]}, paper's wing, 7 m/s")

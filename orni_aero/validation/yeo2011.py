@@ -154,10 +154,10 @@ def modelled(variant: str) -> Modelled:
     phase = (result.time * FREQUENCY - shift / (2 * math.pi)) % 1.0
     order = np.argsort(phase)
     wing = model.wing
+    strip = result.strips.normal / wing.width  # N/m, (n_time, n_strips)
     per_span = {}
     for name, station in STATIONS.items():
         y = PORTS[station][0][1]
-        strip = result.strips.normal / wing.width  # N/m, (n_time, n_strips)
         per_span[name] = np.array([np.interp(y, wing.y, row) for row in strip])[order]
     return Modelled(phase[order], result.lift_t[order], per_span)
 
