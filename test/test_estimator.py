@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from tracking import assert_tracks
+from tracking import assert_tracks, wrap
 
 from orni_aero.aero.build import model_from_config
 from orni_aero.aero.model import CycleKinematics
@@ -82,6 +82,25 @@ def test_rejects_bad_samples_and_restarts_after_a_gap():
     # every later sample being rejected as "backwards".
     estimate = tracker.update(flight.time[-1] + 0.005, 0.0)
     assert tracker.restarts == 2 and estimate is not None
+
+
+@pytest.mark.parametrize("gap_start", np.arange(0.0, 0.25, 0.01))
+def test_a_gap_under_max_gap_keeps_the_lock_at_every_phase(gap_start):
+    """A 0.24 s gap (just under max_gap_s, about a period at 4 Hz) is a sender
+    that stalled, not a wing that stopped: the filter predicts across it, and
+    the turning points it hid are no sign of a glide (they once were, for gaps
+    that swallowed a turn: the node published the wing at rest)."""
+    flight = synthesize([Segment(5.0, (4.0, 4.0))], seed=7)
+    keep = ~((flight.time > 3.0 + gap_start) & (flight.time < 3.24 + gap_start))
+    tracker = FlapTracker()
+    estimates = [tracker.update(t, b) for t, b in zip(flight.time[keep],
+                                                      flight.flap_angle[keep], strict=True)]
+    after = flight.time[keep] > 3.0
+    assert all(e.state is TrackerState.LOCKED for e in np.array(estimates)[after])
+    assert tracker.restarts == 0
+    # The tolerance of the tracking tests: the phase within 5 deg.
+    phase_error = np.array([e.phase for e in estimates]) - flight.phase[keep]
+    assert np.max(np.abs(np.degrees(wrap(phase_error[after])))) < 5.0
 
 
 # --- the estimator -------------------------------------------------------------------

@@ -27,9 +27,10 @@ same, whatever the history:
   jerk of the configured size lets the rate itself change. Lock is lost (and
   acquisition starts anew) when the residual's running RMS is clearly above
   the sensor noise;
-* **gliding**: no turning point for 1.5 periods of the slowest tracked
-  flapping, or an amplitude under the minimum: the wing holds still at the
-  measured dihedral.
+* **gliding**: no turning point seen for 1.5 periods of the slowest tracked
+  flapping (a gap in the samples counts for a quarter period at most: a turn
+  may hide in it), or an amplitude under the minimum: the wing holds still at
+  the measured dihedral.
 
 Samples are rejected (and counted) when not finite, beyond +-90 deg, when
 their time stamp does not advance (by up to ``max_gap_s`` backwards), or,
@@ -58,6 +59,9 @@ AMPLITUDE_WANDER_FRACTION = 0.1
 REFERENCE_FREQUENCY_HZ = 4.0
 #: Time constant [s] of the average that gives the dihedral while gliding.
 GLIDE_AVERAGE_S = 0.2
+#: The most of a period one gap between samples adds to the time without a
+#: turning point: a turn missed in a gap is no sign that the wing stopped.
+GAP_QUIET_PERIODS = 0.25
 #: The acquisition buffer holds this many periods of the slowest tracked
 #: flapping (by time, whatever the sample rate): the hand-over fit needs up
 #: to about 1.5 of them, the lock fit 1.5 of the tracked flapping.
@@ -301,7 +305,8 @@ class FlapTracker:
             self._extreme_angle: float | None = None
             self._extreme_time = 0.0
             self._rising = True
-            self._last_turn_time: float | None = None
+            self._quiet_s = 0.0  # time seen without a turning point
+            self._seen_since_extreme = 0.0  # time seen since the running extreme
             self._last_frequency_hz: float | None = None
         self._turns: list[tuple[float, float]] = []  # last turns; older ones belong
         # to an old fit (after a lost lock)
@@ -447,7 +452,7 @@ class FlapTracker:
         elif (self.state is TrackerState.TRACKING and self._recent
               and (time - self._recent[0][0]) * self._x[3] >= TWO_PI * LOCK_FIT_CYCLES):
             self._lock_fit()
-        self._check_glide(time)
+        self._check_glide()
         return self._estimate(time, angle)
 
     def _turns_are_flapping(self) -> bool:
@@ -467,9 +472,14 @@ class FlapTracker:
         """Turning points with a hysteresis of the minimum amplitude: a maximum
         is declared once the angle has fallen that far below the running
         maximum, and counts if the angle had risen that far to reach it (so
-        that the noise of a wing held still is no turn; the same for minima)."""
+        that the noise of a wing held still is no turn; the same for minima).
+        Time counts as seen without a turn, a gap for a quarter period at most."""
+        step = min(self._last_dt, GAP_QUIET_PERIODS / self._glide_frequency())
+        self._quiet_s += step
+        self._seen_since_extreme += step
         if self._extreme_angle is None:
             self._extreme_angle, self._extreme_time = angle, time
+            self._seen_since_extreme = 0.0
             self._opposite, self._opposite_of_extreme = angle, angle
             return
         hysteresis = self.settings.min_amplitude
@@ -478,6 +488,7 @@ class FlapTracker:
             self._opposite = angle  # the running opposite extreme since the last turn
         if sign * (angle - self._extreme_angle) >= 0.0:
             self._extreme_angle, self._extreme_time = angle, time
+            self._seen_since_extreme = 0.0
             self._opposite_of_extreme = self._opposite
         elif sign * (self._extreme_angle - angle) > hysteresis:
             if sign * (self._extreme_angle - self._opposite_of_extreme) >= hysteresis:
@@ -485,23 +496,26 @@ class FlapTracker:
             self._rising = not self._rising
             self._opposite = self._opposite_of_extreme = self._extreme_angle
             self._extreme_angle, self._extreme_time = angle, time
+            self._seen_since_extreme = 0.0
 
     def _add_turn(self) -> None:
         self._turns.append((self._extreme_time, self._extreme_angle))
         del self._turns[:-self._turns_needed()]
-        self._last_turn_time = self._extreme_time
+        self._quiet_s = self._seen_since_extreme
 
-    def _check_glide(self, time: float) -> None:
-        """Gliding: no turning point for 1.5 periods (of the tracked flapping,
-        else of the slowest tracked), or an amplitude under the minimum."""
-        s = self.settings
-        if self._last_turn_time is None:
-            self._last_turn_time = time  # quiet since the (re)start
+    def _glide_frequency(self) -> float:
+        """The frequency whose periods measure quiet: the tracked flapping's,
+        else the last tracked, else the slowest allowed."""
+        if self.state in (TrackerState.TRACKING, TrackerState.LOCKED):
+            return self._x[3] / TWO_PI
+        return self._last_frequency_hz or self.settings.min_frequency_hz
+
+    def _check_glide(self) -> None:
+        """Gliding: no turning point seen for 1.5 periods, or an amplitude
+        under the minimum."""
         flapping = self.state in (TrackerState.TRACKING, TrackerState.LOCKED)
-        frequency = (self._x[3] / TWO_PI if flapping
-                     else self._last_frequency_hz or s.min_frequency_hz)
-        quiet = time - self._last_turn_time > 1.5 / frequency
-        if quiet or (flapping and self._x[1] < s.min_amplitude):
+        quiet = self._quiet_s > 1.5 / self._glide_frequency()
+        if quiet or (flapping and self._x[1] < self.settings.min_amplitude):
             if self.state != TrackerState.GLIDING:
                 self._turns.clear()
                 self._extreme_angle = None  # a new search, from the wing held still
