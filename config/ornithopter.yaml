@@ -90,6 +90,8 @@
       imu_timeout_s: 1.0
       velocity_timeout_s: 1.0
       air_data_timeout_s: 5.0
+      max_future_s: 0.5             # a stamp further ahead of the clock is rejected
+      max_past_s: 5.0               # ... and one further behind
     calibration:                    # lift factor and drag area from the accelerometer
       time_constant_s: 30.0
       apply: false
@@ -118,3 +120,7 @@
       crank_amplitude_deg: 30.0
       crank_mean_deg: 0.0
       replay_rate: 1.0              # times real time; 0: as fast as possible
+      request_streams: true         # HEARTBEAT and stream requests (false: listen only)
+      stream_rates: ["flap:200", "ATTITUDE:50", "VFR_HUD:10", "SCALED_IMU:50",
+                     "SCALED_PRESSURE:10"]   # MESSAGE:HZ; flap: the flap source's
+      time_stamps: autopilot        # autopilot (time_boot_ms/time_usec) or receive

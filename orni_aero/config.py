@@ -63,6 +63,9 @@ class Key:
             return (f"a list of [k, h_k, p_k_deg]: k an integer {HARMONIC_ORDERS[0]}.."
                     f"{HARMONIC_ORDERS[1]}, each once; |h_k| <= {MAX_HARMONIC}; p_k in "
                     "[-360, 360]; and the stroke within +-90 deg")
+        if self.kind_name == "stream_rates":
+            return (f"a list of MESSAGE:RATE_HZ, MESSAGE one of {', '.join(STREAM_MESSAGES)}"
+                    f" (each once), RATE_HZ in [{MIN_STREAM_RATE:g}, {MAX_STREAM_RATE:g}]")
         if self.kind is list:
             count = str(self.length) if self.length else f"2 to {self.max_items}"
             if self.choices is not None:
@@ -106,6 +109,11 @@ def _num(default, help, **bounds) -> Key:
 #: flight to estimate (and the reduced frequency runs away), above 100 m/s no
 #: ornithopter. A live airspeed outside is invalid.
 MIN_AIRSPEED, MAX_AIRSPEED = 0.1, 100.0
+#: Messages mavlink_bridge may request of an autopilot ("flap": the flap
+#: source's message), and the rates it may ask for [Hz].
+STREAM_MESSAGES = ("flap", "ATTITUDE", "VFR_HUD", "SCALED_IMU", "SCALED_IMU2", "HIGHRES_IMU",
+                   "SCALED_PRESSURE", "AIRSPEED", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")
+MIN_STREAM_RATE, MAX_STREAM_RATE = 0.1, 1000.0
 #: The most stations of a chord table.
 MAX_TABLE_ITEMS = 64
 #: The smallest Reynolds number of a strip, rho*U*c/mu: Hoerner's friction
@@ -291,6 +299,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                    "assumed", low=1e-3, high=3600),
         "air_data_timeout_s": _num(5.0, "pressure/temperature age after which density "
                                    "falls back to air.density_kg_m3", low=1e-3, high=3600),
+        "max_future_s": _num(0.5, "aero_node rejects (and counts) a sample stamped more "
+                             "than this ahead of its clock", low=0, high=3600),
+        "max_past_s": _num(5.0, "aero_node rejects (and counts) a sample stamped more "
+                           "than this behind its clock", low=1e-3, high=86400),
     },
     "mavlink": {
         "url": Key("-", "MAVLink link or log for mavlink_bridge: udpin:0.0.0.0:14550, "
@@ -319,6 +331,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "replay_rate": _num(1.0, "mavlink_bridge log replay speed, times real time "
                             "(0: as fast as possible)", low=MIN_REPLAY_RATE, high=1000,
                             zero=True),
+        "request_streams": Key(True, "mavlink_bridge announces itself (HEARTBEAT) and asks "
+                               "the autopilot for mavlink.stream_rates (false: listen "
+                               "only, e.g. beside a ground station)", read_only=True),
+        "stream_rates": Key(["flap:200", "ATTITUDE:50", "VFR_HUD:10", "SCALED_IMU:50",
+                             "SCALED_PRESSURE:10"],
+                            "messages requested of the autopilot, as MESSAGE:RATE_HZ "
+                            "(flap: the flap source's message)", kind_name="stream_rates",
+                            read_only=True),
+        "time_stamps": Key("autopilot", "live samples stamped with the message's autopilot "
+                           "time, mapped to this clock, or with the receive time",
+                           choices=("autopilot", "receive"), read_only=True),
     },
     "calibration": {
         "time_constant_s": _num(30.0, "forgetting time of the calibration from flight "
@@ -408,6 +431,30 @@ def _check_list(name: str, key: Key, value: Any) -> list:
     return [float(item) for item in value]
 
 
+def _check_stream_rates(name: str, key: Key, value: Any) -> list[str]:
+    """MESSAGE:RATE_HZ strings, as given (a ROS string array)."""
+    wrong = ConfigError(f"{name}: got {_excerpt(value)}, expected {key.allowed()}")
+    if not isinstance(value, (list, tuple)) or len(value) > len(STREAM_MESSAGES):
+        raise wrong
+    seen = set()
+    for item in value:
+        message, _, rate = item.partition(":") if isinstance(item, str) else ("", "", "")
+        try:
+            hz = float(rate)
+        except ValueError:
+            raise wrong from None
+        if (message not in STREAM_MESSAGES or message in seen or not math.isfinite(hz)
+                or not MIN_STREAM_RATE <= hz <= MAX_STREAM_RATE):
+            raise wrong
+        seen.add(message)
+    return list(value)
+
+
+def stream_rates(value: list[str]) -> dict[str, float]:
+    """mavlink.stream_rates, as validated, as {message: rate_hz}."""
+    return {item.partition(":")[0]: float(item.partition(":")[2]) for item in value}
+
+
 def _check_harmonics(name: str, key: Key, value: Any) -> list[float]:
     """[k, h, p_deg] triples, nested or flat; returned flat, as floats (the
     form a ROS double-array parameter has), in order of k."""
@@ -460,6 +507,8 @@ def validate_value(name: str, value: Any) -> Any:
     key = keys[leaf]
     if key.kind_name == "harmonics":
         return _check_harmonics(name, key, value)
+    if key.kind_name == "stream_rates":
+        return _check_stream_rates(name, key, value)
     if key.kind is list:
         return _check_list(name, key, value)
     if key.choices is not None:

@@ -103,8 +103,9 @@ def test_corrupt_packets_and_junk_are_counted(clean_log, tmp_path):
     n_flipped = len(range(25, len(records), 50))
     n_junk = len(range(7, len(records), 400))
     assert result.summary["bad_records"] >= n_flipped
-    # Junk may swallow the packet after it, too.
-    assert result.summary["messages"] >= len(records) - n_flipped - 2 * n_junk
+    # Junk may swallow the packet after it, too, and what it swallowed parse
+    # as a message of an unknown id (counted bad: its checksum is unknown).
+    assert result.summary["messages"] >= len(records) - n_flipped - 3 * n_junk
     assert result.summary["estimates"] > 500
     offline = offline_cycle(cfg)
     assert late_means(result)[-1][0] == pytest.approx(offline.lift, rel=0.02)

@@ -30,12 +30,14 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from orni_aero.config import Config, parse_flap_source
+from orni_aero.config import Config, parse_flap_source, stream_rates
 from orni_aero.errors import InputError
+from orni_aero.mavlink.link import AutopilotLink, RateMeter, autopilot_time
 
 # The kinds of event a source yields.
 FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",
@@ -104,6 +106,32 @@ class SourceCounts:
         return self._earlier_pieces_s + self.last_time - self._piece_start
 
 
+class LinkLostError(OSError):
+    """The other end closed the link."""
+
+
+#: The backoff between attempts to reopen a failed link [s].
+RECONNECT_MIN_S, RECONNECT_MAX_S = 0.5, 5.0
+
+
+def open_link(url: str):
+    """A live link by pymavlink's URL forms. TCP goes through a connection
+    that reports the server going away (pymavlink's own prints a line and
+    returns nothing, for ever, as fast as it is called)."""
+    from pymavlink import mavutil
+
+    class QuietTcp(mavutil.mavtcp):
+        def handle_eof(self):
+            raise LinkLostError("the TCP server closed the connection")
+
+        def handle_disconnect(self):
+            raise LinkLostError("the TCP connection was reset")
+
+    if url.startswith("tcp:"):
+        return QuietTcp(url[4:], source_system=254, retries=0)
+    return mavutil.mavlink_connection(url, robust_parsing=True, source_system=254)
+
+
 def is_log(url: str) -> bool:
     return url.lower().endswith(LOG_SUFFIXES) and os.path.isfile(url)
 
@@ -133,8 +161,6 @@ class MavlinkSource:
     """Reads MAVLink messages and yields estimator input events."""
 
     def __init__(self, url: str, cfg: Config, flap_source: str | None = None):
-        from pymavlink import mavutil
-
         self.url = url
         self.log = is_log(url)
         if url.lower().endswith(LOG_SUFFIXES) and not self.log:
@@ -161,12 +187,25 @@ class MavlinkSource:
                               "telemetry log (.tlog), an ArduPilot DataFlash log (.bin, "
                               ".log) or a rosbag2 bag (.mcap, .db3, a bag folder)")
         try:
-            self.connection = open_log(url) if self.log else mavutil.mavlink_connection(
-                url, robust_parsing=True, source_system=254)
+            self.connection = open_log(url) if self.log else open_link(url)
         except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
             raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
         self._handlers = self._dataflash_handlers() if self._dataflash else self._mavlink_handlers()
+        # A live link: the autopilot's clock, the streams asked of it, the
+        # link's health, and the receive rate of each message of the vehicle.
+        self.link: AutopilotLink | None = None
+        self.rates: dict[str, RateMeter] = {}
+        self._autopilot_stamps = mav.time_stamps == "autopilot"
+        self._reconnect_delay = RECONNECT_MIN_S
+        self._reconnect_at = math.inf
+        if not self.log:
+            flap_message = {"servo": "SERVO_OUTPUT_RAW", "named": "NAMED_VALUE_FLOAT",
+                            "rpm": "RPM" if self.flap_arg <= 2 else "ESC_TELEMETRY_1_TO_4"
+                            if self.flap_arg <= 4 else "ESC_TELEMETRY_5_TO_8"}[self.flap_kind]
+            self.link = AutopilotLink(self.connection, stream_rates(mav.stream_rates),
+                                      flap_message, mav.request_streams)
+            self.link.connected(self.connection)
 
     # -- progress (logs) ------------------------------------------------------------
 
@@ -343,17 +382,54 @@ class MavlinkSource:
         return True
 
     def read(self, blocking: bool = False):
-        """The next message (None at the end of a log), counted."""
+        """The next message (None at the end of a log, or after 0.1 s without
+        one on a live link), counted. A live link that fails is reopened with
+        a backoff."""
+        if not self.log:
+            return self._read_link(blocking)
         while True:
             try:
-                msg = self.connection.recv_msg() if self.log else self.connection.recv_match(
-                    blocking=blocking, timeout=0.1)
+                return self.connection.recv_msg()
             except Exception:  # a record pymavlink cannot decode: count it, go on
                 self.counts.undecodable += 1
-                if self.log and self.position() >= self._size:
+                if self.position() >= self._size:
                     return None
-                continue
-            return msg
+
+    def _read_link(self, blocking: bool):
+        link = self.link
+        now = time.time()
+        if link.health.state != "connected":
+            if now < self._reconnect_at:
+                time.sleep(min(0.1, self._reconnect_at - now))
+                return None
+            try:
+                self.connection = open_link(self.url)
+            except Exception as exc:  # the same kinds as at the start
+                self._lost(f"cannot reopen: {exc}", now)
+                return None
+            self._reconnect_delay = RECONNECT_MIN_S
+            link.connected(self.connection)
+        link.tick(now)
+        try:
+            return self.connection.recv_match(blocking=blocking, timeout=0.1)
+        except LinkLostError as exc:
+            self._lost(str(exc), now)
+        except OSError as exc:  # a serial device unplugged, a socket closed
+            self._lost(f"{type(exc).__name__}: {exc}", now)
+        except Exception:  # bytes pymavlink cannot decode: count them, go on
+            self.counts.undecodable += 1
+        return None
+
+    def _lost(self, why: str, now: float) -> None:
+        """The link failed: close it, and try again after the backoff."""
+        if self.link.health.state == "connected":
+            self.link.lost(why)
+        try:
+            self.connection.close()
+        except Exception:  # closing a broken link may fail too; it is gone either way
+            pass
+        self._reconnect_at = now + self._reconnect_delay
+        self._reconnect_delay = min(RECONNECT_MAX_S, 2 * self._reconnect_delay)
 
     def events(self, blocking: bool = False) -> Iterator[Event]:
         """Input events in the order of the messages. A log ends at its end; a
@@ -366,7 +442,9 @@ class MavlinkSource:
                     return
                 continue
             mtype = msg.get_type()
-            if mtype == "BAD_DATA":
+            if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN_"):
+                # Corrupt bytes; or a message id no dialect here knows, whose
+                # checksum cannot be checked (garbage passes as one).
                 counts.bad_records += 1
                 continue
             counts.messages += 1
@@ -377,6 +455,8 @@ class MavlinkSource:
             counts.note_time(t)
             if not self._accept(msg, mtype):  # every message: selection, counts
                 continue
+            if self.link is not None:
+                t = self._live_time(msg, mtype, t)
             handler = handlers.get(mtype)
             if handler is None:
                 continue
@@ -388,6 +468,35 @@ class MavlinkSource:
             for event in produced:
                 counts.events[event.kind] += 1
                 yield event
+
+    def _live_time(self, msg, mtype: str, received: float) -> float:
+        """A live message's time: its autopilot time on this clock where it
+        has one (and mavlink.time_stamps is autopilot), else its receive time."""
+        link = self.link
+        link.heard(msg, mtype, received)
+        meter = self.rates.get(mtype)
+        if meter is None:
+            meter = self.rates[mtype] = RateMeter()
+        meter.note(received)
+        if not self._autopilot_stamps:
+            return received
+        autopilot = autopilot_time(msg, mtype, link.clock.last_autopilot_time)
+        if autopilot is None:
+            return received
+        reboots = link.clock.reboots
+        t = link.clock.local_time(autopilot, received)
+        if link.clock.reboots != reboots:
+            link.rebooted()
+        return t
+
+    def stamping(self) -> str:
+        """What live samples are stamped with, for diagnostics."""
+        if not self._autopilot_stamps:
+            return "receive time (mavlink.time_stamps)"
+        if self.link.clock.samples == 0:
+            return "receive time (no autopilot time seen yet)"
+        source = "TIMESYNC" if self.link.timesync_answers else "least-delay offset"
+        return f"autopilot time ({source}); receive time for messages without one"
 
     def stop(self) -> None:
         self._stopped = True

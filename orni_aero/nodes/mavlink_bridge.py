@@ -1,13 +1,21 @@
 """mavlink_bridge: aero_node's input topics from a MAVLink link or log.
 
 ``mavlink.url`` is a live link (udpin:0.0.0.0:14550, tcp:host:port,
-/dev/ttyACM0,921600) or a log (.tlog, .bin). From a live link the messages are
-stamped with this node's clock. A log is replayed in its own time: messages
-are stamped with log time, ``/clock`` is published (run aero_node with
-``use_sim_time:=true``), and the pace is ``mavlink.replay_rate`` times real
-time (0: as fast as possible; aero_node may then drop samples, for the
-fastest offline work use ``orni-aero replay``). At the end of a log the bridge
-reports its counts and exits.
+/dev/ttyACM0,921600) or a log (.tlog, .bin, .ulg). On a live link the bridge
+announces itself (HEARTBEAT, an onboard controller, 1 Hz), asks for
+``mavlink.stream_rates`` (MAV_CMD_SET_MESSAGE_INTERVAL, else
+REQUEST_DATA_STREAM; again after a reconnect or an autopilot reboot) unless
+``mavlink.request_streams`` is false, and stamps each message with its own
+autopilot time mapped to the wall clock (``mavlink.time_stamps``; the receive
+time for messages without one). A link that fails is reopened with a backoff;
+its state, the rate of every message and the answers to the requests are in
+``/diagnostics``: silence is WARN after 1 s and ERROR after 5 s.
+
+A log is replayed in its own time: messages are stamped with log time,
+``/clock`` is published (run aero_node with ``use_sim_time:=true``), and the
+pace is ``mavlink.replay_rate`` times real time (0: as fast as possible;
+aero_node may then drop samples, for the fastest offline work use ``orni-aero
+replay``). At the end of a log the bridge reports its counts and exits.
 
 Published (sensor-data QoS): ``flap_state``, ``airspeed``, ``velocity``
 (the climb rate as twist.linear.z, local level ENU), ``imu`` (REP 103
@@ -80,6 +88,7 @@ class MavlinkBridge(Node):
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.create_timer(1.0, self.publish_diagnostics)
         self.finished = threading.Event()
+        self._logged_link = ("connected", 0)
         self._joint = self.cfg.inputs.flap_joint
         mode = (f"log, {self.cfg.mavlink.replay_rate:g} x real time"
                 if self.source.log else "live link")
@@ -113,7 +122,7 @@ class MavlinkBridge(Node):
                     stamp = to_stamp(event.time)
                     self.pub_clock.publish(Clock(clock=stamp))
                 else:
-                    stamp = self.get_clock().now().to_msg()
+                    stamp = to_stamp(event.time)  # autopilot time, mapped, or receive time
                 self._publish(event.kind, event.value, stamp)
         except Exception as exc:  # never let a bad record end the node silently
             self.get_logger().error(f"mavlink reader stopped: {exc!r}")
@@ -172,22 +181,57 @@ class MavlinkBridge(Node):
     def close(self) -> None:
         self.source.stop()
 
+    def _log_link_change(self, level: int, message: str) -> None:
+        """A line when the link's state or level changes, not one a message."""
+        state = (self.source.link.health.state, level)
+        if state == self._logged_link:
+            return
+        self._logged_link = state
+        log = self.get_logger()
+        (log.info if level == 0 else log.warning if level == 1 else log.error)(message)
+
     def publish_diagnostics(self) -> None:
         c = self.source.counts
-        level = 0 if c.messages else 1
-        status = DiagnosticStatus(
-            level=bytes([level]), name="orni_aero: mavlink bridge",
-            message=f"{c.messages} messages read" if c.messages else "no messages yet",
-            hardware_id=self.source.url)
+        link = self.source.link
+        if link is None:  # a log
+            level, message = (0, f"{c.messages} messages read") if c.messages else \
+                (1, "no messages yet")
+        else:
+            level, message = link.health.level(time.time())
+            self._log_link_change(level, message)
         values = {"messages": c.messages, "bad records": c.bad_records,
                   "undecodable records": c.undecodable,
                   "messages from other systems": c.other_system,
                   "vehicle system id": c.system_id, "flap samples": c.events[FLAP],
                   "airspeed samples": c.events[AIRSPEED]}
+        if link is not None:
+            values.update(link_values(self.source))
+        status = DiagnosticStatus(level=bytes([level]), name="orni_aero: mavlink bridge",
+                                  message=message, hardware_id=self.source.url)
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.pub_diagnostics.publish(array)
+
+
+def link_values(source: MavlinkSource) -> dict[str, str]:
+    """What diagnostics say of a live link: its state, the rate of each
+    message of the vehicle, the stream requests and their answers, and the
+    autopilot clock."""
+    link, now = source.link, time.time()
+    clock = link.clock
+    offset = clock.offset()
+    values = {"link": link.health.state, "link losses": str(link.health.losses),
+              "time stamps": source.stamping(),
+              "autopilot clock offset [s]": "none yet" if offset is None else f"{offset:.4f}",
+              "autopilot reboots": str(clock.reboots),
+              "TIMESYNC answers": str(link.timesync_answers),
+              "stream request rounds": str(link.streams.rounds)}
+    values.update({f"rate {name} [Hz]": f"{meter.rate(now):.1f}"
+                   for name, meter in sorted(source.rates.items())})
+    values.update(link.streams.summary())
+    values.update({f"COMMAND_ACK {result}": str(n) for result, n in link.acks.items()})
+    return values
 
 
 def _spin(node: MavlinkBridge) -> None:

@@ -329,10 +329,16 @@ class FlapTracker:
              omega_rate: float = 0.0, search_harmonics: int | None = None) -> StrokeFit | None:
         """A fit over the window, or None where it does not describe a
         flapping wing: under the minimum amplitude, beyond +-90 deg, outside
-        the tracked frequencies, or a residual clearly above the noise."""
+        the tracked frequencies, a residual clearly above the noise, or
+        samples too sparse to fit at all."""
         s = self.settings
-        fit = fit_stroke(window[:, 0], window[:, 1], omega_guess, grid, omega_rate,
-                         s.harmonics, s.gate_sigmas, s.angle_noise, search_harmonics)
+        try:
+            fit = fit_stroke(window[:, 0], window[:, 1], omega_guess, grid, omega_rate,
+                             s.harmonics, s.gate_sigmas, s.angle_noise, search_harmonics)
+        except np.linalg.LinAlgError:
+            # Too few samples a cycle for the harmonics: at some frequency of
+            # the search they alias onto each other (a singular fit).
+            return None
         limit = max(LOCK_LOSS_NOISE_FACTOR * s.angle_noise,
                     FIT_RESIDUAL_AMPLITUDE_FRACTION * fit.amplitude)
         low, high = (TWO_PI * s.min_frequency_hz * (1.0 - FREQUENCY_RANGE_MARGIN),

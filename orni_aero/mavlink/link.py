@@ -1,0 +1,434 @@
+"""The companion computer's side of a live MAVLink link: the autopilot's clock,
+the streams asked of it, and the link's health. No ROS here, and no socket:
+mavlink_bridge feeds these with what it reads and sends what they give.
+
+* :class:`AutopilotClock` maps a message's own time (``time_boot_ms``,
+  ``time_usec``: the autopilot's time since boot) to the local clock. Transport
+  delay only ever adds to the receive time, so the smallest receive - autopilot
+  offset over a sliding window is the offset with the least delay in it
+  (the delay that remains is the link's least one). A TIMESYNC round trip,
+  where the autopilot answers one, takes half the round trip off instead,
+  bounded by the one-way offset. Time going back is a reboot: the window
+  starts afresh.
+* :class:`StreamRequests` asks for each message of ``mavlink.stream_rates``
+  with MAV_CMD_SET_MESSAGE_INTERVAL, one command at a time (a COMMAND_ACK does
+  not say which message it answers), and falls back to the older
+  REQUEST_DATA_STREAM where the command is refused or not answered.
+* :class:`LinkHealth`: silence is WARN, then ERROR; link losses counted.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+# MAVLink constants (common.xml), as pymavlink's dialects define them.
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+MAV_COMP_ID_ONBOARD_COMPUTER = 191
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_RESULT = {0: "accepted", 1: "temporarily rejected", 2: "denied", 3: "unsupported",
+              4: "failed", 5: "in progress", 6: "cancelled"}
+MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS = 0, 5
+#: MAV_DATA_STREAM groups of the older REQUEST_DATA_STREAM, as ArduPilot
+#: files the messages under them.
+MAV_DATA_STREAM_RAW_SENSORS, MAV_DATA_STREAM_RC_CHANNELS = 1, 3
+MAV_DATA_STREAM_POSITION, MAV_DATA_STREAM_EXTRA1 = 6, 10
+MAV_DATA_STREAM_EXTRA2, MAV_DATA_STREAM_EXTRA3 = 11, 12
+DATA_STREAM_OF = {
+    "SERVO_OUTPUT_RAW": MAV_DATA_STREAM_RC_CHANNELS, "ATTITUDE": MAV_DATA_STREAM_EXTRA1,
+    "VFR_HUD": MAV_DATA_STREAM_EXTRA2, "SCALED_IMU": MAV_DATA_STREAM_RAW_SENSORS,
+    "SCALED_IMU2": MAV_DATA_STREAM_RAW_SENSORS, "HIGHRES_IMU": MAV_DATA_STREAM_RAW_SENSORS,
+    "SCALED_PRESSURE": MAV_DATA_STREAM_RAW_SENSORS, "LOCAL_POSITION_NED":
+    MAV_DATA_STREAM_POSITION, "GLOBAL_POSITION_INT": MAV_DATA_STREAM_POSITION,
+    "RPM": MAV_DATA_STREAM_EXTRA3, "ESC_TELEMETRY_1_TO_4": MAV_DATA_STREAM_EXTRA3,
+    "ESC_TELEMETRY_5_TO_8": MAV_DATA_STREAM_EXTRA3, "NAMED_VALUE_FLOAT":
+    MAV_DATA_STREAM_EXTRA3, "AIRSPEED": MAV_DATA_STREAM_EXTRA2,
+}
+#: Messages that carry the autopilot's time and where: (field, seconds per
+#: unit, the field's wrap-around in its units, 0: none).
+AUTOPILOT_TIME = {
+    "ATTITUDE": ("time_boot_ms", 1e-3, 0), "SCALED_IMU": ("time_boot_ms", 1e-3, 0),
+    "SCALED_IMU2": ("time_boot_ms", 1e-3, 0), "SCALED_PRESSURE": ("time_boot_ms", 1e-3, 0),
+    "NAMED_VALUE_FLOAT": ("time_boot_ms", 1e-3, 0),
+    "LOCAL_POSITION_NED": ("time_boot_ms", 1e-3, 0),
+    "GLOBAL_POSITION_INT": ("time_boot_ms", 1e-3, 0),
+    "SYSTEM_TIME": ("time_boot_ms", 1e-3, 0),
+    "SERVO_OUTPUT_RAW": ("time_usec", 1e-6, 2**32),  # uint32: wraps after 71.6 min
+    "HIGHRES_IMU": ("time_usec", 1e-6, 0),
+}
+#: An autopilot time beyond this [s] is a Unix time (GPS-synchronized), not a
+#: time since boot: such messages are stamped on receipt.
+MAX_BOOT_TIME_S = 1e8
+
+
+def autopilot_time(msg, mtype: str, previous: float | None) -> float | None:
+    """The message's autopilot time [s since boot], or None where it has none.
+    A wrapping field is unwrapped next to ``previous`` (the latest autopilot
+    time seen)."""
+    spec = AUTOPILOT_TIME.get(mtype)
+    if spec is None:
+        return None
+    name, scale, wrap = spec
+    raw = getattr(msg, name, None)
+    if not isinstance(raw, int) or raw <= 0:
+        return None
+    if wrap and previous is not None:
+        raw += wrap * round((previous / scale - raw) / wrap)
+    t = raw * scale
+    return t if t < MAX_BOOT_TIME_S else None
+
+
+#: The window of the smallest delay [s]: long enough to hold a message that
+#: came through fast, short against the drift of two crystals (50 ppm: 1 ms
+#: in 20 s).
+OFFSET_WINDOW_S = 20.0
+#: Autopilot time going back by more than this [s] is a reboot.
+REBOOT_BACK_S = 0.5
+#: This many messages in a row later than the offset by LATE_RESET_S mean a
+#: new time base (a reboot unseen in a gap), not a delay.
+LATE_RESET_S, LATE_RESET_COUNT = 1.0, 50
+#: How fast the stamps' offset follows a better estimate [s/s], and the change
+#: taken at once instead [s].
+MAX_SLEW, SLEW_LIMIT_S, SETTLE_S = 2e-4, 5e-3, 1.0
+#: TIMESYNC answers with a round trip above this [s] are not used.
+MAX_TIMESYNC_RTT_S = 0.5
+
+
+class AutopilotClock:
+    """Local time of an autopilot time, by the least-delay offset."""
+
+    def __init__(self):
+        self.reboots = 0
+        self.samples = 0
+        self._window: deque[tuple[float, float]] = deque()  # (local, offset), rising
+        self._last_autopilot: float | None = None
+        self._late_run = 0
+        self._timesync: deque[tuple[float, float, float]] = deque()  # (local, rtt, offset)
+        self._used: tuple[float | None, float] = (None, 0.0)  # (offset, when)
+        self._started = math.inf
+
+    @property
+    def last_autopilot_time(self) -> float | None:
+        return self._last_autopilot
+
+    def _restart(self) -> None:
+        self._used = (None, 0.0)
+        self._started = math.inf  # set by the next message
+        self._window.clear()
+        self._timesync.clear()
+        self._late_run = 0
+
+    def offset(self) -> float | None:
+        """local - autopilot [s], or None before the first message: the
+        TIMESYNC round trip with the least delay, where there is one, but
+        never above the least one-way offset (no message arrives before it
+        was sent)."""
+        least = self._window[0][1] if self._window else None
+        if self._timesync:
+            best = min(self._timesync, key=lambda entry: entry[1])[2]
+            return best if least is None else min(best, least)
+        return least
+
+    def local_time(self, autopilot: float, received: float) -> float:
+        """The local time of a message stamped ``autopilot`` [s since boot]
+        that arrived at ``received`` (local) [s]."""
+        previous = self._last_autopilot
+        if previous is not None and autopilot < previous - REBOOT_BACK_S:
+            self.reboots += 1
+            self._restart()
+        self._last_autopilot = autopilot
+        self.samples += 1
+        if self._started == math.inf:
+            self._started = received
+        offset = received - autopilot
+        window = self._window
+        current = self.offset()
+        if current is not None and offset > current + LATE_RESET_S:
+            self._late_run += 1
+            if self._late_run >= LATE_RESET_COUNT:
+                self.reboots += 1
+                self._restart()
+        else:
+            self._late_run = 0
+        # A monotonic deque: the window's minimum is at its front.
+        while window and window[-1][1] >= offset:
+            window.pop()
+        window.append((received, offset))
+        while window[0][0] < received - OFFSET_WINDOW_S:
+            window.popleft()
+        while self._timesync and self._timesync[0][0] < received - OFFSET_WINDOW_S:
+            self._timesync.popleft()
+        return autopilot + self._slewed(self.offset(), received)
+
+    def _slewed(self, target: float, now: float) -> float:
+        """The offset the stamps use: it follows the best estimate at
+        MAX_SLEW, so that a better round trip moves the stamps smoothly
+        rather than by a step the tracker would see as a phase jump. In the
+        first SETTLE_S after a (re)start, and for a change beyond SLEW_LIMIT_S
+        (a new time base), the estimate is taken as it is."""
+        used, at = self._used
+        if (used is None or abs(target - used) > SLEW_LIMIT_S
+                or now - self._started < SETTLE_S):
+            used = target
+        else:
+            step = MAX_SLEW * max(0.0, now - at)
+            used += min(max(target - used, -step), step)
+        self._used = (used, now)
+        return used
+
+    def timesync(self, sent: float, answered_autopilot: float, received: float) -> None:
+        """A TIMESYNC round trip: our request left at ``sent`` (local), the
+        autopilot stamped its answer ``answered_autopilot`` [s since boot],
+        and the answer came back at ``received`` (local)."""
+        rtt = received - sent
+        if not 0.0 <= rtt <= MAX_TIMESYNC_RTT_S or not math.isfinite(answered_autopilot):
+            return
+        if self._last_autopilot is not None and \
+                answered_autopilot < self._last_autopilot - REBOOT_BACK_S:
+            return  # an answer from before a reboot
+        self._timesync.append((received, rtt, 0.5 * (sent + received) - answered_autopilot))
+
+
+#: How long to wait for a COMMAND_ACK before asking again [s], and how often.
+ACK_TIMEOUT_S, ATTEMPTS = 1.0, 3
+
+
+@dataclass
+class StreamRequest:
+    message: str
+    message_id: int
+    rate_hz: float
+    state: str = "not sent"  # "sent", "accepted", or what was done instead
+    attempts: int = 0
+
+
+@dataclass
+class StreamRequests:
+    """Asks for each stream at its rate, one command at a time. ``poll(now)``
+    gives the (kind, arguments) to send: ("interval", (message_id,
+    interval_us)) for MAV_CMD_SET_MESSAGE_INTERVAL or ("data_stream",
+    (stream_id, rate_hz)) for REQUEST_DATA_STREAM."""
+
+    rates: dict[str, float]
+    message_ids: dict[str, int]
+    requests: list[StreamRequest] = field(default_factory=list)
+    rounds: int = 0
+    _pending: StreamRequest | None = None
+    _sent_at: float = -math.inf
+
+    def start(self) -> None:
+        """A new round: after the autopilot was first seen, a reconnect or
+        a reboot."""
+        self.rounds += 1
+        self.requests = [StreamRequest(name, self.message_ids[name], rate)
+                         for name, rate in self.rates.items()]
+        self._pending = None
+
+    def poll(self, now: float) -> list[tuple[str, tuple]]:
+        out = []
+        pending = self._pending
+        if pending is not None and now - self._sent_at < ACK_TIMEOUT_S:
+            return out
+        if pending is not None and pending.attempts >= ATTEMPTS:
+            out += self._fall_back(pending, "no answer")
+            pending = self._pending = None
+        if pending is None:
+            pending = next((r for r in self.requests if r.state == "not sent"), None)
+            if pending is None:
+                return out
+            self._pending = pending
+        pending.attempts += 1
+        pending.state = "sent"
+        self._sent_at = now
+        out.append(("interval", (pending.message_id, int(round(1e6 / pending.rate_hz)))))
+        return out
+
+    def acknowledged(self, result: int, now: float) -> list[tuple[str, tuple]]:
+        """A COMMAND_ACK of MAV_CMD_SET_MESSAGE_INTERVAL."""
+        pending = self._pending
+        if pending is None or result == MAV_RESULT_IN_PROGRESS:
+            return []
+        self._pending = None
+        if result == MAV_RESULT_ACCEPTED:
+            pending.state = "accepted"
+            return self.poll(now)
+        return self._fall_back(pending, MAV_RESULT.get(result, f"result {result}")) \
+            + self.poll(now)
+
+    def _fall_back(self, request: StreamRequest, why: str) -> list[tuple[str, tuple]]:
+        stream = DATA_STREAM_OF.get(request.message)
+        if stream is None:
+            request.state = f"{why}; no REQUEST_DATA_STREAM group"
+            return []
+        # The group's rate: the fastest asked of any message in it.
+        rate = max(r.rate_hz for r in self.requests if DATA_STREAM_OF.get(r.message) == stream)
+        request.state = f"{why}; REQUEST_DATA_STREAM {stream} at {rate:g} Hz sent"
+        return [("data_stream", (stream, max(1, int(round(rate)))))]
+
+    def summary(self) -> dict[str, str]:
+        return {f"request {r.message} {r.rate_hz:g} Hz": r.state for r in self.requests}
+
+
+#: Silence that warns and that is an error [s].
+SILENCE_WARN_S, SILENCE_ERROR_S = 1.0, 5.0
+
+
+class RateMeter:
+    """Messages per second over the latest ``window_s`` of their times."""
+
+    def __init__(self, window_s: float = 2.0):
+        self.window_s = window_s
+        self._times: deque[float] = deque()
+
+    def note(self, t: float) -> None:
+        times = self._times
+        if times and t < times[-1]:
+            times.clear()  # the time went back: a new count
+        times.append(t)
+        while t - times[0] > self.window_s:
+            times.popleft()
+
+    def rate(self, now: float | None = None) -> float:
+        """[Hz]; 0 with fewer than two messages in the window (before ``now``
+        less the window, where given)."""
+        times = self._times
+        if now is not None:
+            while times and now - times[0] > self.window_s:
+                times.popleft()
+        if len(times) < 2 or times[-1] <= times[0]:
+            return 0.0
+        return (len(times) - 1) / (times[-1] - times[0])
+
+
+@dataclass
+class LinkHealth:
+    """The link's state as diagnostics report it."""
+
+    state: str = "connecting"
+    losses: int = 0
+    last_message: float = math.nan
+    first_message: float = math.nan
+
+    def heard(self, now: float) -> None:
+        if math.isnan(self.first_message):
+            self.first_message = now
+        self.last_message = now
+
+    def level(self, now: float) -> tuple[int, str]:
+        """(diagnostic level, message)."""
+        if self.state != "connected":
+            return 2, f"link {self.state}"
+        if math.isnan(self.last_message):
+            return 1, "connected, no messages yet"
+        silent = now - self.last_message
+        if silent > SILENCE_ERROR_S:
+            return 2, f"silent for {silent:.1f} s"
+        if silent > SILENCE_WARN_S:
+            return 1, f"silent for {silent:.1f} s"
+        return 0, "receiving"
+
+
+#: How often the companion sends its HEARTBEAT and a TIMESYNC request [s]
+#: (TIMESYNC: 80 round trips a window, of which the fastest counts).
+HEARTBEAT_PERIOD_S, TIMESYNC_PERIOD_S = 1.0, 0.25
+#: Silence after which the next HEARTBEAT of the autopilot asks for the
+#: streams again (it may have rebooted, or the link been down) [s].
+RESTREAM_SILENCE_S = 3.0
+
+
+class AutopilotLink:
+    """What the bridge says to the autopilot over a pymavlink connection:
+    its HEARTBEAT, the stream requests and TIMESYNC, and what it hears back.
+    ``tick(now)`` sends what is due; ``heard(msg, mtype, now)`` takes each
+    message of the vehicle. One thread owns the connection (pymavlink is not
+    thread-safe), so both are called from the reader."""
+
+    def __init__(self, connection, rates: dict[str, float], flap_message: str,
+                 request_streams: bool = True):
+        from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+        self.connection = connection
+        self.request_streams = request_streams
+        names = {(flap_message if name == "flap" else name): rate
+                 for name, rate in rates.items()}
+        ids = {name: getattr(mavlink2, f"MAVLINK_MSG_ID_{name}") for name in names}
+        self.streams = StreamRequests(names, ids)
+        self.clock = AutopilotClock()
+        self.health = LinkHealth()
+        self.target: tuple[int, int] | None = None
+        self.acks: dict[str, int] = {}
+        self.timesync_answers = 0
+        self._next_heartbeat = self._next_timesync = -math.inf
+        self._last_vehicle_heartbeat = -math.inf
+        self._timesync_sent: dict[int, float] = {}
+
+    def connected(self, connection) -> None:
+        """A (re)opened connection: ask for everything again."""
+        self.connection = connection
+        self.health.state = "connected"
+        self._next_heartbeat = self._next_timesync = -math.inf
+        if self.target is not None:
+            self.streams.start()
+            self._last_vehicle_heartbeat = math.inf  # asked already: not again at its next
+
+    def lost(self, why: str) -> None:
+        self.health.state = f"lost ({why}), reconnecting"
+        self.health.losses += 1
+
+    def tick(self, now: float) -> None:
+        if not self.request_streams or self.health.state != "connected":
+            return
+        mav = self.connection.mav
+        if now >= self._next_heartbeat:
+            self._next_heartbeat = now + HEARTBEAT_PERIOD_S
+            mav.heartbeat_send(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0,
+                               MAV_STATE_ACTIVE)
+        if self.target is None:
+            return
+        if now >= self._next_timesync:
+            self._next_timesync = now + TIMESYNC_PERIOD_S
+            ns = int(now * 1e9)
+            self._timesync_sent = {ns: now}  # only the latest request is answered
+            mav.timesync_send(0, ns)
+        self._send(self.streams.poll(now))
+
+    def _send(self, commands) -> None:
+        system, component = self.target
+        mav = self.connection.mav
+        for kind, args in commands:
+            if kind == "interval":
+                message_id, interval_us = args
+                mav.command_long_send(system, component, MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                      message_id, interval_us, 0, 0, 0, 0, 0)
+            else:
+                stream, rate = args
+                mav.request_data_stream_send(system, component, stream, rate, 1)
+
+    def heard(self, msg, mtype: str, now: float) -> None:
+        """Every message of the chosen vehicle, at its receive time."""
+        self.health.heard(now)
+        if mtype == "HEARTBEAT":
+            if self.target is None or now - self._last_vehicle_heartbeat > RESTREAM_SILENCE_S:
+                self.target = (msg.get_srcSystem(), msg.get_srcComponent())
+                self.streams.start()
+            self._last_vehicle_heartbeat = now
+        elif mtype == "COMMAND_ACK" and msg.command == MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = MAV_RESULT.get(msg.result, f"result {msg.result}")
+            self.acks[name] = self.acks.get(name, 0) + 1
+            if self.request_streams and self.target is not None:
+                self._send(self.streams.acknowledged(msg.result, now))
+        elif mtype == "TIMESYNC" and msg.tc1 != 0:
+            sent = self._timesync_sent.pop(msg.ts1, None)
+            if sent is not None:
+                self.timesync_answers += 1
+                self.clock.timesync(sent, msg.tc1 * 1e-9, now)
+
+    def rebooted(self) -> None:
+        """The autopilot's time went back: its stream settings are gone, and
+        the clock wants a round trip at once."""
+        self._next_timesync = -math.inf
+        if self.target is not None:
+            self.streams.start()
