@@ -214,3 +214,39 @@ def test_density_from_pressure_and_temperature():
     rho, fresh = estimator.density_at(1.0)
     assert fresh and rho == pytest.approx(80000.0 / (287.05 * 263.15))
     assert not estimator.density_at(10.0)[1]  # stale after 5 s
+
+
+@pytest.mark.parametrize("per_cycle", [3, 4, 8, 10])
+def test_the_tracker_needs_twice_its_highest_harmonic_a_cycle(per_cycle):
+    """With 3 harmonics (k up to 4) the tracker needs 8 samples a cycle (the
+    rate the inputs status asks for): there it locks and tracks; below it
+    does not lock (and never raises: the fit's normal matrix goes singular
+    where the harmonics alias)."""
+    flight = synthesize([Segment(8.0, (4.0, 4.0))], rate_hz=per_cycle * 4.0, seed=2)
+    estimates = track(flight)
+    late = [e for e, t in zip(estimates, flight.time, strict=True) if t > 3.0]
+    locked = np.mean([e is not None and e.state is TrackerState.LOCKED for e in late])
+    if per_cycle >= 8:
+        assert locked == 1.0
+        phase = np.array([e.phase for e in late]) - flight.phase[flight.time > 3.0]
+        assert np.max(np.abs(np.degrees(wrap(phase)))) < 5.0
+    else:
+        assert locked < 0.1
+
+
+@pytest.mark.parametrize(("rate", "level"), [(20.0, 2), (40.0, 1), (200.0, 0)])
+def test_the_inputs_status_judges_the_flap_rate(rate, level):
+    from orni_aero.onboard.diagnostics import INPUTS, flap_rate_check
+
+    cfg = load_config()
+    flight = synthesize([Segment(4.0, (4.0, 4.0), (7.0, 7.0))], rate_hz=rate, seed=3)
+    estimator, _ = run_estimator(flight, cfg)
+    now = float(flight.time[-1])
+    got, problem, needed = flap_rate_check(estimator, now)
+    assert needed == pytest.approx(8 * 4.0, rel=0.01)  # 2*(1 + 3 harmonics) a cycle at 4 Hz
+    assert got == level
+    status = {s[0]: s for s in estimator.diagnostics(now)}[INPUTS]
+    assert float(status[3]["flap rate [Hz]"]) == pytest.approx(rate, rel=0.05)
+    if level:
+        assert status[1] >= level and "the tracker needs 8 samples a cycle" in status[2]
+        assert problem in status[2]

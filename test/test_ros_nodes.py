@@ -218,14 +218,31 @@ def test_stamps_going_backwards_are_rejected(live_aero_node):
 
 
 def test_a_jump_of_the_time_base_restarts_the_tracker(live_aero_node):
-    """+10 s: no estimates until the tracker has locked again."""
+    """+0.4 s (within inputs.max_future_s, beyond tracker.max_gap_s): no
+    estimates until the tracker has locked again."""
     live = live_aero_node
     live.fly_until_estimating()
     restarts_before = int(live.values(INPUTS)["tracker restarts"])
-    got = live.outputs_during(live.flight.fly, 0.2, clock=lambda: time.time() + 10.0)
+    got = live.outputs_during(live.flight.fly, 0.2, clock=lambda: time.time() + 0.4)
     assert got == []
     assert live.status(TRACKER).level == b"\x01"
     assert int(live.values(INPUTS)["tracker restarts"]) > restarts_before
+
+
+def test_stamps_from_the_future_are_rejected_and_counted(live_aero_node):
+    """A sender clock an hour ahead: every sample refused (TimeStampStatus),
+    counted, and said; none keeps an input fresh."""
+    live = live_aero_node
+    live.fly_until_estimating()
+    got = live.outputs_during(live.flight.fly, 0.5, clock=lambda: time.time() + 3600.0)
+    assert got == []
+    values = live.values(INPUTS)
+    assert int(values["stamps from the future"]) > 50
+    status = live.status(INPUTS)
+    assert status.level >= b"\x01" and "ahead of the clock rejected" in status.message
+    # An hour behind: refused as too old.
+    live.outputs_during(live.flight.fly, 0.3, clock=lambda: time.time() - 3600.0)
+    assert int(live.values(INPUTS)["stamps too old"]) > 30
 
 
 def _set_parameter(live, name, parameter_value):

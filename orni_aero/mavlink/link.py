@@ -276,33 +276,6 @@ class StreamRequests:
 SILENCE_WARN_S, SILENCE_ERROR_S = 1.0, 5.0
 
 
-class RateMeter:
-    """Messages per second over the latest ``window_s`` of their times."""
-
-    def __init__(self, window_s: float = 2.0):
-        self.window_s = window_s
-        self._times: deque[float] = deque()
-
-    def note(self, t: float) -> None:
-        times = self._times
-        if times and t < times[-1]:
-            times.clear()  # the time went back: a new count
-        times.append(t)
-        while t - times[0] > self.window_s:
-            times.popleft()
-
-    def rate(self, now: float | None = None) -> float:
-        """[Hz]; 0 with fewer than two messages in the window (before ``now``
-        less the window, where given)."""
-        times = self._times
-        if now is not None:
-            while times and now - times[0] > self.window_s:
-                times.popleft()
-        if len(times) < 2 or times[-1] <= times[0]:
-            return 0.0
-        return (len(times) - 1) / (times[-1] - times[0])
-
-
 @dataclass
 class LinkHealth:
     """The link's state as diagnostics report it."""

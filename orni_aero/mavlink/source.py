@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 
 from orni_aero.config import Config, parse_flap_source, stream_rates
 from orni_aero.errors import InputError
-from orni_aero.mavlink.link import AutopilotLink, RateMeter, autopilot_time
+from orni_aero.mavlink.link import AutopilotLink, autopilot_time
+from orni_aero.onboard.inputs import RateMeter
 
 # The kinds of event a source yields.
 FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",

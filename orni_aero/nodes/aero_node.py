@@ -40,6 +40,7 @@ from orni_aero.nodes.parameters import declare_config, watch_config
 from orni_aero.nodes.run import run_node
 from orni_aero.onboard.diagnostics import with_estimate_policy
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
+from orni_aero.onboard.inputs import StampGate
 from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
 from orni_aero.report import stamp_seconds
 
@@ -60,6 +61,7 @@ class AeroNode(Node):
         self.cfg = declare_config(self)
         check_onboard(self.cfg)  # a configuration it cannot run on: exit 2
         self.estimator = AeroEstimator(self.cfg)
+        self.stamps = StampGate(self.cfg.inputs.max_future_s, self.cfg.inputs.max_past_s)
         # The inputs may arrive on a thread of their own; the estimator is shared.
         self._lock = threading.Lock()
         watch_config(self, lambda: self.cfg, self._reconfigure, check_onboard)
@@ -126,6 +128,8 @@ class AeroNode(Node):
         rates_changed = (cfg.diagnostics.rate_hz != self.cfg.diagnostics.rate_hz
                          or cfg.diagnostics.mean_rate_hz != self.cfg.diagnostics.mean_rate_hz)
         self.cfg = cfg
+        self.stamps.max_future_s = cfg.inputs.max_future_s
+        self.stamps.max_past_s = cfg.inputs.max_past_s
         with self._lock:
             self.estimator.configure(cfg)
             self._apply_to_outputs(cfg)
@@ -152,8 +156,17 @@ class AeroNode(Node):
             return sec, nanosec
         return self.get_clock().now().seconds_nanoseconds()
 
-    def _time_of(self, header) -> float:
-        return stamp_seconds(*self._stamp_or_now(header.stamp.sec, header.stamp.nanosec))
+    def _accepted(self, t: float) -> bool:
+        """The stamp within the clock's tolerances (inputs.max_future_s and
+        max_past_s); any stamp before the clock runs (sim time, before the
+        first /clock)."""
+        now = self._now()
+        return now == 0.0 or self.stamps.accepts(t, now)
+
+    def _time_of(self, header) -> float | None:
+        """The message's time, or None where its stamp is refused."""
+        t = stamp_seconds(*self._stamp_or_now(header.stamp.sec, header.stamp.nanosec))
+        return t if self._accepted(t) else None
 
     def on_flap(self, msg: JointState) -> None:
         try:
@@ -179,24 +192,32 @@ class AeroNode(Node):
 
     def _flap_sample(self, sec: int, nanosec: int, angle: float) -> None:
         sec, nanosec = self._stamp_or_now(sec, nanosec)
+        t = stamp_seconds(sec, nanosec)
+        if not self._accepted(t):
+            return
         with self._lock:
-            result = self.estimator.flap_sample(stamp_seconds(sec, nanosec), angle)
+            result = self.estimator.flap_sample(t, angle)
         if isinstance(result, Estimate):
             self._publish_instant(result, sec, nanosec)
 
     def on_airspeed(self, msg: TwistStamped) -> None:
-        with self._lock:
-            self.estimator.airspeed_sample(self._time_of(msg.header),
-                                           float(msg.twist.linear.x))
+        t = self._time_of(msg.header)
+        if t is not None:
+            with self._lock:
+                self.estimator.airspeed_sample(t, float(msg.twist.linear.x))
 
     def on_velocity(self, msg: TwistStamped) -> None:
-        with self._lock:
-            self.estimator.velocity_sample(self._time_of(msg.header), float(msg.twist.linear.z))
+        t = self._time_of(msg.header)
+        if t is not None:
+            with self._lock:
+                self.estimator.velocity_sample(t, float(msg.twist.linear.z))
 
     def on_imu(self, msg: Imu) -> None:
         """Orientation and specific force, each where the message has it
         (sensor_msgs/Imu: a covariance of -1 marks a field as not given)."""
         t = self._time_of(msg.header)
+        if t is None:
+            return
         with self._lock:
             if msg.orientation_covariance[0] != -1.0:
                 q = msg.orientation
@@ -206,14 +227,16 @@ class AeroNode(Node):
                 self.estimator.accel_sample(t, float(a.x), float(a.y), float(a.z))
 
     def on_pressure(self, msg: FluidPressure) -> None:
-        with self._lock:
-            self.estimator.air_data_sample(self._time_of(msg.header),
-                                           pressure_pa=float(msg.fluid_pressure))
+        t = self._time_of(msg.header)
+        if t is not None:
+            with self._lock:
+                self.estimator.air_data_sample(t, pressure_pa=float(msg.fluid_pressure))
 
     def on_temperature(self, msg: Temperature) -> None:
-        with self._lock:
-            self.estimator.air_data_sample(self._time_of(msg.header),
-                                           temperature_c=float(msg.temperature))
+        t = self._time_of(msg.header)
+        if t is not None:
+            with self._lock:
+                self.estimator.air_data_sample(t, temperature_c=float(msg.temperature))
 
     # -- outputs --------------------------------------------------------------------
 
@@ -329,7 +352,7 @@ class AeroNode(Node):
         array.header.stamp = self.get_clock().now().to_msg()
         with self._lock:
             statuses = with_estimate_policy(self.estimator.diagnostics(now), self.estimator,
-                                            now, self.missing_joint)
+                                            now, self.missing_joint, self.stamps)
         for name, level, message, values in statuses:
             status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
                                       hardware_id=self.get_fully_qualified_name())

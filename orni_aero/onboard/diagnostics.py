@@ -53,6 +53,12 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
             level, problems = max(level, ERROR), problems + [f"{name} stale"]
         elif age > warn:
             level, problems = max(level, WARN), problems + [f"{name} late"]
+    for name, meter in estimator.rates.items():
+        values[f"{name} rate [Hz]"] = f"{meter.rate(now):.1f}"
+    rate_level, rate_problem, needed = flap_rate_check(estimator, now)
+    values["flap rate needed [Hz]"] = f"{needed:.1f}"
+    if rate_problem:
+        level, problems = max(level, rate_level), problems + [rate_problem]
     _, imu_fresh = estimator.body_pitch_at(now)
     _, air_fresh = estimator.density_at(now)
     climb_fresh = estimator.climb_fresh(now)
@@ -73,6 +79,34 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
                         "attitude pitch)")
     message = "; ".join(problems) if problems else "all inputs fresh"
     return (INPUTS, level, message, values)
+
+
+#: The tracker fits the fundamental and tracker.harmonics harmonics: the
+#: highest, k = 1 + harmonics, needs more than 2k samples a cycle (Nyquist);
+#: at 2k a cycle it still locks (test_estimator), below it cannot. Under
+#: RATE_WARN_MARGIN times that, the rate warns.
+RATE_WARN_MARGIN = 1.5
+
+
+def flap_rate_check(estimator: AeroEstimator, now: float) -> tuple[int, str | None, float]:
+    """(level, problem or None, the rate needed [Hz]) of the flap source: at
+    least 2*(1 + tracker.harmonics) samples a cycle of the flapping tracked
+    (else of kinematics.frequency_hz)."""
+    flap = estimator.last_flap_estimate
+    frequency = (flap.frequency_hz if flap is not None and flap.frequency_hz > 0
+                 else estimator.cfg.kinematics.frequency_hz)
+    per_cycle = 2 * (1 + estimator.cfg.tracker.harmonics)
+    needed = per_cycle * frequency
+    rate = estimator.rates["flap"].rate(now)
+    if rate == 0.0 or math.isinf(estimator.flap.age(now)):
+        return OK, None, needed  # no rate yet: the age rules speak
+    text = (f"flap source at {rate:.1f} Hz: the tracker needs {per_cycle} samples a cycle, "
+            f"{needed:.0f} Hz at {frequency:.2f} Hz flapping")
+    if rate < needed:
+        return ERROR, text + " (ask the autopilot for more: mavlink.stream_rates)", needed
+    if rate < RATE_WARN_MARGIN * needed:
+        return WARN, text + f"; {RATE_WARN_MARGIN * needed:.0f} Hz or more is safe", needed
+    return OK, None, needed
 
 
 def tracker_status(estimator: AeroEstimator) -> Status:
@@ -188,7 +222,7 @@ def calibration_status(estimator: AeroEstimator) -> Status:
 
 
 def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: float,
-                         samples_without_joint: int = 0) -> list[Status]:
+                         samples_without_joint: int = 0, stamps=None) -> list[Status]:
     """The statuses a node publishes: the inputs status says why no estimate
     is made (WARN at least while samples are refused, ERROR when no recent
     flap sample came at all) and counts flap messages without the flap
@@ -205,5 +239,10 @@ def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: 
             elif refusal is None and not estimator.estimating(now):
                 level = ERROR
                 message = "no estimates: no recent flap sample"
+            if stamps is not None:  # a StampGate: stamps far from the clock
+                values.update(stamps.values())
+                problem = stamps.problem()
+                if problem:
+                    level, message = max(level, WARN), f"{message}; {problem}"
         out.append((name, level, message, values))
     return out

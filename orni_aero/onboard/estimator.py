@@ -27,6 +27,7 @@ from orni_aero.aero.model import (
 from orni_aero.config import MAX_AIRSPEED, MIN_AIRSPEED, Config, ConfigError
 from orni_aero.onboard.diagnostics import Status, estimator_statuses
 from orni_aero.onboard.flight import Calibration, CalibrationState, CycleAverage
+from orni_aero.onboard.inputs import RateMeter
 from orni_aero.onboard.tracker import (
     FlapEstimate,
     FlapTracker,
@@ -180,6 +181,8 @@ class AeroEstimator:
         self.climb = Sample()
         self.pressure = Sample()
         self.temperature = Sample()
+        #: The rate of each input over its own stamps (the inputs status).
+        self.rates = {"flap": RateMeter(), "airspeed": RateMeter(), "imu": RateMeter()}
         self.last_estimate: Estimate | None = None
         self.last_refusal: Refusal | None = None
         self.last_flap_estimate: FlapEstimate | None = None
@@ -246,6 +249,8 @@ class AeroEstimator:
         (the range of kinematics.airspeed_m_s), else counted as invalid."""
         ok = (math.isfinite(airspeed) and MIN_AIRSPEED <= airspeed <= MAX_AIRSPEED
               and math.isfinite(time))
+        if math.isfinite(time):
+            self.rates["airspeed"].note(time)
         self.airspeed = Sample(airspeed, time, ok)
         if not ok:
             self.counters.invalid_airspeed += 1
@@ -254,6 +259,7 @@ class AeroEstimator:
     def pitch_sample(self, time: float, pitch: float) -> bool:
         ok = math.isfinite(pitch) and abs(pitch) < 0.5 * math.pi and math.isfinite(time)
         if ok:
+            self.rates["imu"].note(time)
             self.pitch = Sample(pitch, time, True)
         else:
             self.counters.invalid_imu += 1
@@ -380,6 +386,8 @@ class AeroEstimator:
             Never raises on bad input.
         """
         self.counters.flap_samples += 1
+        if math.isfinite(time):
+            self.rates["flap"].note(time)
         flap = self.tracker.update(time, angle)
         if flap is None:
             self.counters.rejected_flap += 1
