@@ -22,6 +22,8 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -30,6 +32,8 @@
   <!-- rosdep keys checked against ros/rosdistro rosdep/python.yaml (2026-08):
        pymavlink is only there as a pip key. -->
   <exec_depend>python3-pymavlink-pip</exec_depend>
+  <!-- PX4 ULog replay (.ulg) needs pyulog, which has no rosdep key:
+       pip install pyulog (orni-aero says so when it is missing). -->
   <!-- serial links (/dev/ttyACM0,921600) -->
   <exec_depend>python3-serial</exec_depend>
   <!-- rosbag2 in and out (orni-aero replay with a bag): rosbags reads bags

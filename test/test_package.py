@@ -110,7 +110,8 @@ def test_package_xml_is_format_3_with_the_runtime_dependencies():
     for key in ("rclpy", "std_msgs", "geometry_msgs", "sensor_msgs", "diagnostic_msgs",
                 "visualization_msgs", "std_srvs", "ament_index_python", "python3-numpy",
                 "python3-scipy", "python3-yaml", "python3-pymavlink-pip", "python3-serial",
-                "python3-rosbags-pip"):
+                "python3-rosbags-pip", "rcl_interfaces", "builtin_interfaces",
+                "rosgraph_msgs"):
         assert key in depends, key
     # Each python3-* key is one that rosdep resolves (checked by hand against
     # ros/rosdistro rosdep/python.yaml, 2026-08): pymavlink has only a -pip key.

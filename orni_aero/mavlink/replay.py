@@ -29,6 +29,7 @@ from orni_aero.mavlink.source import (
     MavlinkSource,
     SourceError,
 )
+from orni_aero.mavlink.ulog import UlogSource, is_ulog
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.report import cell, write_csv
 
@@ -164,6 +165,8 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         source = BagSource(path, cfg, topics)
     elif topics:
         raise SourceError("--topic: only for a rosbag2 bag")
+    elif is_ulog(path):
+        source = UlogSource(path, cfg, flap_source)
     else:
         source = MavlinkSource(path, cfg, flap_source)
     out = ReplayResult()

@@ -186,7 +186,8 @@ class MavlinkSource:
         if not self.log and os.path.isfile(url):
             raise SourceError(f"{url}: not a log type known here; expected a MAVLink "
                               "telemetry log (.tlog), an ArduPilot DataFlash log (.bin, "
-                              ".log) or a rosbag2 bag (.mcap, .db3, a bag folder)")
+                              ".log), a PX4 log (.ulg) or a rosbag2 bag (.mcap, .db3, a "
+                              "bag folder)")
         try:
             self.connection = open_log(url) if self.log else open_link(url)
         except Exception as exc:  # pymavlink raises many kinds for a bad URL/file

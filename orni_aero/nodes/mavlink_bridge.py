@@ -52,6 +52,7 @@ from orni_aero.mavlink.source import (
     TEMPERATURE,
     MavlinkSource,
 )
+from orni_aero.mavlink.ulog import UlogSource, is_ulog
 from orni_aero.nodes.parameters import declare_config
 from orni_aero.nodes.run import run_node
 from orni_aero.report import seconds_stamp
@@ -75,7 +76,7 @@ class MavlinkBridge(Node):
             raise ConfigError("mavlink.url: not set; expected a MAVLink link "
                               "(udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600) "
                               "or a .tlog/.bin log")
-        self.source = MavlinkSource(url, self.cfg)
+        self.source = UlogSource(url, self.cfg) if is_ulog(url) else MavlinkSource(url, self.cfg)
         sensor = qos_profile_sensor_data
         self.pub_flap = self.create_publisher(JointState, "flap_state", sensor)
         self.pub_airspeed = self.create_publisher(TwistStamped, "airspeed", sensor)
