@@ -127,3 +127,48 @@ def test_bridge_on_a_live_udp_link(domain):
     assert math.degrees(pitch_from_quaternion(q.x, q.y, q.z, q.w)) == pytest.approx(5.0,
                                                                                   abs=1e-4)
     assert abs(flap.header.stamp.sec - time.time()) < 10  # stamped on arrival
+
+
+def test_a_fake_autopilot_drives_bridge_and_node_through_a_reboot(domain):
+    """The bridge asks a fake autopilot on 127.0.0.1 for its streams; the
+    rates and the answers show in /diagnostics; aero_node estimates from the
+    bridge's autopilot-stamped samples, and again after the autopilot's reboot."""
+    import socket
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from fake_autopilot import FakeAutopilot, UdpTransport
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    node = NodeProcess("aero_node", domain)
+    bridge = NodeProcess("mavlink_bridge", domain, [
+        "-p", f"mavlink.url:=udpin:127.0.0.1:{port}"])
+    peer = RosPeer(domain)
+    fake = None
+    try:
+        wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        peer.wait_for(lambda: peer.node.count_publishers("flap_state") > 0, 20, "the bridge")
+        fake = FakeAutopilot(UdpTransport(port), reboot_at_s=5.0, seed=4).start()
+        peer.spin(11.0)
+    finally:
+        if fake is not None:
+            fake.stop()
+        peer.close()
+        bridge.stop()
+        node.stop()
+    assert ("SERVO_OUTPUT_RAW", 200.0) in [(n, r) for _, n, r in fake.interval_requests]
+    bridge_status = [s for _, array in diagnostics for s in array.status
+                     if s.name == "orni_aero: mavlink bridge"]
+    values = {kv.key: kv.value for kv in bridge_status[-1].values}
+    assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(200.0, rel=0.15)
+    assert values["request SERVO_OUTPUT_RAW 200 Hz"] == "accepted"
+    assert values["autopilot reboots"] == "1"
+    assert values["time stamps"].startswith("autopilot time"), values
+    reboot = fake.t0 + 5.0
+    before = [m for _, m in wrench if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+              < reboot]
+    after = [m for _, m in wrench if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+             > reboot + fake.reboot_silence_s + 1.0]
+    assert len(before) > 300 and len(after) > 300, (len(before), len(after), node.output())
