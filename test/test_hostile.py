@@ -509,7 +509,7 @@ def test_a_log_under_a_bin_folder_is_read_never_executed(tmp_path, demo_log):
 
 
 def test_a_file_of_unknown_type_is_an_error_naming_the_accepted_ones(tmp_path, demo_log):
-    other = tmp_path / "flight.ulg"
+    other = tmp_path / "flight.px4log"
     other.write_bytes(demo_log.read_bytes())
     status, _, err = cli("replay", str(other), "--json")
-    assert_refused(status, err, "not a log type known here", ".tlog", ".bin", ".mcap")
+    assert_refused(status, err, "not a log type known here", ".tlog", ".bin", ".ulg", ".mcap")

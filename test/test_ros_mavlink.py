@@ -164,9 +164,14 @@ def test_a_fake_autopilot_drives_bridge_and_node_through_a_reboot(domain):
     values = {kv.key: kv.value for kv in bridge_status[-1].values}
     assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(200.0, rel=0.15)
     assert values["request SERVO_OUTPUT_RAW 200 Hz"] == "accepted"
-    assert values["autopilot reboots"] == "1"
-    assert values["time stamps"].startswith("autopilot time"), values
+    # The reboot seen (its time went back): the streams asked for again,
+    # after it (a 1 s silence alone asks nothing again).
     reboot = fake.t0 + 5.0
+    again = [n for t, n, _ in fake.interval_requests if t > reboot]
+    assert "SERVO_OUTPUT_RAW" in again, fake.interval_requests
+    assert max(int({kv.key: kv.value for kv in s.values}["autopilot reboots"])
+               for s in bridge_status) <= 1
+    assert values["time stamps"].startswith("autopilot time"), values
     before = [m for _, m in wrench if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
               < reboot]
     after = [m for _, m in wrench if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec

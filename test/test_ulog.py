@@ -2,9 +2,6 @@
 the documented format, read by pyulog) gives the estimates of the .tlog of
 the same flight; and files that are not logs fail well."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 from ulog_writer import ulog_of_tlog
@@ -47,14 +44,4 @@ def test_a_ulog_needs_a_servo_flap_source_and_a_readable_file(tmp_path):
         replay(str(bad), cfg)
     with pytest.raises(SourceError, match="use servo:N"):
         replay(str(bad), cfg, "named:FLAP")
-
-
-def test_an_unknown_file_type_is_an_error_not_a_hang(tmp_path):
-    """Once a PX4 log was opened as a live link and spun for ever."""
-    odd = tmp_path / "flight.px4log"
-    odd.write_bytes(b"\x00" * 100)
-    proc = subprocess.run([sys.executable, "-m", "orni_aero", "replay", str(odd)],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    assert "not a log type known here" in proc.stderr and ".ulg" in proc.stderr
 
