@@ -88,27 +88,32 @@ class FdTransport:
 
 class TcpServerTransport:
     """A TCP server (as a SITL or a telemetry radio's bridge is): one client
-    at a time; ``stop()`` goes away, ``start()`` comes back on the same port."""
+    at a time; ``stop()`` goes away, ``start()`` comes back on the same port.
+    The test's thread stops and starts it while the autopilot's sends: one
+    lock for both."""
 
     def __init__(self, port: int = 0):
         self.port = port
         self.client = None
         self.server = None
+        self.lock = threading.Lock()
         self.start()
 
     def start(self) -> None:
-        self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.server.bind(("127.0.0.1", self.port))
-        self.port = self.server.getsockname()[1]
-        self.server.listen(1)
-        self.server.setblocking(False)
+        with self.lock:
+            self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            self.server.bind(("127.0.0.1", self.port))
+            self.port = self.server.getsockname()[1]
+            self.server.listen(1)
+            self.server.setblocking(False)
 
     def stop(self) -> None:
-        for s in (self.client, self.server):
-            if s is not None:
-                s.close()
-        self.client = self.server = None
+        with self.lock:
+            for s in (self.client, self.server):
+                if s is not None:
+                    s.close()
+            self.client = self.server = None
 
     def _accept(self) -> None:
         if self.client is None and self.server is not None:
@@ -119,27 +124,32 @@ class TcpServerTransport:
                 pass
 
     def send(self, data: bytes) -> None:
-        self._accept()
-        if self.client is not None:
-            try:
-                self.client.sendall(data)
-            except OSError:
-                self.client = None
+        with self.lock:
+            self._accept()
+            if self.client is not None:
+                try:
+                    self.client.sendall(data)
+                except BlockingIOError:
+                    pass  # the reader is behind: this message is lost, as on a radio
+                except OSError:
+                    self.client.close()
+                    self.client = None
 
     def receive(self) -> bytes:
-        self._accept()
-        if self.client is None:
-            return b""
-        try:
-            data = self.client.recv(65536)
-        except BlockingIOError:
-            return b""
-        except OSError:
-            data = b""
-        if not data:
-            self.client.close()
-            self.client = None
-        return data
+        with self.lock:
+            self._accept()
+            if self.client is None:
+                return b""
+            try:
+                data = self.client.recv(65536)
+            except BlockingIOError:
+                return b""
+            except OSError:
+                data = b""
+            if not data:
+                self.client.close()
+                self.client = None
+            return data
 
     def close(self) -> None:
         self.stop()

@@ -162,7 +162,10 @@ def test_a_tcp_server_that_goes_away_and_comes_back():
         assert source.link.health.losses == 1
         during = len(reader.flaps)
         transport.start()
-        time.sleep(4.0)
+        # Back within the backoff (at most 5 s between attempts), and flowing.
+        deadline = time.monotonic() + 12.0
+        while time.monotonic() < deadline and len(reader.flaps) < during + 400:
+            time.sleep(0.2)
     finally:
         reader.stop()
         fake.stop()
@@ -197,13 +200,17 @@ def test_garbage_datagrams_are_bad_data_not_other_systems():
         for _ in range(440):
             s.sendto(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))),
                      ("127.0.0.1", port))
+            time.sleep(0.002)  # a pace the socket's buffer holds under load
     counts = source.counts
     deadline = time.monotonic() + 5.0
-    while time.monotonic() < deadline and counts.bad_records < 400:
+    while time.monotonic() < deadline and counts.bad_records < 300:
         time.sleep(0.1)
+    time.sleep(0.3)
     reader.stop()
     assert counts.other_system == 0 and counts.messages == 0
-    assert counts.bad_records >= 400
+    # Most datagrams give a bad record; bytes that look like the start of a
+    # frame may join the next datagram's into one.
+    assert counts.bad_records >= 300
     assert source.link.health.last_message != source.link.health.last_message  # none heard
 
 

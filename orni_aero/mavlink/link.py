@@ -90,9 +90,9 @@ REBOOT_BACK_S = 0.5
 #: This many messages in a row later than the offset by LATE_RESET_S mean a
 #: new time base (a reboot unseen in a gap), not a delay.
 LATE_RESET_S, LATE_RESET_COUNT = 1.0, 50
-#: How fast the stamps' offset follows a better estimate [s/s], and the change
-#: taken at once instead [s].
-MAX_SLEW, SLEW_LIMIT_S, SETTLE_S = 2e-4, 5e-3, 1.0
+#: How fast the stamps' offset follows a better estimate [s/s] (50 ppm, as far
+#: as two crystals drift apart), and the change taken at once instead [s].
+MAX_SLEW, SLEW_LIMIT_S, SETTLE_S = 5e-5, 5e-3, 1.0
 #: TIMESYNC answers with a round trip above this [s] are not used.
 MAX_TIMESYNC_RTT_S = 0.5
 
@@ -109,16 +109,23 @@ class AutopilotClock:
         self._timesync: deque[tuple[float, float, float]] = deque()  # (local, rtt, offset)
         self._used: tuple[float | None, float] = (None, 0.0)  # (offset, when)
         self._started = math.inf
+        self._timesync_cache: float | None = None
+        self._latency: float | None = None  # least one-way delay [s], kept over reboots
 
     @property
     def last_autopilot_time(self) -> float | None:
         return self._last_autopilot
 
     def _restart(self) -> None:
+        # The link's least delay outlives the autopilot's time base: after a
+        # reboot it corrects the one-way offset until round trips come again.
+        if self._timesync and self._window:
+            self._latency = max(0.0, self._window[0][1] - self._timesync_offset())
         self._used = (None, 0.0)
         self._started = math.inf  # set by the next message
         self._window.clear()
         self._timesync.clear()
+        self._timesync_cache = None
         self._late_run = 0
 
     def offset(self) -> float | None:
@@ -128,9 +135,22 @@ class AutopilotClock:
         was sent)."""
         least = self._window[0][1] if self._window else None
         if self._timesync:
-            best = min(self._timesync, key=lambda entry: entry[1])[2]
+            best = self._timesync_offset()
             return best if least is None else min(best, least)
+        if least is not None and self._latency is not None:
+            return least - self._latency  # the link's delay, from before a reboot
         return least
+
+    def _timesync_offset(self) -> float:
+        """The median offset of the fastest quarter of the round trips in
+        the window: the fastest alone carries the two directions' difference
+        of delay whole (a millisecond on a jittery link), the median of the
+        fast ones a share of it."""
+        if self._timesync_cache is None:
+            fast = sorted(self._timesync, key=lambda entry: entry[1])
+            fast = sorted(offset for _, _, offset in fast[:max(1, len(fast) // 4)])
+            self._timesync_cache = fast[len(fast) // 2]
+        return self._timesync_cache
 
     def local_time(self, autopilot: float, received: float) -> float:
         """The local time of a message stamped ``autopilot`` [s since boot]
@@ -161,6 +181,7 @@ class AutopilotClock:
             window.popleft()
         while self._timesync and self._timesync[0][0] < received - OFFSET_WINDOW_S:
             self._timesync.popleft()
+            self._timesync_cache = None
         return autopilot + self._slewed(self.offset(), received)
 
     def _slewed(self, target: float, now: float) -> float:
@@ -190,6 +211,7 @@ class AutopilotClock:
                 answered_autopilot < self._last_autopilot - REBOOT_BACK_S:
             return  # an answer from before a reboot
         self._timesync.append((received, rtt, 0.5 * (sent + received) - answered_autopilot))
+        self._timesync_cache = None
 
 
 #: How long to wait for a COMMAND_ACK before asking again [s], and how often.
@@ -307,6 +329,9 @@ class LinkHealth:
 #: How often the companion sends its HEARTBEAT and a TIMESYNC request [s]
 #: (TIMESYNC: 80 round trips a window, of which the fastest counts).
 HEARTBEAT_PERIOD_S, TIMESYNC_PERIOD_S = 1.0, 0.25
+#: For TIMESYNC_BURST_S after the link opens or the autopilot reboots, round
+#: trips every TIMESYNC_BURST_PERIOD_S [s], so that the clock settles fast.
+TIMESYNC_BURST_S, TIMESYNC_BURST_PERIOD_S = 2.0, 0.05
 #: Silence after which the next HEARTBEAT of the autopilot asks for the
 #: streams again (it may have rebooted, or the link been down) [s].
 RESTREAM_SILENCE_S = 3.0
@@ -335,6 +360,7 @@ class AutopilotLink:
         self.acks: dict[str, int] = {}
         self.timesync_answers = 0
         self._next_heartbeat = self._next_timesync = -math.inf
+        self._burst_until = math.inf
         self._last_vehicle_heartbeat = -math.inf
         self._timesync_sent: dict[int, float] = {}
 
@@ -343,6 +369,7 @@ class AutopilotLink:
         self.connection = connection
         self.health.state = "connected"
         self._next_heartbeat = self._next_timesync = -math.inf
+        self._burst_until = math.inf  # from the first TIMESYNC sent: see tick
         if self.target is not None:
             self.streams.start()
             self._last_vehicle_heartbeat = math.inf  # asked already: not again at its next
@@ -362,7 +389,11 @@ class AutopilotLink:
         if self.target is None:
             return
         if now >= self._next_timesync:
-            self._next_timesync = now + TIMESYNC_PERIOD_S
+            if self._burst_until == math.inf:
+                self._burst_until = now + TIMESYNC_BURST_S
+            burst = now < self._burst_until  # round trips fast while the clock settles
+            self._next_timesync = now + (TIMESYNC_BURST_PERIOD_S if burst
+                                         else TIMESYNC_PERIOD_S)
             ns = int(now * 1e9)
             self._timesync_sent = {ns: now}  # only the latest request is answered
             mav.timesync_send(0, ns)
@@ -401,7 +432,8 @@ class AutopilotLink:
 
     def rebooted(self) -> None:
         """The autopilot's time went back: its stream settings are gone, and
-        the clock wants a round trip at once."""
+        the clock wants round trips at once."""
         self._next_timesync = -math.inf
+        self._burst_until = math.inf
         if self.target is not None:
             self.streams.start()
