@@ -177,3 +177,68 @@ def test_a_fake_autopilot_drives_bridge_and_node_through_a_reboot(domain):
     after = [m for _, m in wrench if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
              > reboot + fake.reboot_silence_s + 1.0]
     assert len(before) > 300 and len(after) > 300, (len(before), len(after), node.output())
+
+
+def test_the_bridge_says_silence_warn_then_error(domain):
+    """The autopilot stops: the bridge's status goes from OK to WARN (after
+    1 s) to ERROR (after 5 s), and it logs each change once."""
+    import socket
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from fake_autopilot import FakeAutopilot, UdpTransport
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    bridge = NodeProcess("mavlink_bridge", domain, [
+        "-p", f"mavlink.url:=udpin:127.0.0.1:{port}"])
+    peer = RosPeer(domain)
+    try:
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        peer.wait_for(lambda: peer.node.count_publishers("flap_state") > 0, 20, "the bridge")
+        fake = FakeAutopilot(UdpTransport(port)).start()
+        peer.spin(2.5)
+        fake.stop()
+        peer.spin(7.0)
+    finally:
+        peer.close()
+        bridge.stop()
+    levels = [s.level[0] for _, array in diagnostics for s in array.status
+              if s.name == "orni_aero: mavlink bridge"]
+    # OK while it streams, then WARN, then ERROR, in that order.
+    first = {level: levels.index(level) for level in (0, 1, 2) if level in levels}
+    messages = [s.message for _, array in diagnostics for s in array.status
+                if s.name == "orni_aero: mavlink bridge"]
+    assert set(first) == {0, 1, 2} and first[0] < first[1] < first[2], "; ".join(messages)
+    assert levels[-1] == 2
+    log = bridge.output()
+    assert log.count("silent for") == 2, log  # one line at WARN, one at ERROR
+
+
+def test_the_bridge_replays_a_px4_log(tmp_path, domain):
+    """A .ulg through mavlink_bridge (with /clock) gives aero_node's estimates,
+    as many as the offline replay of the same file makes."""
+    pytest.importorskip("pyulog")
+    from ulog_writer import ulog_of_tlog
+
+    cfg = load_config()
+    tlog, ulg = tmp_path / "flight.tlog", tmp_path / "flight.ulg"
+    write_tlog(str(tlog), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=200.0,
+               seed=6)
+    ulog_of_tlog(str(tlog), str(ulg))
+    node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
+    peer = RosPeer(domain)
+    try:
+        wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
+        bridge = NodeProcess("mavlink_bridge", domain, ["-p", f"mavlink.url:={ulg}"])
+        peer.wait_for(lambda: not bridge.alive(), 30, "the end of the log")
+        peer.spin(0.5)
+        assert bridge.process.returncode == 0, bridge.output()
+    finally:
+        peer.close()
+        node.stop()
+    offline = replay(str(ulg), cfg)
+    assert len(wrench) >= 0.8 * offline.summary["estimates"] > 500, (len(wrench),
+                                                                      bridge.output())

@@ -188,8 +188,14 @@ class MavlinkBridge(Node):
         if state == self._logged_link:
             return
         self._logged_link = state
+        # One call site a severity: rclpy refuses a site whose severity changes.
         log = self.get_logger()
-        (log.info if level == 0 else log.warning if level == 1 else log.error)(message)
+        if level == 0:
+            log.info(message)
+        elif level == 1:
+            log.warning(message)
+        else:
+            log.error(message)
 
     def publish_diagnostics(self) -> None:
         c = self.source.counts
