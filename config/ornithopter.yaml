@@ -124,3 +124,4 @@
       stream_rates: ["flap:200", "ATTITUDE:50", "VFR_HUD:10", "SCALED_IMU:50",
                      "SCALED_PRESSURE:10"]   # MESSAGE:HZ; flap: the flap source's
       time_stamps: autopilot        # autopilot (time_boot_ms/time_usec) or receive
+      forward_url: "-"              # e.g. udpout:127.0.0.1:14550: every message both ways

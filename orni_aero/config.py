@@ -339,6 +339,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                             "messages requested of the autopilot, as MESSAGE:RATE_HZ "
                             "(flap: the flap source's message)", kind_name="stream_rates",
                             read_only=True),
+        "forward_url": Key("-", "a second MAVLink endpoint (udpout:127.0.0.1:14550 for a "
+                           "ground station or MAVROS) that every message of the live link "
+                           "is forwarded to, and whose messages go to the autopilot ('-': "
+                           "none)", max_chars=4096, read_only=True),
         "time_stamps": Key("autopilot", "live samples stamped with the message's autopilot "
                            "time, mapped to this clock, or with the receive time",
                            choices=("autopilot", "receive"), read_only=True),

@@ -21,6 +21,7 @@ import random
 import socket
 import threading
 import time
+from collections import Counter
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -173,6 +174,7 @@ class FakeAutopilot:
         self.interval_requests: list[tuple[float, str, float]] = []  # (wall, name, Hz)
         self.data_stream_requests: list[tuple[int, int]] = []
         self.heartbeats_heard = 0
+        self.heard: Counter = Counter()  # (system id, message type) heard
         self.timesync_answered = 0
         self.flap_samples: list[tuple[float, float]] = []  # (wall time, angle sent)
         self.reboots = 0
@@ -288,6 +290,7 @@ class FakeAutopilot:
 
     def _answer(self, msg, now: float) -> None:
         mtype = msg.get_type()
+        self.heard[(msg.get_srcSystem(), mtype)] += 1
         if mtype == "HEARTBEAT":
             self.heartbeats_heard += 1
         elif mtype == "COMMAND_LONG" and msg.command == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL:

@@ -9,6 +9,7 @@ import random
 import socket
 import threading
 import time
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -212,6 +213,39 @@ def test_garbage_datagrams_are_bad_data_not_other_systems():
     # frame may join the next datagram's into one.
     assert counts.bad_records >= 300
     assert source.link.health.last_message != source.link.health.last_message  # none heard
+
+
+def test_every_message_is_forwarded_both_ways():
+    """mavlink.forward_url: a ground station on another port sees the
+    autopilot's messages, and the autopilot hears the ground station."""
+    from pymavlink import mavutil
+
+    port, gcs_port = free_udp_port(), free_udp_port()
+    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{gcs_port}", source_system=255)
+    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(
+        overrides=[f"mavlink.forward_url=udpout:127.0.0.1:{gcs_port}"]))
+    fake = FakeAutopilot(UdpTransport(port)).start()
+    reader = Reader(source)
+    seen = Counter()
+    try:
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            msg = gcs.recv_match(blocking=True, timeout=0.1)
+            if msg is not None:
+                seen[(msg.get_srcSystem(), msg.get_type())] += 1
+                if msg.get_type() == "HEARTBEAT":  # the ground station answers
+                    gcs.mav.heartbeat_send(6, 8, 0, 0, 4)  # MAV_TYPE_GCS
+                    gcs.mav.param_request_list_send(1, 1)
+    finally:
+        reader.stop()
+        fake.stop()
+        gcs.close()
+    assert seen[(1, "HEARTBEAT")] >= 2 and seen[(1, "SERVO_OUTPUT_RAW")] > 200
+    assert fake.heard[(255, "PARAM_REQUEST_LIST")] >= 2
+    assert fake.heard[(255, "HEARTBEAT")] >= 2
+    # The bridge's own requests go to the autopilot only, and are answered.
+    assert ("SERVO_OUTPUT_RAW", 200.0) in [(n, r) for _, n, r in fake.interval_requests]
+    assert source.forwarded[0] > 200 and source.forwarded[1] >= 4
 
 
 # --- the rules, in closed form ----------------------------------------------------

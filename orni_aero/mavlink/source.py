@@ -208,6 +208,16 @@ class MavlinkSource:
             self.link = AutopilotLink(self.connection, stream_rates(mav.stream_rates),
                                       flap_message, mav.request_streams)
             self.link.connected(self.connection)
+        #: mavlink.forward_url: a ground station or MAVROS sharing the link.
+        self.forward = None
+        self.forward_url = mav.forward_url
+        self.forwarded = [0, 0]  # messages to the endpoint, and from it
+        if not self.log and mav.forward_url != "-":
+            try:
+                self.forward = open_link(mav.forward_url)
+            except Exception as exc:  # as for the link itself
+                raise SourceError(f"mavlink.forward_url: {mav.forward_url}: cannot open: "
+                                  f"{exc}") from None
 
     # -- progress (logs) ------------------------------------------------------------
 
@@ -412,8 +422,14 @@ class MavlinkSource:
             self._reconnect_delay = RECONNECT_MIN_S
             link.connected(self.connection)
         link.tick(now)
+        if self.forward is not None:
+            self._from_forward()
         try:
-            return self.connection.recv_match(blocking=blocking, timeout=0.1)
+            msg = self.connection.recv_match(blocking=blocking,
+                                             timeout=0.1 if self.forward is None else 0.01)
+            if msg is not None and self.forward is not None and msg.get_type() != "BAD_DATA":
+                self._to_forward(msg)
+            return msg
         except LinkLostError as exc:
             self._lost(str(exc), now)
         except OSError as exc:  # a serial device unplugged, a socket closed
@@ -421,6 +437,30 @@ class MavlinkSource:
         except Exception:  # bytes pymavlink cannot decode: count them, go on
             self.counts.undecodable += 1
         return None
+
+    def _to_forward(self, msg) -> None:
+        """Every message of the link, as its bytes, to the endpoint."""
+        try:
+            self.forward.write(msg.get_msgbuf())
+            self.forwarded[0] += 1
+        except OSError:  # the endpoint's trouble is not the link's
+            pass
+
+    def _from_forward(self) -> None:
+        """What the endpoint sent, as its bytes, to the autopilot."""
+        for _ in range(100):  # a bounded share of each turn
+            try:
+                msg = self.forward.recv_msg()
+            except Exception:  # an endpoint's garbage: not ours to count
+                return
+            if msg is None:
+                return
+            if msg.get_type() != "BAD_DATA":
+                try:
+                    self.connection.write(msg.get_msgbuf())
+                    self.forwarded[1] += 1
+                except OSError:
+                    return
 
     def _lost(self, why: str, now: float) -> None:
         """The link failed: close it, and try again after the backoff."""
@@ -502,6 +542,8 @@ class MavlinkSource:
 
     def stop(self) -> None:
         self._stopped = True
+        if getattr(self, "forward", None) is not None:
+            self.forward.close()
 
     def describe_contents(self) -> str:
         """What was read, for an error about a missing source."""

@@ -238,6 +238,9 @@ def link_values(source: MavlinkSource) -> dict[str, str]:
                    for name, meter in sorted(source.rates.items())})
     values.update(link.streams.summary())
     values.update({f"COMMAND_ACK {result}": str(n) for result, n in link.acks.items()})
+    if source.forward is not None:
+        values[f"forwarded to / from {source.forward_url}"] = \
+            f"{source.forwarded[0]} / {source.forwarded[1]}"
     return values
 
 
