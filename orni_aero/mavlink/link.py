@@ -6,10 +6,13 @@ mavlink_bridge feeds these with what it reads and sends what they give.
   ``time_usec``: the autopilot's time since boot) to the local clock. Transport
   delay only ever adds to the receive time, so the smallest receive - autopilot
   offset over a sliding window is the offset with the least delay in it
-  (the delay that remains is the link's least one). A TIMESYNC round trip,
-  where the autopilot answers one, takes half the round trip off instead,
-  bounded by the one-way offset. Time going back is a reboot: the window
-  starts afresh.
+  (the delay that remains is the link's least one). Where the autopilot
+  answers TIMESYNC, each round trip gives the offset with half the round trip
+  taken off; the median of the fastest quarter of them is used, bounded by
+  the one-way offset, and followed at 50 ppm. Time going back is a reboot:
+  the window starts afresh, keeping the link's least delay.
+* :class:`AutopilotLink` sends the companion's HEARTBEAT, the stream
+  requests and TIMESYNC, and hears the answers.
 * :class:`StreamRequests` asks for each message of ``mavlink.stream_rates``
   with MAV_CMD_SET_MESSAGE_INTERVAL, one command at a time (a COMMAND_ACK does
   not say which message it answers), and falls back to the older
@@ -129,10 +132,11 @@ class AutopilotClock:
         self._late_run = 0
 
     def offset(self) -> float | None:
-        """local - autopilot [s], or None before the first message: the
-        TIMESYNC round trip with the least delay, where there is one, but
-        never above the least one-way offset (no message arrives before it
-        was sent)."""
+        """local - autopilot [s], or None before the first message: from the
+        fast TIMESYNC round trips where there are any, but never above the
+        least one-way offset (no message arrives before it was sent); else
+        the least one-way offset less the link's delay kept from before a
+        reboot; else the least one-way offset."""
         least = self._window[0][1] if self._window else None
         if self._timesync:
             best = self._timesync_offset()
@@ -210,7 +214,11 @@ class AutopilotClock:
         if self._last_autopilot is not None and \
                 answered_autopilot < self._last_autopilot - REBOOT_BACK_S:
             return  # an answer from before a reboot
-        self._timesync.append((received, rtt, 0.5 * (sent + received) - answered_autopilot))
+        offset = 0.5 * (sent + received) - answered_autopilot
+        least = self._window[0][1] if self._window else None
+        if least is not None and not least - rtt <= offset <= least + rtt:
+            return  # of another time base (a reboot between request and answer)
+        self._timesync.append((received, rtt, offset))
         self._timesync_cache = None
 
 
