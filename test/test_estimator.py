@@ -243,7 +243,9 @@ def test_the_inputs_status_judges_the_flap_rate(rate, level):
     estimator, _ = run_estimator(flight, cfg)
     now = float(flight.time[-1])
     got, problem, needed = flap_rate_check(estimator, now)
-    assert needed == pytest.approx(8 * 4.0, rel=0.01)  # 2*(1 + 3 harmonics) a cycle at 4 Hz
+    # 2*(1 + 3 harmonics) a cycle at 4 Hz: the tracked frequency where locked,
+    # the configured one where not.
+    assert needed == pytest.approx(8 * 4.0, rel=0.01)
     assert got == level
     status = {s[0]: s for s in estimator.diagnostics(now)}[INPUTS]
     assert float(status[3]["flap rate [Hz]"]) == pytest.approx(rate, rel=0.05)

@@ -90,11 +90,12 @@ RATE_WARN_MARGIN = 1.5
 
 def flap_rate_check(estimator: AeroEstimator, now: float) -> tuple[int, str | None, float]:
     """(level, problem or None, the rate needed [Hz]) of the flap source: at
-    least 2*(1 + tracker.harmonics) samples a cycle of the flapping tracked
-    (else of kinematics.frequency_hz)."""
+    least 2*(1 + tracker.harmonics) samples a cycle of the flapping the
+    tracker is locked on (else of kinematics.frequency_hz: a source too slow
+    to lock on may hold the tracker on an alias)."""
     flap = estimator.last_flap_estimate
-    frequency = (flap.frequency_hz if flap is not None and flap.frequency_hz > 0
-                 else estimator.cfg.kinematics.frequency_hz)
+    locked = flap is not None and flap.state is TrackerState.LOCKED
+    frequency = flap.frequency_hz if locked else estimator.cfg.kinematics.frequency_hz
     per_cycle = 2 * (1 + estimator.cfg.tracker.harmonics)
     needed = per_cycle * frequency
     rate = estimator.rates["flap"].rate(now)
