@@ -306,7 +306,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "mavlink": {
         "url": Key("-", "MAVLink link or log for mavlink_bridge: udpin:0.0.0.0:14550, "
-                   "tcp:host:port, /dev/ttyACM0,921600, or a .tlog/.bin file ('-': none)",
+                   "tcp:host:port, /dev/ttyACM0,921600, or a .tlog/.bin/.ulg file ('-': none)",
                    max_chars=4096),
         "flap_source": Key("servo:1", "where the flap angle comes from: servo:N "
                            "(SERVO_OUTPUT_RAW/RCOU channel N), named:NAME "

@@ -9,7 +9,9 @@ REQUEST_DATA_STREAM; again after a reconnect or an autopilot reboot) unless
 autopilot time mapped to the wall clock (``mavlink.time_stamps``; the receive
 time for messages without one). A link that fails is reopened with a backoff;
 its state, the rate of every message and the answers to the requests are in
-``/diagnostics``: silence is WARN after 1 s and ERROR after 5 s.
+``/diagnostics``: silence is WARN after 1 s and ERROR after 5 s. With
+``mavlink.forward_url`` every message also goes, both ways, to a second
+endpoint (a ground station, MAVROS).
 
 A log is replayed in its own time: messages are stamped with log time,
 ``/clock`` is published (run aero_node with ``use_sim_time:=true``), and the
@@ -75,7 +77,7 @@ class MavlinkBridge(Node):
         if url == "-":
             raise ConfigError("mavlink.url: not set; expected a MAVLink link "
                               "(udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600) "
-                              "or a .tlog/.bin log")
+                              "or a .tlog/.bin/.ulg log")
         self.source = UlogSource(url, self.cfg) if is_ulog(url) else MavlinkSource(url, self.cfg)
         sensor = qos_profile_sensor_data
         self.pub_flap = self.create_publisher(JointState, "flap_state", sensor)
