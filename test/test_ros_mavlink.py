@@ -18,29 +18,36 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from helpers import NodeProcess, RosPeer, installed  # noqa: E402
 
 
-def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
-    cfg = load_config()
-    log = tmp_path / "flight.tlog"
-    write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
-                               Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
-               flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
+def replay_through_bridge(domain, log, *bridge_args):
+    """aero_node on sim time, and mavlink_bridge replaying ``log`` (with
+    ``bridge_args``) to its end: the wind-axis wrenches and means aero_node
+    published, and the bridge's process."""
     node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
     peer = RosPeer(domain)
-    bridge = None
     try:
         wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
         mean = peer.collect(WrenchStamped, "aero/wind_wrench_mean")
         peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
                       "aero_node")
-        bridge = NodeProcess("mavlink_bridge", domain, [
-            "-p", f"mavlink.url:={log}", "-p", "mavlink.flap_source:=named:FLAP",
-            "-p", "mavlink.replay_rate:=2.0"])
+        bridge = NodeProcess("mavlink_bridge", domain, ["-p", f"mavlink.url:={log}",
+                                                         *bridge_args])
         peer.wait_for(lambda: not bridge.alive(), 30, "the end of the log")
         peer.spin(0.5)
         assert bridge.process.returncode == 0, bridge.output()
     finally:
         peer.close()
         node.stop()
+    return wrench, mean, bridge
+
+
+def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
+    cfg = load_config()
+    log = tmp_path / "flight.tlog"
+    write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
+                               Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
+               flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
+    wrench, mean, _ = replay_through_bridge(domain, log, "-p", "mavlink.flap_source:=named:FLAP",
+                                            "-p", "mavlink.replay_rate:=2.0")
     offline = replay(str(log), cfg, "named:FLAP")
     rows = offline.rows
     by_time = {round(rows["time_s"][i], 4): i for i in range(len(rows["time_s"]))
@@ -226,19 +233,7 @@ def test_the_bridge_replays_a_px4_log(tmp_path, domain):
     write_tlog(str(tlog), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=200.0,
                seed=6)
     ulog_of_tlog(str(tlog), str(ulg))
-    node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
-    peer = RosPeer(domain)
-    try:
-        wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
-        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
-                      "aero_node")
-        bridge = NodeProcess("mavlink_bridge", domain, ["-p", f"mavlink.url:={ulg}"])
-        peer.wait_for(lambda: not bridge.alive(), 30, "the end of the log")
-        peer.spin(0.5)
-        assert bridge.process.returncode == 0, bridge.output()
-    finally:
-        peer.close()
-        node.stop()
+    wrench, _, bridge = replay_through_bridge(domain, ulg)
     offline = replay(str(ulg), cfg)
     assert len(wrench) >= 0.8 * offline.summary["estimates"] > 500, (len(wrench),
                                                                       bridge.output())

@@ -313,11 +313,8 @@ class LinkHealth:
     state: str = "connecting"
     losses: int = 0
     last_message: float = math.nan
-    first_message: float = math.nan
 
     def heard(self, now: float) -> None:
-        if math.isnan(self.first_message):
-            self.first_message = now
         self.last_message = now
 
     def level(self, now: float) -> tuple[int, str]:
@@ -352,11 +349,11 @@ class AutopilotLink:
     message of the vehicle. One thread owns the connection (pymavlink is not
     thread-safe), so both are called from the reader."""
 
-    def __init__(self, connection, rates: dict[str, float], flap_message: str,
+    def __init__(self, rates: dict[str, float], flap_message: str,
                  request_streams: bool = True):
         from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-        self.connection = connection
+        self.connection = None  # given by connected()
         self.request_streams = request_streams
         names = {(flap_message if name == "flap" else name): rate
                  for name, rate in rates.items()}

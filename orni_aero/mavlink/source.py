@@ -202,11 +202,8 @@ class MavlinkSource:
         self._reconnect_delay = RECONNECT_MIN_S
         self._reconnect_at = math.inf
         if not self.log:
-            flap_message = {"servo": "SERVO_OUTPUT_RAW", "named": "NAMED_VALUE_FLOAT",
-                            "rpm": "RPM" if self.flap_arg <= 2 else "ESC_TELEMETRY_1_TO_4"
-                            if self.flap_arg <= 4 else "ESC_TELEMETRY_5_TO_8"}[self.flap_kind]
-            self.link = AutopilotLink(self.connection, stream_rates(mav.stream_rates),
-                                      flap_message, mav.request_streams)
+            self.link = AutopilotLink(stream_rates(mav.stream_rates), self._flap_message(),
+                                      mav.request_streams)
             self.link.connected(self.connection)
         #: mavlink.forward_url: a ground station or MAVROS sharing the link.
         self.forward = None
@@ -218,6 +215,18 @@ class MavlinkSource:
             except Exception as exc:  # as for the link itself
                 raise SourceError(f"mavlink.forward_url: {mav.forward_url}: cannot open: "
                                   f"{exc}") from None
+
+    def _flap_message(self) -> str:
+        """The MAVLink message the flap source streams in (the one asked for
+        as "flap"): for rpm:N, RPM for its two sensors, else the ESC
+        telemetry of motor N's group of four."""
+        if self.flap_kind == "servo":
+            return "SERVO_OUTPUT_RAW"
+        if self.flap_kind == "named":
+            return "NAMED_VALUE_FLOAT"
+        if self.flap_arg <= 2:
+            return "RPM"
+        return "ESC_TELEMETRY_1_TO_4" if self.flap_arg <= 4 else "ESC_TELEMETRY_5_TO_8"
 
     # -- progress (logs) ------------------------------------------------------------
 
@@ -542,7 +551,7 @@ class MavlinkSource:
 
     def stop(self) -> None:
         self._stopped = True
-        if getattr(self, "forward", None) is not None:
+        if self.forward is not None:
             self.forward.close()
 
     def describe_contents(self) -> str:

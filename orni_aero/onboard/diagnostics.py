@@ -17,6 +17,7 @@ from orni_aero.onboard.tracker import TrackerState
 
 if TYPE_CHECKING:
     from orni_aero.onboard.estimator import AeroEstimator
+    from orni_aero.onboard.inputs import StampGate
 
 # Diagnostic levels, as diagnostic_msgs/DiagnosticStatus has them.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -223,7 +224,8 @@ def calibration_status(estimator: AeroEstimator) -> Status:
 
 
 def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: float,
-                         samples_without_joint: int = 0, stamps=None) -> list[Status]:
+                         samples_without_joint: int = 0,
+                         stamps: StampGate | None = None) -> list[Status]:
     """The statuses a node publishes: the inputs status says why no estimate
     is made (WARN at least while samples are refused, ERROR when no recent
     flap sample came at all) and counts flap messages without the flap
@@ -240,7 +242,7 @@ def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: 
             elif refusal is None and not estimator.estimating(now):
                 level = ERROR
                 message = "no estimates: no recent flap sample"
-            if stamps is not None:  # a StampGate: stamps far from the clock
+            if stamps is not None:  # stamps far from the clock
                 values.update(stamps.values())
                 problem = stamps.problem()
                 if problem:
