@@ -156,6 +156,7 @@ class Flight:
         self.flight_path = flight_path
         self.accelerometer = accelerometer
         self.t0 = None
+        self.last_sent = None  # the time of the latest sample sent
 
     def true_angle(self, t: float) -> float:
         return A * math.sin(OMEGA * (t - self.t0) + 0.4)
@@ -210,7 +211,8 @@ class Flight:
         next_send = time.monotonic()
         count = 0
         while time.monotonic() < end:
-            self.send(now(), air_data=count % air_every == 0, **kwargs)
+            self.last_sent = now()
+            self.send(self.last_sent, air_data=count % air_every == 0, **kwargs)
             count += 1
             next_send += 1.0 / rate
             while time.monotonic() < next_send:

@@ -110,12 +110,16 @@ def test_estimates_match_the_offline_model(domain):
            for _, array in strips[-20:]]
     assert max(red) > 0
     # Diagnostics: tracker locked at the true frequency, inputs OK.
-    last = {s.name: s for s in diagnostics[-1][1].status}
+    # The last diagnostics of the flight (one published after it says the
+    # flap input stopped, as it should).
+    flown = [array for _, array in diagnostics
+             if seconds_of(array.header) <= flight.last_sent]
+    last = {s.name: s for s in flown[-1].status}
     tracker = last["orni_aero: flap tracker"]
     assert tracker.message == "locked"
     values = {kv.key: kv.value for kv in tracker.values}
     assert float(values["frequency [Hz]"]) == pytest.approx(F, rel=0.01)
-    assert last["orni_aero: inputs"].level == b"\x00"
+    assert last["orni_aero: inputs"].level == b"\x00", last["orni_aero: inputs"].message
     assert "no fresh climb rate: level flight assumed" in last["orni_aero: inputs"].message
 
 

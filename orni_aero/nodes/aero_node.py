@@ -157,11 +157,14 @@ class AeroNode(Node):
         return self.get_clock().now().seconds_nanoseconds()
 
     def _accepted(self, t: float) -> bool:
-        """The stamp within the clock's tolerances (inputs.max_future_s and
-        max_past_s); any stamp before the clock runs (sim time, before the
-        first /clock)."""
-        now = self._now()
-        return now == 0.0 or self.stamps.accepts(t, now)
+        """The stamp within the wall clock's tolerances (inputs.max_future_s
+        and max_past_s). With sim time every stamp is accepted: /clock comes
+        from the same log as the stamps, and arrives on a topic of its own,
+        often a little after them; it is no independent clock to judge by."""
+        clock = self.get_clock()
+        if clock.ros_time_is_active:
+            return True
+        return self.stamps.accepts(t, stamp_seconds(*clock.now().seconds_nanoseconds()))
 
     def _time_of(self, header) -> float | None:
         """The message's time, or None where its stamp is refused."""

@@ -244,7 +244,7 @@ def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: 
                 message = "no estimates: no recent flap sample"
             if stamps is not None:  # stamps far from the clock
                 values.update(stamps.values())
-                problem = stamps.problem()
+                problem = stamps.problem(now)
                 if problem:
                     level, message = max(level, WARN), f"{message}; {problem}"
         out.append((name, level, message, values))

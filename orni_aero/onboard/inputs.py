@@ -3,7 +3,11 @@ judge it: the rate of each input, and stamps too far from the clock."""
 
 from __future__ import annotations
 
+import math
 from collections import deque
+
+#: How long a rejected stamp keeps the inputs status at WARN [s].
+STAMP_PROBLEM_S = 5.0
 
 
 class RateMeter:
@@ -42,24 +46,30 @@ class StampGate:
         self.max_future_s, self.max_past_s = max_future_s, max_past_s
         self.future = self.past = 0
         self.worst_future_s = self.worst_past_s = 0.0
+        self.last_rejected = -math.inf  # the clock's time of the latest rejection
 
     def accepts(self, stamp: float, now: float) -> bool:
         ahead = stamp - now
         if ahead > self.max_future_s:
             self.future += 1
             self.worst_future_s = max(self.worst_future_s, ahead)
-            return False
-        if -ahead > self.max_past_s:
+        elif -ahead > self.max_past_s:
             self.past += 1
             self.worst_past_s = max(self.worst_past_s, -ahead)
-            return False
-        return True
+        else:
+            return True
+        self.last_rejected = now
+        return False
 
     def values(self) -> dict[str, str]:
         return {"stamps from the future": str(self.future),
                 "stamps too old": str(self.past)}
 
-    def problem(self) -> str | None:
+    def problem(self, now: float) -> str | None:
+        """What was rejected, while the latest rejection is recent
+        (STAMP_PROBLEM_S): the counts stay, the warning passes."""
+        if now - self.last_rejected > STAMP_PROBLEM_S:
+            return None
         parts = []
         if self.future:
             parts.append(f"{self.future} samples stamped up to {self.worst_future_s:.3g} s "
