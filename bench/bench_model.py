@@ -73,7 +73,7 @@ def main():
     _, beta, betadot, betaddot, tw, twdot, twddot = kin.states(100)
     i = 37
     state = KinematicState(beta[i], betadot[i], betaddot[i], tw[i], twdot[i], twddot[i],
-                           kin.airspeed, kin.body_pitch, kin.frequency_hz)
+                           kin.airspeed, kin.axis_incidence, kin.frequency_hz)
     ours = median_seconds(lambda: model.instant(state))
     plain = median_seconds(lambda: plain_instant(n_strips=20, t=i / 400.0, **table3))
     report("instant, 20 strips", ours, plain, 50e-6)
@@ -81,7 +81,7 @@ def main():
     # changes at the airspeed rate and f with each cycle evaluation. With
     # both new at every call:
     states = [KinematicState(beta[i], betadot[i], betaddot[i], tw[i], twdot[i], twddot[i],
-                             kin.airspeed + 1e-3 * j, kin.body_pitch,
+                             kin.airspeed + 1e-3 * j, kin.axis_incidence,
                              kin.frequency_hz + 1e-3 * j) for j in range(64)]
     cycle_of = iter(range(10**9))
     ours = median_seconds(lambda: model.instant(states[next(cycle_of) % 64]))

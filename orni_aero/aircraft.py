@@ -2,7 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """The aircraft a configuration describes: from its edge units (degrees,
 kilograms) to the model's SI objects (radians, newtons): the wing, the
-airfoil and air parameters, the cycle kinematics, the stroke."""
+airfoil and air parameters, the weight, the cycle kinematics, the stroke.
+
+The one place a configuration meets the model: ``config`` knows nothing of
+``aero/`` and ``aero/`` nothing of ``config``. The rule that needs the
+built wing (a strip's Reynolds number) is checked here, whenever a model
+is built, with the configuration's own error.
+"""
 
 from __future__ import annotations
 
@@ -11,9 +17,19 @@ import math
 import numpy as np
 
 from orni_aero.aero.frames import body_force
-from orni_aero.aero.model import AeroParameters, CycleKinematics, CycleResult, StripModel
+from orni_aero.aero.model import (
+    STANDARD_GRAVITY,
+    AeroParameters,
+    CycleKinematics,
+    CycleResult,
+    StripModel,
+)
 from orni_aero.aero.wing import Wing, make_wing
-from orni_aero.config import Config, harmonic_triples
+from orni_aero.config import Config, ConfigError, harmonic_triples
+
+#: The smallest Reynolds number of a strip, rho*U*c/mu: Hoerner's friction
+#: law (Eq. 36), 0.89/(log10 Re)^2.58, grows without bound as Re falls to 1.
+MIN_REYNOLDS = 100.0
 
 
 def wing_from_config(cfg: Config) -> Wing:
@@ -22,7 +38,34 @@ def wing_from_config(cfg: Config) -> Wing:
                      w.taper_ratio, w.chord_table_m)
 
 
-def parameters_from_config(cfg: Config) -> AeroParameters:
+def weight_n(cfg: Config) -> float:
+    """The weight lift must carry, m*g [N]."""
+    return cfg.mass.weight_kg * STANDARD_GRAVITY
+
+
+def axis_incidence(cfg: Config) -> float:
+    """theta_a, the flapping axis's angle to the flight path [rad]
+    (kinematics.body_pitch_deg)."""
+    return math.radians(cfg.kinematics.body_pitch_deg)
+
+
+def check_reynolds_number(cfg: Config, wing: Wing, density: float | None = None) -> None:
+    """The smallest strip's Reynolds number at the configured airspeed, air
+    (or ``density``) and wing (Eq. 36 needs it well above 1)."""
+    airspeed = cfg.kinematics.airspeed_m_s
+    density = cfg.air.density_kg_m3 if density is None else density
+    reynolds = density * airspeed * float(np.min(wing.chord)) / cfg.air.viscosity_pa_s
+    if not reynolds >= MIN_REYNOLDS:
+        raise ConfigError(
+            f"kinematics.airspeed_m_s: got {airspeed!r}, with this wing and air the "
+            f"smallest strip's Reynolds number rho*U*c/mu is {reynolds:.3g}; expected at "
+            f"least {MIN_REYNOLDS:g} (Eq. 36): a faster airspeed, a larger chord or fewer "
+            "strips")
+
+
+def parameters_from_config(cfg: Config, density: float | None = None) -> AeroParameters:
+    """The airfoil, air and power parameters; ``density`` [kg/m^3] instead of
+    air.density_kg_m3 (the estimator's density from air data)."""
     a = cfg.airfoil
     return AeroParameters(
         alpha0=np.radians(a.alpha0_deg),
@@ -33,7 +76,7 @@ def parameters_from_config(cfg: Config) -> AeroParameters:
         xi=a.xi,
         cd_cf=a.cd_cf,
         skin_friction=a.skin_friction,
-        density=cfg.air.density_kg_m3,
+        density=cfg.air.density_kg_m3 if density is None else density,
         viscosity=cfg.air.viscosity_pa_s,
         wing_pitch=np.radians(cfg.kinematics.wing_pitch_deg),
         wing_areal_density=cfg.mass.wing_areal_density_kg_m2,
@@ -43,9 +86,13 @@ def parameters_from_config(cfg: Config) -> AeroParameters:
     )
 
 
-def model_from_config(cfg: Config) -> StripModel:
-    return StripModel(wing_from_config(cfg), parameters_from_config(cfg),
-                      cfg.mass.weight_kg)
+def model_from_config(cfg: Config, density: float | None = None) -> StripModel:
+    """The model of the configured aircraft (at ``density`` instead of the
+    configured air's, if given: no schema check per density step). Raises
+    ConfigError when a strip's Reynolds number is too small."""
+    wing = wing_from_config(cfg)
+    check_reynolds_number(cfg, wing, density)
+    return StripModel(wing, parameters_from_config(cfg, density), weight_n=weight_n(cfg))
 
 
 def stroke_from_config(cfg: Config) -> dict:
@@ -66,8 +113,8 @@ def kinematics_from_values(k, flap_mean: float = 0.0, flap_harmonics=()) -> Cycl
         frequency_hz=k["frequency_hz"],
         airspeed=k["airspeed_m_s"],
         flap_amplitude=math.radians(k["flap_amplitude_deg"]),
-        twist_amplitude=math.radians(k["twist_rate_deg_per_m"]),
-        body_pitch=math.radians(k["body_pitch_deg"]),
+        twist_gradient_amplitude=math.radians(k["twist_rate_deg_per_m"]),
+        axis_incidence=math.radians(k["body_pitch_deg"]),  # theta_a
         twist_phase=math.radians(k["twist_phase_deg"]),
         flap_mean=flap_mean,
         flap_harmonics=tuple(flap_harmonics),

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orni_aero.aero.model import STANDARD_GRAVITY
+from orni_aero.aircraft import weight_n
 from orni_aero.config import (
     MAX_AIRSPEED,
     MIN_AIRSPEED,
@@ -152,7 +152,7 @@ def stroke_text(k) -> str:
 
 
 def cmd_evaluate(args) -> int:
-    from orni_aero.aircraft import body_axes, evaluate_config
+    from orni_aero.aircraft import axis_incidence, body_axes, evaluate_config
 
     cfg = _config(args)
     output_file("--timeseries", args.timeseries)
@@ -162,8 +162,7 @@ def cmd_evaluate(args) -> int:
         write_timeseries(args.timeseries, result, cfg.kinematics.frequency_hz > 0)
     if args.json:
         # lift_n, thrust_n: wind axes; body_force_*: body axes at theta_a.
-        angle = math.radians(cfg.kinematics.body_pitch_deg)
-        print_json(result.summary() | body_axes(result, angle))
+        print_json(result.summary() | body_axes(result, axis_incidence(cfg)))
     else:
         k = cfg.kinematics
         print_table(result.summary(),
@@ -362,7 +361,7 @@ def cmd_replay(args) -> int:
         from orni_aero.design.plots import plot_replay
         plot_replay(result, args.plot, f"Replay of {Path(args.log).name} "
                     f"(flap source {summary['flap_source']})",
-                    cfg.mass.weight_kg * STANDARD_GRAVITY)
+                    weight_n(cfg))
     for warning in summary["warnings"]:
         print(f"orni-aero: warning: {warning}", file=sys.stderr)
     if args.json:

@@ -24,9 +24,8 @@ from typing import Any
 
 import yaml
 
-from orni_aero.aero.model import VARIANTS
-from orni_aero.aero.wing import make_wing
 from orni_aero.errors import InputError
+from orni_aero.variants import VARIANT_NAMES
 
 
 class ConfigError(InputError):
@@ -118,9 +117,6 @@ STREAM_MESSAGES = ("flap", "ATTITUDE", "VFR_HUD", "SCALED_IMU", "SCALED_IMU2", "
 MIN_STREAM_RATE, MAX_STREAM_RATE = 0.1, 1000.0
 #: The most stations of a chord table.
 MAX_TABLE_ITEMS = 64
-#: The smallest Reynolds number of a strip, rho*U*c/mu: Hoerner's friction
-#: law (Eq. 36), 0.89/(log10 Re)^2.58, grows without bound as Re falls to 1.
-MIN_REYNOLDS = 100.0
 #: The largest root-chord reduced frequency pi*f*c0/U of a configuration: the
 #: wake of a quasi-steady model (Eq. 9's C(k)) is far from reality beyond.
 MAX_REDUCED_FREQUENCY = 10.0
@@ -241,7 +237,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "model": {
         "variant": Key("seed", "seed: the paper as written; delaurier1993: DeLaurier's "
-                       "original suction and stall criterion", choices=VARIANTS),
+                       "original suction and stall criterion", choices=VARIANT_NAMES),
         "n_time_steps": Key(100, "uniform time steps per flap cycle", low=8, high=2000),
     },
     "power": {
@@ -616,7 +612,6 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             f"expected a stroke within +-90 deg: |flap_mean_deg| + flap_amplitude_deg*(1 + "
             f"sum |h_k|) is {reach:.1f} deg")
 
-    _check_reynolds_number(values)
     parse_flap_source(values["mavlink"]["flap_source"])
     mav = values["mavlink"]
     if mav["servo_pwm_min_us"] == mav["servo_pwm_max_us"]:
@@ -644,22 +639,6 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
             f"{airfoil['alpha_stall_min_deg']!r}, expected less than "
             f"airfoil.alpha_stall_max_deg ({airfoil['alpha_stall_max_deg']!r})"
         )
-
-
-def _check_reynolds_number(values: Mapping[str, Mapping[str, Any]]) -> None:
-    """The smallest strip's Reynolds number at the configured airspeed, air
-    and wing (Eq. 36 needs it well above 1)."""
-    wing, air = values["wing"], values["air"]
-    chords = make_wing(wing["span_m"], wing["root_chord_m"], wing["planform"],
-                       wing["n_strips"], wing["taper_ratio"], wing["chord_table_m"]).chord
-    airspeed = values["kinematics"]["airspeed_m_s"]
-    reynolds = air["density_kg_m3"] * airspeed * float(min(chords)) / air["viscosity_pa_s"]
-    if not reynolds >= MIN_REYNOLDS:
-        raise ConfigError(
-            f"kinematics.airspeed_m_s: got {airspeed!r}, with this wing and air the "
-            f"smallest strip's Reynolds number rho*U*c/mu is {reynolds:.3g}; expected at "
-            f"least {MIN_REYNOLDS:g} (Eq. 36): a faster airspeed, a larger chord or fewer "
-            "strips")
 
 
 FLAP_SOURCE_FORMS = ("servo:N (N 1-16, a SERVO_OUTPUT_RAW channel), rpm:N (N 1-8, RPM "

@@ -16,6 +16,7 @@ from orni_aero.mavlink.synthetic import Segment, synthesize
 from orni_aero.onboard.diagnostics import estimator_statuses
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, Refusal, density_from_air_data
 from orni_aero.onboard.tracker import FlapTracker, TrackerState
+from orni_aero.variants import VARIANTS
 
 
 def track(flight, tracker=None):
@@ -115,12 +116,12 @@ def run_estimator(flight, cfg, imu=True):
     for i, t in enumerate(flight.time):
         estimator.airspeed_sample(t, flight.airspeed[i])
         if imu:
-            estimator.pitch_sample(t, flight.body_pitch[i])
+            estimator.pitch_sample(t, flight.axis_incidence[i])
         out.append(estimator.flap_sample(t, flight.flap_angle[i]))
     return estimator, out
 
 
-@pytest.mark.parametrize("variant", ["seed", "delaurier1993"])
+@pytest.mark.parametrize("variant", VARIANTS)
 def test_cycle_means_match_the_offline_model(variant):
     cfg = load_config(overrides=[f"model.variant={variant}"])
     flight = synthesize([Segment(6.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)], seed=6)
@@ -182,7 +183,7 @@ def test_bad_airspeed_gives_no_estimate(airspeed, reason):
     cfg = load_config()
     flight = synthesize([Segment(3.0, (4.0, 4.0))], seed=8)
     good = synthesize([Segment(3.0, (4.0, 4.0))], seed=8)
-    for name in ("time", "flap_angle", "airspeed", "body_pitch"):  # all but the last sample
+    for name in ("time", "flap_angle", "airspeed", "axis_incidence"):  # all but the last sample
         setattr(good, name, getattr(flight, name)[:-1])
     estimator, out = run_estimator(good, cfg)
     assert isinstance(out[-1], Estimate)
@@ -205,7 +206,7 @@ def test_stale_airspeed_and_imu_fallback():
         result = estimator.flap_sample(t + k * 0.005, 0.5 * math.sin(k * 0.126))
     assert isinstance(result, Refusal)
     assert any("airspeed stale" in r for r in result.reasons)
-    pitch, fresh = estimator.body_pitch_at(t + 2.5)
+    pitch, fresh = estimator.attitude_pitch_at(t + 2.5)
     assert not fresh and pitch == pytest.approx(math.radians(4.0))
 
 

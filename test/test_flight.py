@@ -125,10 +125,10 @@ def test_climbs_and_descents_give_the_lift_of_the_true_angle_of_attack(gamma_deg
     for e in estimates:
         assert math.degrees(e.angle_of_attack) == pytest.approx(4.0, abs=1e-4)
         assert math.degrees(e.flight_path) == pytest.approx(gamma_deg, abs=1e-4)
-        assert e.mean.lift == pytest.approx(truth.lift, rel=0.03)
-        assert abs(e.mean.thrust - truth.thrust) < 0.1 * scale
-        assert (e.mean.body_x, e.mean.body_z) == pytest.approx(
-            body_force(e.mean.thrust, e.mean.lift, e.angle_of_attack), abs=1e-15)
+        assert e.mean_forces.lift == pytest.approx(truth.lift, rel=0.03)
+        assert abs(e.mean_forces.thrust - truth.thrust) < 0.1 * scale
+        assert (e.mean_forces.body_x, e.mean_forces.body_z) == pytest.approx(
+            body_force(e.mean_forces.thrust, e.mean_forces.lift, e.angle_of_attack), abs=1e-15)
 
 
 def test_without_a_climb_rate_level_flight_is_assumed_and_said():
@@ -161,7 +161,7 @@ def test_the_accelerometer_checks_the_model_and_calibrates_it():
     assert level == 1 and "differ by" in message
     # The residual is the lift the model misses, 0.3 L cos a, in body z.
     e = late(out, 8.0)[-1]
-    missing = 0.3 * e.mean.lift * math.cos(e.angle_of_attack)
+    missing = 0.3 * e.mean_forces.lift * math.cos(e.angle_of_attack)
     assert float(values["residual [N]"]) == pytest.approx(missing, rel=0.1)
     calibration = statuses["calibration"]
     assert calibration[0] == 0 and calibration[2]["cycles"] == str(state.cycles)
@@ -185,9 +185,9 @@ def test_applied_calibration_makes_the_published_lift_the_measured_one():
                     lift_factor=1.3, drag_area=8e-4)
     for e in late(out, 8.0):
         measured_lift = wind_force(*e.measured_mean, e.angle_of_attack)[1]
-        assert e.mean.lift == pytest.approx(measured_lift, rel=0.03)
+        assert e.mean_forces.lift == pytest.approx(measured_lift, rel=0.03)
         assert e.lift_scale == e.calibration.lift_factor
-        assert e.mean.lift == pytest.approx(e.lift_scale * e.cycle.lift, rel=1e-12)
+        assert e.mean_forces.lift == pytest.approx(e.lift_scale * e.cycle.lift, rel=1e-12)
 
 
 def test_accelerometer_cycles_count_only_while_locked_and_fresh():

@@ -24,7 +24,7 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from orni_aero.aircraft import evaluate_config
+from orni_aero.aircraft import evaluate_config, model_from_config
 from orni_aero.cli import INTERNAL_ERROR, main
 from orni_aero.config import (
     MAX_CONFIG_BYTES,
@@ -41,6 +41,7 @@ from orni_aero.onboard.estimator import (
     Estimate,
     check_onboard,
 )
+from orni_aero.variants import VARIANTS
 
 
 def cli(*argv: str) -> tuple[int, str, str]:
@@ -144,8 +145,12 @@ def test_the_reynolds_number_of_the_smallest_strip_is_checked():
     # Each value within its own range; together, a strip below Re = 100.
     overrides = ["kinematics.airspeed_m_s=0.1", "wing.root_chord_m=0.01", "wing.n_strips=500"]
     with pytest.raises(ConfigError, match="smallest strip's Reynolds number"):
-        load_config(overrides=overrides)
-    load_config(overrides=overrides[1:])  # at 7 m/s it is fine
+        model_from_config(load_config(overrides=overrides))
+    model_from_config(load_config(overrides=overrides[1:]))  # at 7 m/s it is fine
+    # The CLI says so with its exit code 2 of a bad configuration.
+    run = subprocess.run([sys.executable, "-m", "orni_aero", "evaluate"]
+                         + [f"--set={o}" for o in overrides], capture_output=True, text=True)
+    assert run.returncode == 2 and "smallest strip's Reynolds number" in run.stderr
 
 
 def test_a_wing_tip_flapping_near_the_speed_of_sound_is_refused():
@@ -325,6 +330,7 @@ def configurations(draw):
 def test_any_configuration_is_refused_or_evaluates_to_finite_numbers(updates):
     try:
         cfg = Config().with_values(updates)
+        model_from_config(cfg)  # the rules that need the built wing (its Reynolds number)
     except ConfigError as exc:
         assert len(str(exc)) < 1000
         event("refused: " + str(exc).partition(":")[0])
@@ -362,7 +368,7 @@ def valid_configurations(draw):
                 updates[f"{section}.{leaf}"] = round(value) if key.kind is int else value
     updates["wing.planform"] = draw(st.sampled_from(["semi_elliptical", "rectangular",
                                                      "tapered", "table"]))
-    updates["model.variant"] = draw(st.sampled_from(["seed", "delaurier1993"]))
+    updates["model.variant"] = draw(st.sampled_from(list(VARIANTS)))
     return updates
 
 
@@ -469,8 +475,9 @@ def test_any_sample_stream_gives_finite_estimates_or_reasons(events):
         if kind == "flap":
             result = estimator.flap_sample(t, value)
             if isinstance(result, Estimate):
-                forces = (result.now.lift, result.now.thrust, result.mean.lift,
-                          result.mean.thrust, result.instant.power_mech)
+                forces = (result.instant_forces.lift, result.instant_forces.thrust,
+                          result.mean_forces.lift,
+                          result.mean_forces.thrust, result.instant.power_mech)
                 assert all(math.isfinite(f) and abs(f) < 1e4 * weight for f in forces)
                 estimates += 1
             else:

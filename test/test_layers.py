@@ -10,8 +10,8 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "orni_aero"
 #: Layer of each module, bottom up (a module path prefix, most specific first).
 LAYERS = [
-    ("aero", 0), ("errors", 0), ("report", 0), ("cdr", 0),
-    ("config", 1),
+    ("errors", 0), ("variants", 0), ("report", 0), ("cdr", 0),
+    ("aero", 1), ("config", 1),
     ("aircraft", 2),
     ("onboard", 3), ("design", 3), ("validation", 3),
     ("mavlink.replay", 5), ("mavlink.campaign", 5), ("mavlink.inspect", 5),
@@ -19,9 +19,16 @@ LAYERS = [
     ("mavlink", 4),
     ("nodes", 6), ("cli", 6), ("__main__", 6),
 ]
+#: Modules of one layer that know nothing of each other: the model's numpy
+#: kernel and the configuration schema meet only in aircraft.py.
+SEPARATE = [("aero", "config"), ("config", "aero")]
 ROS = ("rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs",
        "sensor_msgs", "diagnostic_msgs", "visualization_msgs", "std_srvs", "rosgraph_msgs",
        "launch", "launch_ros")
+
+
+def within(module: str, prefix: str) -> bool:
+    return module == prefix or module.startswith(prefix + ".")
 
 
 def layer_of(module: str) -> int:
@@ -63,6 +70,10 @@ def upward_imports() -> list[str]:
                 if known and layer_of(target) > own:
                     found.append(f"orni_aero.{name} (layer {own}) imports {imported} "
                                  f"(layer {layer_of(target)})")
+                for importer, forbidden in SEPARATE:
+                    if (within(name, importer) and within(target, forbidden)):
+                        found.append(f"orni_aero.{name} imports {imported}: {importer} and "
+                                     f"{forbidden} know nothing of each other")
             elif own < layer_of("nodes") and imported.split(".")[0] in ROS:
                 found.append(f"orni_aero.{name} imports {imported}: ROS below the nodes")
     return found
@@ -80,7 +91,20 @@ def test_the_layer_test_fails_on_an_upward_import(tmp_path, monkeypatch):
     monkeypatch.setattr(Path, "read_text",
                         lambda self, *a, **k: text if self == fake else
                         Path.read_bytes(self).decode())
-    assert upward_imports() == ["orni_aero.aero.model (layer 0) imports "
+    assert upward_imports() == ["orni_aero.aero.model (layer 1) imports "
                                 "orni_aero.onboard.estimator (layer 3)",
-                                "orni_aero.aero.model (layer 0) imports "
+                                "orni_aero.aero.model (layer 1) imports "
                                 "orni_aero.onboard.estimator.AeroEstimator (layer 3)"]
+
+
+def test_the_layer_test_fails_when_the_schema_imports_the_model(monkeypatch):
+    """The configuration knows the variants' names (orni_aero.variants), not
+    the model: an import of the model from config is named."""
+    fake = PACKAGE / "config.py" if (PACKAGE / "config.py").exists() else \
+        PACKAGE / "config" / "__init__.py"
+    text = fake.read_text() + "\nfrom orni_aero.aero.wing import make_wing\n"
+    monkeypatch.setattr(Path, "read_text",
+                        lambda self, *a, **k: text if self == fake else
+                        Path.read_bytes(self).decode())
+    assert any("imports orni_aero.aero.wing: config and aero know nothing" in line
+               for line in upward_imports())

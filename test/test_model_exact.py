@@ -21,11 +21,10 @@ from orni_aero.aircraft import (
     kinematics_from_config,
     model_from_config,
     parameters_from_config,
+    weight_n,
 )
 from orni_aero.config import load_config
-
-VARIANTS = ("seed", "delaurier1993")
-
+from orni_aero.variants import VARIANTS
 
 # --- 1. No flapping: the steady wing in closed form ---------------------------
 
@@ -98,8 +97,8 @@ def plunging_2d_model(variant, reduced_frequency, chord=0.1, airspeed=10.0):
     omega = 2 * reduced_frequency * airspeed / chord
     tip_amplitude = 1e-4 * chord  # h0/c at the tip
     kin = CycleKinematics(frequency_hz=omega / (2 * np.pi), airspeed=airspeed,
-                          flap_amplitude=tip_amplitude / (span / 2), twist_amplitude=0.0,
-                          body_pitch=0.0, twist_phase=0.0)
+                          flap_amplitude=tip_amplitude / (span / 2), twist_gradient_amplitude=0.0,
+                          axis_incidence=0.0, twist_phase=0.0)
     return StripModel(wing, params), kin, omega
 
 
@@ -215,11 +214,11 @@ def test_inertial_power_matches_eqs_44_and_48():
     # 4000 strips (beyond the schema's 500) for the closed form's 1e-5.
     cfg = load_config(overrides=["mass.wing_areal_density_kg_m2=0.3"])
     wing = make_wing(cfg.wing.span_m, cfg.wing.root_chord_m, n_strips=4000)
-    model = StripModel(wing, parameters_from_config(cfg), cfg.mass.weight_kg)
+    model = StripModel(wing, parameters_from_config(cfg), weight_n(cfg))
     kin = kinematics_from_config(cfg)
     m_a, c0, s, w = 0.3, 0.08, 0.2, 2 * np.pi * 4.0
     t = np.linspace(0, 0.25, 7)
-    b0, th0, phi = kin.flap_amplitude, kin.twist_amplitude, kin.twist_phase
+    b0, th0, phi = kin.flap_amplitude, kin.twist_gradient_amplitude, kin.twist_phase
     betadot, betaddot = b0 * w * np.cos(w * t), -b0 * w**2 * np.sin(w * t)
     twdot = th0 * w * np.cos(w * t + phi)
     twddot = -th0 * w**2 * np.sin(w * t + phi)
@@ -269,7 +268,7 @@ def test_instant_equals_cycle_at_each_step(variant):
     t, beta, betadot, betaddot, tw, twdot, twddot = kin.states(40)
     for i in (0, 7, 23, 39):
         state = KinematicState(beta[i], betadot[i], betaddot[i], tw[i], twdot[i],
-                               twddot[i], kin.airspeed, kin.body_pitch, kin.frequency_hz)
+                               twddot[i], kin.airspeed, kin.axis_incidence, kin.frequency_hz)
         now = model.instant(state)
         assert now.lift == pytest.approx(cycle.lift_t[i], rel=1e-12)
         assert now.thrust == pytest.approx(cycle.thrust_t[i], rel=1e-12, abs=1e-15)
@@ -324,11 +323,11 @@ def test_2d_pitch_about_leading_edge_matches_theodorsen(k):
     omega = 2 * k * U / chord
     tip_pitch = 1e-5
     kin = CycleKinematics(frequency_hz=omega / (2 * np.pi), airspeed=U, flap_amplitude=0.0,
-                          twist_amplitude=tip_pitch / (span / 2), body_pitch=0.0,
+                          twist_gradient_amplitude=tip_pitch / (span / 2), axis_incidence=0.0,
                           twist_phase=0.0)
     result = model.cycle(kin, n_time_steps=64, with_strips=True)
     # dtheta = y*theta0*sin(wt) = Re(-i*y*theta0*e^{iwt}) on each strip
-    theta_amplitude = -1j * wing.y * kin.twist_amplitude
+    theta_amplitude = -1j * wing.y * kin.twist_gradient_amplitude
     q0 = 0.5 * params.density * U**2 * chord * wing.width
     f, g = scherer_2d(k)
     expected = 2 * np.pi * q0 * (f + 1j * g) * (1 + 1j * omega * 0.75 * chord / U) \

@@ -11,6 +11,7 @@ from spec_transcription import plain_cycle, plain_instant
 from orni_aero.aero.model import KinematicState
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import load_config
+from orni_aero.variants import VARIANTS
 
 rng = np.random.default_rng(20261213)
 POINTS = [dict(f=rng.uniform(0.5, 10), U=rng.uniform(2, 15), beta0=rng.uniform(10, 50),
@@ -57,9 +58,9 @@ def test_instant_matches_the_transcription(point):
         twist = w * t + kin.twist_phase
         state = KinematicState(
             beta, kin.flap_amplitude * w * np.cos(w * t), -kin.flap_amplitude * w**2
-            * np.sin(w * t), kin.twist_amplitude * np.sin(twist),
-            kin.twist_amplitude * w * np.cos(twist), -kin.twist_amplitude * w**2
-            * np.sin(twist), kin.airspeed, kin.body_pitch, kin.frequency_hz)
+            * np.sin(w * t), kin.twist_gradient_amplitude * np.sin(twist),
+            kin.twist_gradient_amplitude * w * np.cos(twist), -kin.twist_gradient_amplitude * w**2
+            * np.sin(twist), kin.airspeed, kin.axis_incidence, kin.frequency_hz)
         now = model.instant(state)
         lift, thrust, power = plain_instant(n_strips=20, t=t, **plain_args(point))
         assert now.lift == pytest.approx(lift, rel=1e-10, abs=1e-13)
@@ -67,7 +68,7 @@ def test_instant_matches_the_transcription(point):
         assert now.power_aero == pytest.approx(power, rel=1e-10, abs=1e-13)
 
 
-@pytest.mark.parametrize("variant", ["seed", "delaurier1993"])
+@pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("xi", [0.0, 1.5])
 @pytest.mark.parametrize("point", POINTS[:6])
 def test_both_variants_and_the_stall_delay_match_the_transcription(point, variant, xi):
@@ -147,11 +148,11 @@ def test_the_cycle_with_harmonics_is_the_average_of_its_instants(harmonics):
         betaddot = -kin.flap_amplitude * w**2 * (np.sin(w * t) + sum(
             h * k**2 * np.sin(k * w * t + p) for k, h, p in harmonics))
         twist = w * t + kin.twist_phase
-        th0 = kin.twist_amplitude
+        th0 = kin.twist_gradient_amplitude
         instants.append(model.instant(KinematicState(
             float(beta), float(betadot), float(betaddot), th0 * np.sin(twist),
             th0 * w * np.cos(twist), -th0 * w**2 * np.sin(twist), kin.airspeed,
-            kin.body_pitch, kin.frequency_hz)))
+            kin.axis_incidence, kin.frequency_hz)))
     for name in ("lift", "thrust", "power_aero", "power_mech", "stall_fraction"):
         mean = np.mean([getattr(i, name) for i in instants])
         assert getattr(cycle, name) == pytest.approx(mean, rel=1e-9, abs=1e-12), name

@@ -479,7 +479,7 @@ def test_a_climb_over_ros_gives_the_lift_of_the_angle_of_attack_and_is_measured(
 
     def accelerometer(state):
         now = model.instant(state)
-        x, z = body_force(now.thrust, 1.3 * now.lift, state.body_pitch)
+        x, z = body_force(now.thrust, 1.3 * now.lift, state.axis_incidence)
         return x / mass, z / mass
     node = NodeProcess("aero_node", domain)
     peer = RosPeer(domain)

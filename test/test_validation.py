@@ -10,10 +10,10 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from orni_aero.aero.model import VARIANTS
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.validation import cases, okamoto, yeo2011
 from orni_aero.validation import theodorsen as linear
+from orni_aero.variants import VARIANTS
 
 
 def test_the_measured_lift_is_what_the_source_states():
@@ -104,7 +104,7 @@ def test_strip_theory_is_within_the_published_uvlm_error_on_the_measured_wing():
     """The headline: on the measured lift, MST's mean absolute error against
     the UVLM's 0.029 N of PteraSoftware's study."""
     measured = yeo2011.measured()
-    for variant in ("seed", "delaurier1993"):
+    for variant in VARIANTS:
         model = yeo2011.modelled(variant)
         metrics = yeo2011.lift_metrics(measured.phase, measured.lift, model.phase, model.lift)
         assert metrics["mean_absolute_error_n"] < yeo2011.UVLM_MEAN_ABSOLUTE_ERROR
@@ -169,9 +169,9 @@ def test_the_paper_case_at_a_tenth_of_its_amplitude_is_theodorsen_and_garrick(va
     motion = okamoto.motion(0.1, k)
     cycle = okamoto.section_cycle(okamoto.section_model(variant, friction=False, eta_s=1.0),
                                   motion, 360)
-    law = "seed" if variant == "seed" else "garrick"
+    law = VARIANTS[variant].linear_suction_law
     for c_of_k, lift_tolerance, thrust_tolerance in (
-            (linear.theodorsen(k), 0.07, cases.GARRICK_TOLERANCE[variant]),
+            (linear.theodorsen(k), 0.07, VARIANTS[variant].garrick_tolerance),
             (linear.jones_scherer_2d(k), 0.005, 0.01)):
         _, lift, _, thrust = linear.cycle_coefficients(motion, c_of_k, 360, law)
         rms = np.sqrt(np.mean((cycle.lift_coefficient - lift) ** 2))

@@ -35,11 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from orni_aero.aero.wing import Wing
+from orni_aero.variants import variant_of
 
 TWO_PI = 2.0 * np.pi
 #: Standard gravity [m/s^2], for weights.
 STANDARD_GRAVITY = 9.80665
-VARIANTS = ("seed", "delaurier1993")
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,9 @@ class KinematicState:
         twist_gradient, twist_gradient_dot, twist_gradient_ddot: dynamic twist per metre of
             span dtheta/y [rad/m] and its first two time derivatives.
         airspeed: true airspeed U [m/s], > 0.
-        body_pitch: theta_a [rad].
+        axis_incidence: theta_a, the flapping axis's angle to the flight path [rad]
+            (the attitude's pitch less the flight-path angle; the key
+            kinematics.body_pitch_deg).
         frequency_hz: flap frequency f [Hz], for the reduced frequency k (Eq. 9).
     """
 
@@ -99,7 +101,7 @@ class KinematicState:
     twist_gradient_dot: float
     twist_gradient_ddot: float
     airspeed: float
-    body_pitch: float
+    axis_incidence: float
     frequency_hz: float
 
 
@@ -128,8 +130,11 @@ class CycleKinematics:
         frequency_hz: f [Hz]; 0 means no flapping (the steady wing).
         airspeed: U [m/s].
         flap_amplitude: beta0 [rad], the fundamental's amplitude.
-        twist_amplitude: theta0 [rad/m] (a twist gradient: twist per metre of span).
-        body_pitch: theta_a [rad].
+        twist_gradient_amplitude: theta0 [rad/m], the amplitude of the twist gradient
+            (twist per metre of span; the key kinematics.twist_rate_deg_per_m).
+        axis_incidence: theta_a, the flapping axis's angle to the flight path [rad]
+            (the attitude's pitch less the flight-path angle; the key
+            kinematics.body_pitch_deg).
         twist_phase: phi [rad] relative to the fundamental; +pi/2 is feathering.
         flap_mean: a mean flap angle [rad] added to beta (0 in the paper; a
             tracked wing may flap about a dihedral).
@@ -141,8 +146,8 @@ class CycleKinematics:
     frequency_hz: float
     airspeed: float
     flap_amplitude: float
-    twist_amplitude: float
-    body_pitch: float
+    twist_gradient_amplitude: float
+    axis_incidence: float
     twist_phase: float
     flap_mean: float = 0.0
     flap_harmonics: tuple[tuple[int, float, float], ...] = ()
@@ -161,7 +166,7 @@ class CycleKinematics:
                                               self.flap_mean, self.flap_harmonics)
         twist_phase = phase + self.twist_phase
         sin_w, cos_w = np.sin(twist_phase), np.cos(twist_phase)
-        th0 = self.twist_amplitude
+        th0 = self.twist_gradient_amplitude
         return (t, beta, betadot, betaddot,
                 th0 * sin_w, th0 * omega * cos_w, -th0 * omega**2 * sin_w)
 
@@ -300,16 +305,17 @@ class StripModel:
     onboard estimator calls :meth:`instant` at every sensor sample.
     """
 
-    def __init__(self, wing: Wing, params: AeroParameters, weight_kg: float = 0.040):
-        if params.variant not in VARIANTS:
-            raise ValueError(f"variant: got {params.variant!r}, expected one of "
-                             + ", ".join(VARIANTS))
+    def __init__(self, wing: Wing, params: AeroParameters,
+                 weight_n: float = 0.040 * STANDARD_GRAVITY):
+        variant = variant_of(params.variant)
         self.wing = wing
         self.params = params
-        self.weight_n = weight_kg * STANDARD_GRAVITY
+        self.weight_n = weight_n  # [N], for L/W
         y, c, dy = wing.y, wing.chord, wing.width
         rho = params.density
-        self._seed = params.variant == "seed"
+        self.variant = variant
+        self._stall_on_flow_angle = variant.stall_on_flow_angle
+        self._forces_on_flow_angle = variant.forces_on_flow_angle
         self._y = y
         self._neg_y = -y
         self._c = c
@@ -375,7 +381,7 @@ class StripModel:
 
     def strip_loads(self, flap_angle, flap_rate, flap_accel, twist_gradient,
                     twist_gradient_dot, twist_gradient_ddot, airspeed: float,
-                    body_pitch: float, frequency_hz: float) -> StripLoads:
+                    axis_incidence: float, frequency_hz: float) -> StripLoads:
         """Loads on the strips of one half-wing.
 
         Kinematic inputs are scalars or arrays of shape (n, 1) (n instants);
@@ -386,7 +392,7 @@ class StripModel:
         U = airspeed
         inv_u = 1.0 / U
         y, c = self._y, self._c
-        theta_bar = body_pitch + p.wing_pitch  # mean pitch (Eq. 2)
+        theta_bar = axis_incidence + p.wing_pitch  # mean pitch (Eq. 2)
 
         # Kinematics of each strip (Eqs. 1-3), exact for a rigid wing rotating
         # about its root: hdot is the downward velocity normal to the wing.
@@ -399,10 +405,10 @@ class StripModel:
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
         one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
         if one_instant:  # two calls beat four products on a single row
-            theta = pitch_rel + body_pitch
+            theta = pitch_rel + axis_incidence
             cos_theta, sin_theta = np.cos(theta), np.sin(theta)
         else:  # a grid: the sum formula beats two more transcendental passes
-            cos_a, sin_a = math.cos(body_pitch), math.sin(body_pitch)
+            cos_a, sin_a = math.cos(axis_incidence), math.sin(axis_incidence)
             cos_theta = cos_a * cos_rel - sin_a * sin_rel
             sin_theta = sin_a * cos_rel + cos_a * sin_rel
         plunge_normal = hdot * cos_rel      # hdot*cos(theta - theta_a)
@@ -436,7 +442,7 @@ class StripModel:
 
         # Attached or separated (Eqs. 23-24); the DeLaurier 1993 variant tests
         # alpha' + theta_bar instead of tau.
-        stall_test = ((flow_angle if self._seed else alpha_total)
+        stall_test = ((flow_angle if self._stall_on_flow_angle else alpha_total)
                       - (0.75 * inv_u) * c_thetadot)
         if p.xi > 0.0:
             delay = p.xi * np.sqrt(np.abs((0.5 * inv_u) * c * alphadot))
@@ -453,7 +459,7 @@ class StripModel:
         normal_apparent_mass = self._apparent_mass * (
             U * alphadot - 0.25 * c_thetaddot)                       # Eqs. 28-29
         suction_angle = alpha_total - inv_u * quarter_c_thetadot
-        if self._seed:
+        if self._forces_on_flow_angle:
             # q*cos(tau) and q*sin(tau) without more trigonometry.
             q_over_r = q / np.sqrt(vel_x2 + vel_n_quarter * vel_n_quarter)
             q_cos_tau, q_sin_tau = vel_x * q_over_r, vel_n_quarter * q_over_r
@@ -538,7 +544,7 @@ class StripModel:
             raise ValueError(f"airspeed must be > 0 m/s, got {state.airspeed!r}")
         strips = self.strip_loads(state.flap_angle, state.flap_rate, state.flap_accel,
                                   state.twist_gradient, state.twist_gradient_dot,
-                                  state.twist_gradient_ddot, state.airspeed, state.body_pitch,
+                                  state.twist_gradient_ddot, state.airspeed, state.axis_incidence,
                                   state.frequency_hz)
         # Python's sum of a list beats numpy's reduction machinery on 20 strips.
         power_aero = 2.0 * sum(strips.power.tolist())
@@ -597,7 +603,7 @@ class StripModel:
             strips = self.strip_loads(
                 beta[block, None], betadot[block, None], betaddot[block, None],
                 tw[block, None], twdot[block, None], twddot[block, None], U,
-                kinematics.body_pitch, kinematics.frequency_hz)
+                kinematics.axis_incidence, kinematics.frequency_hz)
             lift_t[block] = strips.lift.sum(axis=1)
             thrust_t[block] = strips.thrust.sum(axis=1)
             power_aero_t[block] = strips.power.sum(axis=1)

@@ -22,7 +22,6 @@ W*U (powers) so that all are of order one:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -312,7 +311,7 @@ def _report(problem: KinematicProblem, z: np.ndarray, feasible: bool, message: s
     return OptimizationResult(
         success=success, message=message, objective=problem.objective,
         kinematics=values, results=performance(problem.cfg, result, airspeed,
-                                               math.radians(values["body_pitch_deg"])),
+                                               kinematics_from_values(values).axis_incidence),
         constraints=slack, active_bounds=active_bounds, active_constraints=active,
         free_variables=list(problem.free), evaluations=problem.evaluations,
         iterations=iterations, starts=len(starts))

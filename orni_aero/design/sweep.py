@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from orni_aero.aircraft import (
+    axis_incidence,
+    check_reynolds_number,
     evaluate_config,
     kinematics_from_config,
     model_from_config,
@@ -81,11 +83,12 @@ def sweep(cfg: Config, key: str, values) -> SweepResult:
     for i, value in enumerate(values):
         point = cfg.with_values({key: value.item() if hasattr(value, "item") else value})
         if model is not None:
+            check_reynolds_number(point, model.wing)
             result = model.cycle(kinematics_from_config(point), point.model.n_time_steps)
         else:
             result = evaluate_config(point)
         row = performance(point, result, point.kinematics.airspeed_m_s,
-                          math.radians(point.kinematics.body_pitch_deg))
+                          axis_incidence(point))
         for name in COLUMNS:
             columns[name][i] = row[name]
     return SweepResult(key=key, values=np.asarray(values), columns=columns)
@@ -94,7 +97,7 @@ def sweep(cfg: Config, key: str, values) -> SweepResult:
 def design_point(cfg: Config) -> dict[str, float]:
     """The cycle results at the configured kinematics (the red dot)."""
     return performance(cfg, evaluate_config(cfg), cfg.kinematics.airspeed_m_s,
-                       math.radians(cfg.kinematics.body_pitch_deg))
+                       axis_incidence(cfg))
 
 
 def paper_figure_sweeps(cfg: Config, n: int = 50) -> list[tuple[str, str, SweepResult]]:

@@ -197,7 +197,7 @@ class BagRecorder:
         sec, nanosec = self._stamp(t)
         time_ns = sec * NANOSECONDS + nanosec
         if estimate is not None:
-            now = estimate.now
+            now = estimate.instant_forces
             self._write("aero/wrench", time_ns, self._body_wrench(sec, nanosec, now.body_x,
                                                                  now.body_z))
             self._write("aero/wind_wrench", time_ns, self._wind_wrench(sec, nanosec, now.thrust,
@@ -214,7 +214,7 @@ class BagRecorder:
 
     def _means(self, t: int, sec: int, nanosec: int, estimate) -> None:
         """The cycle means, at log time ``t`` [ns], as aero_node's timer sends them."""
-        mean, cycle = estimate.mean, estimate.cycle
+        mean, cycle = estimate.mean_forces, estimate.cycle
         self._write("aero/wrench_mean", t, self._body_wrench(sec, nanosec, mean.body_x,
                                                              mean.body_z))
         self._write("aero/wind_wrench_mean", t, self._wind_wrench(sec, nanosec, mean.thrust,

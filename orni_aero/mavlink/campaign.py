@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orni_aero.aircraft import weight_n
 from orni_aero.errors import InputError
 
 #: Files a campaign takes from a folder.
@@ -78,7 +79,7 @@ def replay_one(log: str, config: str | None, overrides: list[str], node: str,
         if folder and summary["estimates"]:
             from orni_aero.design.plots import plot_replay
             plot_replay(result, str(folder / f"{name}.png"), f"Replay of {Path(log).name}",
-                        cfg.mass.weight_kg * 9.80665)
+                        weight_n(cfg))
         row.update(_flight_values(result))
         row["exit_status"] = 0 if summary["estimates"] else 1
         if not summary["estimates"]:

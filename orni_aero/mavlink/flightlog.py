@@ -19,7 +19,7 @@ import struct
 
 import numpy as np
 
-from orni_aero.aircraft import model_from_config
+from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import Config, harmonic_triples, parse_flap_source
 from orni_aero.mavlink.source import MILLI_G
 from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, specific_force, synthesize
@@ -100,10 +100,10 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
         add(t, mav.scaled_pressure_encode(boot_ms(t), SEA_LEVEL_HPA, 0.0,
                                           int(SEA_LEVEL_C * 100)))
     every = max(1, int(round(flap_rate_hz / IMU_RATE_HZ)))
-    k = cfg.kinematics
+    configured = kinematics_from_config(cfg)
     times, xs, zs = specific_force(
-        flight, model_from_config(cfg), math.radians(k.twist_rate_deg_per_m),
-        math.radians(k.twist_phase_deg), cfg.mass.weight_kg, cfg.synthetic.lift_factor,
+        flight, model_from_config(cfg), configured.twist_gradient_amplitude,
+        configured.twist_phase, cfg.mass.weight_kg, cfg.synthetic.lift_factor,
         cfg.synthetic.drag_area_m2, every)
     rng = np.random.default_rng(seed + 1)
     xs = xs + IMU_NOISE * rng.standard_normal(xs.size)

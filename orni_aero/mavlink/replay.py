@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.config import Config
 from orni_aero.mavlink.bag import BagRecorder, BagSource, is_bag
 from orni_aero.mavlink.source import MavlinkSource, SourceError, is_log
@@ -127,7 +126,7 @@ def _row(t: float, result, estimator: AeroEstimator) -> tuple:
     """One row of COLUMNS for a flap sample."""
     flap = estimator.last_flap_estimate
     if isinstance(result, Estimate):
-        i, c, now, mean = result.instant, result.cycle, result.now, result.mean
+        i, c, now, mean = result.instant, result.cycle, result.instant_forces, result.mean_forces
         measured = result.measured_mean or (math.nan, math.nan)
         calibration = result.calibration
         values = ("ok", flap.state.value, flap.frequency_hz, math.degrees(flap.amplitude),
@@ -135,7 +134,7 @@ def _row(t: float, result, estimator: AeroEstimator) -> tuple:
                   math.degrees(result.angle_of_attack), math.degrees(result.flight_path),
                   now.lift, now.thrust, i.power_mech, i.stall_fraction, mean.lift,
                   mean.thrust, c.power_mech,
-                  mean.lift / (estimator.cfg.mass.weight_kg * STANDARD_GRAVITY),
+                  mean.lift / estimator.calibration.weight_n,
                   c.efficiency, now.body_x, now.body_z,
                   mean.body_x, mean.body_z, *measured,
                   calibration.lift_factor if calibration.cycles else math.nan,

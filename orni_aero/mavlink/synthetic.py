@@ -53,7 +53,7 @@ class SyntheticFlight:
     amplitude: np.ndarray         # true [rad]; 0 while gliding
     mean: np.ndarray              # true mean flap angle [rad]
     airspeed: np.ndarray          # [m/s]
-    body_pitch: np.ndarray        # theta_a [rad]
+    axis_incidence: np.ndarray        # theta_a [rad]
     gliding: np.ndarray           # bool
     flight_path: np.ndarray = None  # gamma [rad]
     segment: np.ndarray = None      # index of each sample's segment
@@ -62,7 +62,7 @@ class SyntheticFlight:
     @property
     def attitude_pitch(self) -> np.ndarray:
         """What an attitude sensor shows: theta_a + gamma [rad]."""
-        return self.body_pitch + self.flight_path
+        return self.axis_incidence + self.flight_path
 
     @property
     def climb_rate(self) -> np.ndarray:
@@ -118,7 +118,7 @@ def synthesize(segments: list[Segment], rate_hz: float = 200.0, jitter: float = 
     noise = math.radians(noise_deg) * rng.standard_normal(n)
     return SyntheticFlight(time=t, flap_angle=out["true"] + noise, true_flap_angle=out["true"],
                            phase=out["phase"], frequency_hz=out["freq"], amplitude=out["amp"],
-                           mean=out["mean"], airspeed=out["speed"], body_pitch=out["pitch"],
+                           mean=out["mean"], airspeed=out["speed"], axis_incidence=out["pitch"],
                            gliding=gliding, flight_path=out["path"], segment=segment_of,
                            segments=tuple(segments))
 
@@ -139,7 +139,7 @@ def specific_force(flight: SyntheticFlight, model, twist_gradient: float, twist_
     times, xs, zs = [], [], []
     for i in rows:
         segment = flight.segments[flight.segment[i]]
-        speed, angle = float(flight.airspeed[i]), float(flight.body_pitch[i])
+        speed, angle = float(flight.airspeed[i]), float(flight.axis_incidence[i])
         if flight.gliding[i]:
             state = KinematicState(float(flight.true_flap_angle[i]), 0.0, 0.0, 0.0, 0.0, 0.0,
                                    speed, angle, 0.0)

@@ -363,7 +363,7 @@ class AeroNode(Node):
         # write, and with volatile durability no subscriber could ever get
         # that sample); who subscribes is looked up at the means' rate, not
         # at every sample.
-        now = est.now
+        now = est.instant_forces
         wrench, wind, power, stall = self._subscribed
         if wrench:
             self.pub_wrench.publish(self._pack_body(sec, nanosec, now.body_x, now.body_z))
@@ -389,7 +389,7 @@ class AeroNode(Node):
         stamp = Time(sec=sec, nanosec=nanosec)
         cycle = est.cycle
         inputs = self.cfg.inputs
-        mean = est.mean
+        mean = est.mean_forces
         self.pub_wrench_mean.publish(self._wrench(stamp, inputs.frame_id, mean.body_x,
                                                   mean.body_z))
         self.pub_wind_wrench_mean.publish(self._wrench(stamp, inputs.wind_frame_id, mean.thrust,

@@ -20,7 +20,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from orni_aero.aero.model import STANDARD_GRAVITY
+from orni_aero.aircraft import weight_n
 from orni_aero.config import Config, parse_override
 from orni_aero.errors import InputError
 from orni_aero.mavlink.flightlog import START_TIME, write_tlog
@@ -269,7 +269,7 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     ros = _as_result(listener.data)
     write_replay_csv(str(csv_path), ros)
     plot_replay(ros, str(png_path), "Demo flight over ROS: aero_node reading the log",
-                cfg.mass.weight_kg * STANDARD_GRAVITY)
+                weight_n(cfg))
     bag_path = out / "demo.mcap"
     offline = replay(str(log), cfg, bag=str(bag_path))  # the bag: the same flight, recorded
     received = len(ros.rows["time_s"])

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from orni_aero.aero.model import STANDARD_GRAVITY
 from orni_aero.onboard.tracker import TrackerState
 
 if TYPE_CHECKING:
@@ -71,7 +70,7 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
     values["flap rate needed [Hz]"] = f"{needed:.1f}"
     if rate_problem:
         level, problems = max(level, rate_level), problems + [rate_problem]
-    _, imu_fresh = estimator.body_pitch_at(now)
+    _, imu_fresh = estimator.attitude_pitch_at(now)
     _, air_fresh = estimator.density_at(now)
     climb_fresh = estimator.climb_fresh(now)
     values["body pitch source"] = "imu" if imu_fresh else "parameter"
@@ -205,7 +204,7 @@ def accelerometer_status(estimator: AeroEstimator) -> Status:
     if est is None or est.measured_mean is None:
         return (name, STALE, "no whole cycle of accelerometer data with a locked tracker "
                 "and fresh inputs", {})
-    weight = estimator.cfg.mass.weight_kg * STANDARD_GRAVITY
+    weight = estimator.calibration.weight_n
     predicted = estimator.predicted_body_force(est)
     residual = math.hypot(est.measured_mean[0] - predicted[0],
                           est.measured_mean[1] - predicted[1])

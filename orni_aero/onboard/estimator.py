@@ -32,6 +32,7 @@ from orni_aero.aircraft import (
     evaluate_config,
     kinematics_from_config,
     model_from_config,
+    weight_n,
     wing_from_config,
 )
 from orni_aero.config import MAX_AIRSPEED, MIN_AIRSPEED, Config, ConfigError, stream_rates
@@ -108,8 +109,8 @@ class Forces:
 class Estimate:
     """One estimate, at the time of a flap sample.
 
-    ``instant`` and ``cycle`` are the model's results; ``now`` and ``mean``
-    the forces published from them (scaled by the calibration's lift factor
+    ``instant`` and ``cycle`` are the model's results; ``instant_forces``
+    and ``mean_forces`` the forces published from them (scaled by the calibration's lift factor
     when ``calibration.apply``). ``measured_mean`` is the accelerometer's
     cycle-mean force in body axes (None until a whole valid cycle of it)."""
 
@@ -126,8 +127,8 @@ class Estimate:
     #: The kinematics the cycle means are of (the tracked stroke, averaged
     #: over about a period).
     cycle_kinematics: CycleKinematics
-    now: Forces
-    mean: Forces
+    instant_forces: Forces
+    mean_forces: Forces
     measured_mean: tuple[float, float] | None = None
     calibration: CalibrationState | None = None
     #: What the published lift is of the model's: the lift factor where
@@ -140,7 +141,7 @@ class Estimate:
     def lift_to_weight(self) -> float:
         """The cycle-mean lift as published (calibrated where it is applied)
         over the weight."""
-        return self.mean.lift / self.weight_n
+        return self.mean_forces.lift / self.weight_n
 
 
 @dataclass
@@ -227,7 +228,7 @@ def onboard_cost(cfg: Config, flap_rate_hz: float, seconds: float = 2.0) -> Onbo
     how often is the tracker's matter, not the wing's)."""
     model, kinematics = model_from_config(cfg), kinematics_from_config(cfg)
     state = KinematicState(0.3, 1.0, -10.0, 0.1, 1.0, -10.0, kinematics.airspeed,
-                           kinematics.body_pitch, kinematics.frequency_hz)
+                           kinematics.axis_incidence, kinematics.frequency_hz)
     cycle_s = min(_timed(lambda: model.cycle(kinematics, cfg.model.n_time_steps))
                   for _ in range(2))
     instant_s = min(_timed(lambda: model.instant(state)) for _ in range(20))
@@ -346,8 +347,8 @@ class AeroEstimator:
             self._calibration_settings = calibration_settings
             self.calibration = Calibration(
                 cfg.body.drag_area_m2, cfg.calibration.time_constant_s,
-                cfg.mass.weight_kg * STANDARD_GRAVITY,
-                tuple(cfg.calibration.lift_factor_range), cfg.calibration.gate_sigmas)
+                weight_n(cfg), tuple(cfg.calibration.lift_factor_range),
+                cfg.calibration.gate_sigmas)
             self._accelerations = CycleAverage()
             self._last_cycle_end = -math.inf
             self._measured_mean: tuple[float, float] | None = None
@@ -359,10 +360,10 @@ class AeroEstimator:
         self._n_time_steps = cfg.model.n_time_steps
         self._root_chord = cfg.wing.root_chord_m
         self._default_density = cfg.air.density_kg_m3
-        k = cfg.kinematics
-        self._twist_amplitude = math.radians(k.twist_rate_deg_per_m)
-        self._twist_phase = math.radians(k.twist_phase_deg)
-        self._default_pitch = math.radians(k.body_pitch_deg)
+        configured = kinematics_from_config(cfg)
+        self._twist_gradient_amplitude = configured.twist_gradient_amplitude
+        self._twist_phase = configured.twist_phase
+        self._default_incidence = configured.axis_incidence
 
     def start_afresh(self) -> None:
         """Forget every input, the tracking and the calibration, as at start,
@@ -455,11 +456,11 @@ class AeroEstimator:
 
     # -- what the other inputs say now ---------------------------------------
 
-    def body_pitch_at(self, now: float) -> tuple[float, bool]:
+    def attitude_pitch_at(self, now: float) -> tuple[float, bool]:
         """Attitude pitch from the imu when fresh, else the configured theta_a."""
         if self.pitch.valid and self.pitch.age(now) <= self._imu_timeout:
             return self.pitch.value, True
-        return self._default_pitch, False
+        return self._default_incidence, False
 
     def climb_fresh(self, now: float) -> bool:
         return self.climb.valid and self.climb.age(now) <= self._velocity_timeout
@@ -475,7 +476,7 @@ class AeroEstimator:
         """theta_a, the flapping axis against the free stream, and gamma:
         attitude pitch minus the flight-path angle while the imu is fresh;
         else the configured kinematics.body_pitch_deg, which is theta_a."""
-        pitch, measured = self.body_pitch_at(now)
+        pitch, measured = self.attitude_pitch_at(now)
         gamma, _ = self.flight_path_at(now, airspeed)
         return (pitch - gamma if measured else pitch), gamma
 
@@ -491,8 +492,7 @@ class AeroEstimator:
     def _model_for(self, density: float):
         tol = self._cycle_tolerance
         if self._model is None or abs(density / self._density_of_model - 1) > tol:
-            self._model = model_from_config(self.cfg.with_values(
-                {"air.density_kg_m3": density}))
+            self._model = model_from_config(self.cfg, density=density)
             self._density_of_model = density
             self._cycle_key = None
         return self._model
@@ -548,10 +548,10 @@ class AeroEstimator:
             return self._refuse(time, reasons)
 
         U = self.airspeed.value
-        pitch, gamma = self.angle_of_attack_at(time, U)
+        incidence, gamma = self.angle_of_attack_at(time, U)
         density, _ = self.density_at(time)
         try:
-            return self._estimate(time, flap, interval, U, pitch, gamma, density)
+            return self._estimate(time, flap, interval, U, incidence, gamma, density)
         except (ArithmeticError, ValueError) as exc:
             # Inputs each within range whose combination the model cannot
             # take: no estimate, with the reason, never an exception.
@@ -573,12 +573,12 @@ class AeroEstimator:
             self._usual_interval = 1.0 / rate if rate > 0.0 else 0.0
 
     def _estimate(self, time: float, flap: FlapEstimate, interval: float, U: float,
-                  pitch: float, gamma: float, density: float) -> Estimate | Refusal:
+                  incidence: float, gamma: float, density: float) -> Estimate | Refusal:
         model = self._model_for(density)
         gliding = flap.state is TrackerState.GLIDING
-        cycle = self._cycle_at(model, flap, interval, U, pitch, gliding)
+        cycle = self._cycle_at(model, flap, interval, U, incidence, gliding)
         if gliding:
-            state = KinematicState(flap.flap_angle, 0.0, 0.0, 0.0, 0.0, 0.0, U, pitch, 0.0)
+            state = KinematicState(flap.flap_angle, 0.0, 0.0, 0.0, 0.0, 0.0, U, incidence, 0.0)
         else:
             # Twist is not measured: it follows the configured twist gradient and
             # phase relative to the tracked flap phase (Eq. 3). The reduced
@@ -586,10 +586,10 @@ class AeroEstimator:
             omega = 2 * math.pi * flap.frequency_hz
             twist_phase = flap.phase + self._twist_phase
             sin_w, cos_w = math.sin(twist_phase), math.cos(twist_phase)
-            th0 = self._twist_amplitude
+            th0 = self._twist_gradient_amplitude
             state = KinematicState(flap.flap_angle, flap.flap_rate, flap.flap_accel,
                                    th0 * sin_w, th0 * omega * cos_w,
-                                   -th0 * omega * omega * sin_w, U, pitch,
+                                   -th0 * omega * omega * sin_w, U, incidence,
                                    self._cycle_kinematics_used.frequency_hz)
         instant = model.instant(state)
         if not (math.isfinite(instant.lift + instant.thrust + instant.power_mech)
@@ -607,10 +607,10 @@ class AeroEstimator:
         measured = (self._measured_mean if flap.state is TrackerState.LOCKED
                     and time - self._measured_at <= 2.0 / kinematics.frequency_hz else None)
         self.last_estimate = Estimate(
-            time, flap, U, pitch, gamma, density, instant, cycle,
+            time, flap, U, incidence, gamma, density, instant, cycle,
             math.pi * kinematics.frequency_hz * self._root_chord / U, kinematics,
-            Forces.of(instant.thrust, scale * instant.lift, pitch),
-            self._mean_forces(cycle, scale, pitch), measured, calibration, scale,
+            Forces.of(instant.thrust, scale * instant.lift, incidence),
+            self._mean_forces(cycle, scale, incidence), measured, calibration, scale,
             self.calibration.weight_n)
         self.last_refusal = None
         return self.last_estimate
@@ -669,7 +669,7 @@ class AeroEstimator:
                 current[i] = current[i + 1] = 0.0
         return current
 
-    def _cycle_at(self, model, flap: FlapEstimate, interval: float, U: float, pitch: float,
+    def _cycle_at(self, model, flap: FlapEstimate, interval: float, U: float, incidence: float,
                   gliding: bool) -> CycleResult:
         """The cycle at the tracked stroke (harmonics included), evaluated
         again only when it has moved by more than the cycle tolerance since
@@ -679,13 +679,13 @@ class AeroEstimator:
             stroke = [0.0, 0.0, flap.mean_angle]
         else:
             stroke = self._cycle_kinematics(flap, interval)
-        key = (gliding, U, pitch, *stroke)
+        key = (gliding, U, incidence, *stroke)
         if self._cycle_key is not None and self._close(self._cycle_key, key):
             return self._cycle
         frequency, amplitude, mean = stroke[:3]
         harmonics = tuple(h for h in stroke_harmonics(stroke[3:]) if h[1] > 0.0)
         self._cycle_kinematics_used = CycleKinematics(
-            frequency, U, amplitude, self._twist_amplitude, pitch, self._twist_phase,
+            frequency, U, amplitude, self._twist_gradient_amplitude, incidence, self._twist_phase,
             flap_mean=mean, flap_harmonics=harmonics)
         self._cycle = model.cycle(self._cycle_kinematics_used, self._n_time_steps)
         self._cycle_key = key
@@ -700,11 +700,11 @@ class AeroEstimator:
         tol = self._cycle_tolerance
         if len(old) != len(new) or old[0] != new[0]:
             return False
-        _, airspeed, pitch, frequency, amplitude, mean = new[:6]
+        _, airspeed, incidence, frequency, amplitude, mean = new[:6]
         if not (abs(frequency - old[3]) <= tol * old[3]
                 and abs(amplitude - old[4]) <= tol * old[4]
                 and abs(airspeed - old[1]) <= tol * old[1]
-                and abs(pitch - old[2]) <= tol and abs(mean - old[5]) <= tol):
+                and abs(incidence - old[2]) <= tol and abs(mean - old[5]) <= tol):
             return False
         for i in range(6, len(new)):
             if abs(new[i] - old[i]) * (i // 2 - 1) > tol:  # i // 2 - 1: the order k

@@ -29,12 +29,13 @@ from importlib import resources
 
 import numpy as np
 
-from orni_aero.aero.model import VARIANTS, AeroParameters, CycleKinematics, StripModel
+from orni_aero.aero.model import AeroParameters, CycleKinematics, StripModel
 from orni_aero.aero.wing import make_wing
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import load_config
 from orni_aero.validation import okamoto, yeo2011
 from orni_aero.validation import theodorsen as linear
+from orni_aero.variants import VARIANTS
 
 
 @dataclass
@@ -165,11 +166,6 @@ def uvlm_case() -> tuple[list[Check], dict]:
 # --- exact limits --------------------------------------------------------------------
 
 
-#: The single-pole Jones-Scherer fit of C(k) against the exact Theodorsen
-#: function (docs/model.md): Re C within 7 %, |C|^2 within 15 %.
-GARRICK_TOLERANCE = {"seed": 0.07, "delaurier1993": 0.15}
-
-
 def exact_case() -> list[Check]:
     checks = []
     cfg = load_config(overrides=["kinematics.flap_amplitude_deg=0",
@@ -195,17 +191,17 @@ def exact_case() -> list[Check]:
             omega = 2 * k * airspeed / chord
             kin = CycleKinematics(frequency_hz=omega / (2 * math.pi), airspeed=airspeed,
                                   flap_amplitude=1e-4 * chord / (span / 2),
-                                  twist_amplitude=0.0, body_pitch=0.0, twist_phase=0.0)
+                                  twist_gradient_amplitude=0.0, axis_incidence=0.0, twist_phase=0.0)
             model = StripModel(plunge, params)
             cycle = model.cycle(kin, 64, with_strips=True)
             h0 = plunge.y * kin.flap_amplitude
             q0 = 0.5 * params.density * airspeed**2 * plunge.chord * plunge.width
             c = linear.theodorsen(k)
-            transfer = abs(c) ** 2 if variant == "delaurier1993" else c.real
+            transfer = c.real if VARIANTS[variant].linear_suction_law == "seed" else abs(c) ** 2
             expected = math.pi * (omega * h0 / airspeed) ** 2 * transfer * q0
             error = float(np.max(np.abs(cycle.strips.thrust.mean(axis=0) / expected - 1)))
             checks.append(Check(f"exact garrick {variant}", f"2-D thrust at k = {k:g}, "
-                                "relative error", error, GARRICK_TOLERANCE[variant],
+                                "relative error", error, VARIANTS[variant].garrick_tolerance,
                                 "Garrick with Theodorsen's C(k)"))
     return checks
 
@@ -218,7 +214,7 @@ def exact_case() -> list[Check]:
 OKAMOTO_LINEAR_SCALE = 0.1
 OKAMOTO_LINEAR_FREQUENCIES = (0.1, 0.32, 1.0)
 #: Against the exact Theodorsen function, the tolerances of the plunging
-#: case (GARRICK_TOLERANCE): the Jones-Scherer C'(k) is all that differs.
+#: case (the variant's garrick_tolerance): the Jones-Scherer C'(k) is all that differs.
 #: C_L: the RMS difference over the cycle on the theory's amplitude (today
 #: 0.031-0.056); mean C_T: relative to Garrick's thrust with each variant's
 #: suction law (today seed 0.046-0.060, delaurier1993 0.060-0.080).
@@ -234,23 +230,10 @@ OKAMOTO_SEED_GARRICK = {0.1: 0.10, 0.32: 0.26, 1.0: 0.75}
 #: C_L within 0.06 of a cycle of Theodorsen's (as the measured case's peak:
 #: YEO_PEAK_PHASE) [deg]; today -8.1 deg seed, -3.6 deg delaurier1993.
 OKAMOTO_PHASE_TOLERANCE_DEG = 360 * YEO_PEAK_PHASE
-#: The stalled share of the cycle as the paper ran it, today's with a margin
-#: (seed 0.483: tau passes +-13 deg; delaurier1993 never: its lagged alpha'
-#: stays below).
-OKAMOTO_STALLED_SHARE = {"seed": (0.43, 0.53), "delaurier1993": (0.0, 0.02)}
-#: Against the UVLM's 2-D extrapolation (aspect ratio 8 and 16, linear in
-#: 1/AR), the model inviscid as the UVLM is: today's differences with a
-#: margin (a quarter, or the 8 deg that the phase moves on the coarser mesh).
-OKAMOTO_UVLM_TOLERANCE = {
-    # today: -0.121, -0.354, -2.1 deg, 0.379, 0.185 (the stall clips C_L)
-    "seed": {"mean C_T difference": 0.15, "C_L amplitude ratio - 1": 0.42,
-             "C_L phase difference [deg]": 12.0, "C_L RMS difference": 0.46,
-             "C_T RMS difference": 0.23},
-    # today: -0.016, -0.071, 2.3 deg, 0.077, 0.021
-    "delaurier1993": {"mean C_T difference": 0.03, "C_L amplitude ratio - 1": 0.10,
-                      "C_L phase difference [deg]": 12.0, "C_L RMS difference": 0.12,
-                      "C_T RMS difference": 0.04},
-}
+#: The stalled share of the cycle as the paper ran it, and the tolerances
+#: against the UVLM's 2-D extrapolation (aspect ratio 8 and 16, linear in
+#: 1/AR), the model inviscid as the UVLM is: per variant, in its record
+#: (orni_aero/variants.py).
 OKAMOTO_POINTS = 360
 #: The UVLM runs compared in the report (the others are its convergence record).
 OKAMOTO_UVLM_RUNS = ("ar8", "ar16", "2-D")
@@ -273,7 +256,7 @@ def okamoto_linear_checks() -> list[Check]:
     checks = []
     for variant in VARIANTS:
         model = okamoto.section_model(variant, friction=False, eta_s=1.0)
-        law = "seed" if variant == "seed" else "garrick"
+        law = VARIANTS[variant].linear_suction_law
         case = f"okamoto linear {variant}"
         for k in OKAMOTO_LINEAR_FREQUENCIES:
             motion = okamoto.motion(OKAMOTO_LINEAR_SCALE, k)
@@ -290,10 +273,10 @@ def okamoto_linear_checks() -> list[Check]:
                           lift_error, OKAMOTO_LIFT_TOLERANCE if exact else OKAMOTO_EXACT_LIFT,
                           "Theodorsen's lift"),
                     Check(case, f"mean C_T at k = {k:g}, relative difference, {label}",
-                          thrust_error, GARRICK_TOLERANCE[variant] if exact
+                          thrust_error, VARIANTS[variant].garrick_tolerance if exact
                           else OKAMOTO_EXACT_THRUST,
                           f"Garrick, {law} suction law: C_T = {thrust:.3g}")]
-            if variant == "seed":
+            if law != "garrick":
                 _, _, _, garrick = linear.cycle_coefficients(motion, linear.theodorsen(k),
                                                              OKAMOTO_POINTS, "garrick")
                 checks.append(Check(case, f"mean C_T at k = {k:g} against Garrick's suction "
@@ -350,7 +333,7 @@ def okamoto_case() -> tuple[list[Check], dict]:
         details["model"][variant], details["inviscid"][variant] = paper, inviscid
         case = f"okamoto paper {variant}"
         _, model_phase = fundamental(paper.lift_coefficient, paper.phase)
-        low, high = OKAMOTO_STALLED_SHARE[variant]
+        low, high = VARIANTS[variant].okamoto_stalled_share
         checks += [
             Check(case, "mean C_T (the paper: positive)", paper.mean_thrust_coefficient,
                   math.inf, f"Garrick {theory_mean:.3f} (inviscid, linear)", low=0.0),
@@ -365,7 +348,7 @@ def okamoto_case() -> tuple[list[Check], dict]:
         for quantity, value in details["uvlm_table"][variant, "2-D"].items():
             checks.append(Check(f"okamoto uvlm {variant}", f"{quantity}, against the UVLM's "
                                 "2-D extrapolation", value,
-                                OKAMOTO_UVLM_TOLERANCE[variant][quantity],
+                                VARIANTS[variant].okamoto_uvlm_tolerance[quantity],
                                 "UVLM mean C_T "
                                 f"{float(np.mean(uvlm['runs']['2-D']['thrust_coefficient'])):.3f}"))
     return checks, details

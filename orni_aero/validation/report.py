@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from orni_aero.aero.model import VARIANTS
 from orni_aero.design.plots import save_figure
 from orni_aero.report import atomic_path
 from orni_aero.validation import yeo2011
 from orni_aero.validation.cases import Check
+from orni_aero.variants import VARIANTS
 
 FIGURES = ("yeo2011_lift.png", "yeo2011_stations.png", "uvlm_means.png", "okamoto_cycle.png")
 
@@ -30,18 +30,16 @@ def write_figures(details: dict, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    styles = {"seed": ("tab:red", "-"), "delaurier1993": ("tab:blue", "--")}
     yeo = details["yeo2011"]
     measured = yeo["measured"]
     paths = []
 
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(measured.phase, measured.lift, "k.", label="measured (Yeo et al. 2011, case C)")
-    for variant in VARIANTS:
-        model, metrics = yeo["model"][variant], yeo[variant]
-        color, line = styles[variant]
-        ax.plot(model.phase, model.lift, color=color, ls=line,
-                label=f"MST {variant}: mean |error| {metrics['mean_absolute_error_n']:.3f} N")
+    for variant in VARIANTS.values():
+        model, metrics = yeo["model"][variant.name], yeo[variant.name]
+        ax.plot(model.phase, model.lift, color=variant.plot_color, ls=variant.plot_line,
+                label=f"MST {variant.name}: mean |error| {metrics['mean_absolute_error_n']:.3f} N")
     ax.plot([], [], " ", label=f"UVLM (PteraSoftware's study): mean |error| "
             f"{yeo2011.UVLM_MEAN_ABSOLUTE_ERROR:g} N")
     ax.axvspan(0.25, 0.75, color="0.93", zorder=0)
@@ -57,11 +55,10 @@ def write_figures(details: dict, out: Path) -> list[Path]:
     for ax, station in zip(axes, yeo2011.STATIONS, strict=True):
         y = yeo2011.PORTS[yeo2011.STATIONS[station]][0][1]
         ax.plot(measured.phase, measured.normal_per_span[station], "k.", label="measured")
-        for variant in VARIANTS:
-            color, line = styles[variant]
-            model = yeo["model"][variant]
-            ax.plot(model.phase, model.normal_per_span[station], color=color, ls=line,
-                    label=f"MST {variant}")
+        for variant in VARIANTS.values():
+            model = yeo["model"][variant.name]
+            ax.plot(model.phase, model.normal_per_span[station], color=variant.plot_color,
+                    ls=variant.plot_line, label=f"MST {variant.name}")
         ax.set(title=f"{station} station, y = {y * 1000:.0f} mm", xlabel="t/T",
                ylabel="normal force per span [N/m]")
         ax.grid(alpha=0.3)
@@ -82,7 +79,7 @@ def write_figures(details: dict, out: Path) -> list[Path]:
             values = []
             for name in names:
                 if key is None:
-                    values.append(uvlm[name, VARIANTS[0], True]["uvlm"][force])
+                    values.append(uvlm[name, next(iter(VARIANTS)), True]["uvlm"][force])
                 else:
                     values.append(uvlm[name, *key]["model"][force])
             ax.bar(x + (i - 2) * width, values, width, label=label)
@@ -95,7 +92,7 @@ def write_figures(details: dict, out: Path) -> list[Path]:
     save_figure(fig, paths[-1])
 
     paths.append(out / FIGURES[3])
-    okamoto_figure(details["okamoto"], styles, paths[-1])
+    okamoto_figure(details["okamoto"], paths[-1])
     return paths
 
 
@@ -109,7 +106,7 @@ def stall_bands(attached: np.ndarray, phase: np.ndarray) -> list[tuple[float, fl
             for start, end in zip(edges[0::2], edges[1::2], strict=True)]
 
 
-def okamoto_figure(okamoto: dict, styles: dict, path: Path) -> None:
+def okamoto_figure(okamoto: dict, path: Path) -> None:
     """C_L(t) and C_T(t) of the paper's case over a cycle: the model as the
     paper ran it (both variants, the seed variant's stalled stretches shaded),
     Theodorsen and Garrick, and the UVLM (aspect ratio 8 and the 2-D limit)."""
@@ -126,11 +123,11 @@ def okamoto_figure(okamoto: dict, styles: dict, path: Path) -> None:
         ax.plot(t, runs["2-D"][quantity], color="tab:green", lw=1.2,
                 label="UVLM, 2-D (from AR 8 and 16)")
         ax.plot(t, runs["ar8"][quantity], color="tab:green", ls=":", lw=1.0, label="UVLM, AR 8")
-        for variant in VARIANTS:
-            cycle = okamoto["model"][variant]
-            color, line = styles[variant]
-            ax.plot(t, getattr(cycle, quantity), color=color, ls=line,
-                    label=f"MST {variant} (as the paper ran it)")
+        for variant in VARIANTS.values():
+            cycle = okamoto["model"][variant.name]
+            color = variant.plot_color
+            ax.plot(t, getattr(cycle, quantity), color=color, ls=variant.plot_line,
+                    label=f"MST {variant.name} (as the paper ran it)")
             for start, end in stall_bands(cycle.attached, phase):
                 ax.axvspan(start, end, color=color, alpha=0.08, lw=0)
         ax.set(ylabel=label)
