@@ -32,6 +32,7 @@ from orni_aero.config import (
 )
 from orni_aero.design.sweep import MAX_SWEEP_POINTS
 from orni_aero.errors import InputError
+from orni_aero.flap_sources import FLAP_SOURCE_FORMS
 from orni_aero.report import (
     PLOT_FORMATS,
     cell,
@@ -603,7 +604,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("logs", metavar="LOG", nargs="+")
     _add_config_arguments(p, "aero_node")
     p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
-                   help="servo:N, named:NAME or rpm:N (default: mavlink.flap_source)")
+                   help=f"{FLAP_SOURCE_FORMS} (default: mavlink.flap_source)")
     p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
     p.add_argument("--plot", metavar="FILE.png", help="time history")
     p.add_argument("--json", action="store_true", help="the summary as one JSON object")
@@ -631,7 +632,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("out", metavar="OUT.tlog")
     _add_config_arguments(p, "aero_node")
     p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
-                   help="servo:N, named:NAME or rpm:N")
+                   help=FLAP_SOURCE_FORMS)
     p.add_argument("--rate", type=bounded(float, 10, 1000), default=100.0,
                    help="flap samples per second (100; 10 to 1000)")
     p.add_argument("--seed", type=bounded(int, 0, 2**32 - 1), default=0)

@@ -24,6 +24,7 @@ from typing import Any
 
 import yaml
 
+from orni_aero import flap_sources
 from orni_aero.errors import InputError
 from orni_aero.variants import VARIANT_NAMES
 
@@ -641,23 +642,14 @@ def check_consistency(values: Mapping[str, Mapping[str, Any]]) -> None:
         )
 
 
-FLAP_SOURCE_FORMS = ("servo:N (N 1-16, a SERVO_OUTPUT_RAW channel), rpm:N (N 1-8, RPM "
-                     "sensor 1-2 or ESC 1-8), or named:NAME (1-10 characters)")
-#: The channels MAVLink carries: SERVO_OUTPUT_RAW has 16 servos, ESC
-#: telemetry 8 motors (RPM 2 sensors).
-CHANNELS = {"servo": 16, "rpm": 8}
-
-
 def parse_flap_source(spec: str) -> tuple[str, int | str]:
-    """``servo:3`` -> ("servo", 3); ``named:FLAP`` -> ("named", "FLAP")."""
-    kind, sep, arg = spec.partition(":")
-    if (sep and kind in CHANNELS and arg.isascii() and arg.isdigit()
-            and 1 <= int(arg) <= CHANNELS[kind]):
-        return kind, int(arg)
-    if sep and kind == "named" and 1 <= len(arg) <= 10 and arg.isprintable():
-        return kind, arg
-    raise ConfigError(f"mavlink.flap_source: got {_excerpt(spec)}, expected "
-                      f"{FLAP_SOURCE_FORMS}")
+    """``servo:3`` -> ("servo", 3); ``named:FLAP`` -> ("named", "FLAP"): a kind
+    of orni_aero.flap_sources and its argument."""
+    parsed = flap_sources.parse(spec)
+    if parsed is None:
+        raise ConfigError(f"mavlink.flap_source: got {_excerpt(spec)}, expected "
+                          f"{flap_sources.FLAP_SOURCE_FORMS}")
+    return parsed
 
 
 def parse_override(text: str) -> tuple[str, Any]:

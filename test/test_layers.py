@@ -10,7 +10,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "orni_aero"
 #: Layer of each module, bottom up (a module path prefix, most specific first).
 LAYERS = [
-    ("errors", 0), ("variants", 0), ("report", 0), ("cdr", 0),
+    ("errors", 0), ("variants", 0), ("flap_sources", 0), ("report", 0), ("cdr", 0),
     ("aero", 1), ("config", 1),
     ("aircraft", 2),
     ("onboard", 3), ("design", 3), ("validation", 3),

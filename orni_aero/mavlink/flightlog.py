@@ -14,13 +14,13 @@ NAMED_VALUE_FLOAT in rad, or RPM of the drive motor.
 from __future__ import annotations
 
 import dataclasses
-import math
 import struct
 
 import numpy as np
 
-from orni_aero.aircraft import kinematics_from_config, model_from_config
+from orni_aero.aircraft import flap_encoder, kinematics_from_config, model_from_config
 from orni_aero.config import Config, harmonic_triples, parse_flap_source
+from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.mavlink.source import MILLI_G
 from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, specific_force, synthesize
 from orni_aero.report import atomic_path
@@ -112,28 +112,11 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
         # FRD in mG: x forward as REP 103's, z down.
         add(t, mav.scaled_imu_encode(boot_ms(t), int(round(x / MILLI_G)), 0,
                                      int(round(-z / MILLI_G)), 0, 0, 0, 0, 0, 0))
-    mv = cfg.mavlink
-    pwm_per_rad = (mv.servo_pwm_max_us - mv.servo_pwm_min_us) / math.radians(
-        mv.servo_angle_max_deg - mv.servo_angle_min_deg)
+    source = FLAP_SOURCES[kind]
+    raw_value = flap_encoder(cfg, source)
     for t, angle, frequency in zip(flight.time, flight.flap_angle, flight.frequency_hz,
                                    strict=True):
-        if kind == "servo":
-            pwm = int(round(mv.servo_pwm_min_us
-                            + (angle - math.radians(mv.servo_angle_min_deg)) * pwm_per_rad))
-            channels = [1500] * 16
-            channels[arg - 1] = pwm
-            add(t, mav.servo_output_raw_encode(int(t * 1e6) & 0xFFFFFFFF, 0, *channels))
-        elif kind == "named":
-            add(t, mav.named_value_float_encode(boot_ms(t), arg.encode(), float(angle)))
-        elif arg <= 2:  # the RPM message has two sensors
-            rpm = float(frequency) * 60.0 * mv.gear_ratio
-            add(t, mav.rpm_encode(*([rpm, 0.0] if arg == 1 else [0.0, rpm])))
-        else:  # motors 3..8: ESC telemetry, four motors a message
-            rpms = [0, 0, 0, 0]
-            rpms[(arg - 1) % 4] = int(round(float(frequency) * 60.0 * mv.gear_ratio))
-            encode = (mav.esc_telemetry_1_to_4_encode if arg <= 4
-                      else mav.esc_telemetry_5_to_8_encode)
-            add(t, encode([0] * 4, [0] * 4, [0] * 4, [0] * 4, rpms, [0] * 4))
+        add(t, source.encode(mav, float(t), raw_value(float(angle), float(frequency)), arg))
     records.sort(key=lambda r: r[0])
     with atomic_path(path) as temporary, open(temporary, "wb") as f:
         for t, msg in records:

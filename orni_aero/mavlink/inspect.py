@@ -19,7 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orni_aero.aircraft import flap_decoder, servo_calibration
 from orni_aero.config import Config
+from orni_aero.flap_sources import FLAP_SOURCES, SERVO, FlapSourceKind
 from orni_aero.mavlink.bag import BagSource, is_bag
 from orni_aero.mavlink.source import SourceCounts, SourceError, is_log, open_log
 from orni_aero.mavlink.ulog import is_ulog
@@ -93,22 +95,12 @@ def inspect(path: str, cfg: Config) -> dict:
     return _inspect_mavlink(path, cfg)
 
 
-def _servo_angle(cfg: Config):
-    mav = cfg.mavlink
-    per_us = (math.radians(mav.servo_angle_max_deg) - math.radians(mav.servo_angle_min_deg)) / (
-        mav.servo_pwm_max_us - mav.servo_pwm_min_us)
-    at_zero = math.radians(mav.servo_angle_min_deg) - mav.servo_pwm_min_us * per_us
-    return lambda pwm: at_zero + pwm * per_us
-
-
 def _inspect_mavlink(path: str, cfg: Config) -> dict:
     connection = open_log(path)
     dataflash = not path.lower().endswith(".tlog")
-    angle = _servo_angle(cfg)
     counts = SourceCounts(max_jump_s=cfg.mavlink.max_time_jump_s)
     types: Counter = Counter()
-    series: dict[str, Series] = {}
-    rpms: dict[str, Series] = {}
+    raw: dict[str, tuple[FlapSourceKind, Series]] = {}  # each candidate's raw values
     parameters: dict[str, float] = {}
     bad = 0
 
@@ -132,59 +124,30 @@ def _inspect_mavlink(path: str, cfg: Config) -> dict:
             yield t, msg, mtype
     for t, msg, mtype in counts.trusted(messages()):
         types[mtype] += 1
-        if mtype in ("SERVO_OUTPUT_RAW", "RCOU"):
-            for channel in range(1, 17):
-                pwm = getattr(msg, f"servo{channel}_raw" if mtype == "SERVO_OUTPUT_RAW"
-                              else f"C{channel}", 0)
-                if pwm and pwm != 65535:
-                    series.setdefault(f"servo:{channel}", Series(f"servo:{channel}")).add(
-                        t, angle(pwm))
-        elif mtype == "NAMED_VALUE_FLOAT":
-            name = msg.name.decode(errors="replace") if isinstance(msg.name, bytes) else msg.name
-            name = name.rstrip("\x00")
-            series.setdefault(f"named:{name}", Series(f"named:{name}")).add(t, float(msg.value))
-        elif mtype in ("PARAM_VALUE", "PARM"):
+        for kind in FLAP_SOURCES.values():
+            for argument, value in kind.all_in(msg, mtype):
+                if value is not None:
+                    spec = f"{kind.name}:{argument}"
+                    raw.setdefault(spec, (kind, Series(spec)))[1].add(t, value)
+        if mtype in ("PARAM_VALUE", "PARM"):
             name = msg.param_id if mtype == "PARAM_VALUE" else msg.Name
             name = name.decode(errors="replace") if isinstance(name, bytes) else str(name)
             name = name.rstrip("\x00")
             if PARAMETERS.fullmatch(name):
                 parameters[name] = float(msg.param_value if mtype == "PARAM_VALUE"
                                          else msg.Value)
-        for spec, rpm in _rpms(msg, mtype):
-            rpms.setdefault(spec, Series(spec)).add(t, rpm)
-    for spec, rpm in rpms.items():  # a crank's angle, integrated as MavlinkSource does
-        if rpm.times and max(rpm.values) > 0:
-            series[spec] = _crank(rpm, cfg)
+    series = {}
+    for spec, (kind, values) in raw.items():  # the angles, decoded as MavlinkSource does
+        if kind.unit == "rpm" and not max(values.values) > 0:
+            continue  # a motor that never turned
+        decode, angles = flap_decoder(cfg, kind), Series(spec)
+        for t, value in zip(values.times, values.values, strict=True):
+            angle = decode(t, value)
+            if angle is not None:
+                angles.add(t, angle)
+        series[spec] = angles
     return _report(path, cfg, counts, types, bad, series, parameters,
                    "DataFlash" if dataflash else "MAVLink telemetry")
-
-
-def _rpms(msg, mtype: str):
-    """(rpm:N, rpm) of each motor an RPM or ESC message carries."""
-    if mtype == "RPM":
-        return [(f"rpm:{i}", float(getattr(msg, f"rpm{i}", 0) or 0)) for i in (1, 2)]
-    if mtype in ("ESC_TELEMETRY_1_TO_4", "ESC_TELEMETRY_5_TO_8"):
-        first = 1 if mtype.endswith("1_TO_4") else 5
-        return [(f"rpm:{first + i}", float(v)) for i, v in enumerate(msg.rpm)]
-    if mtype == "ESC":
-        return [(f"rpm:{int(getattr(msg, 'Instance', 0)) + 1}", float(msg.RPM))]
-    return []
-
-
-def _crank(rpm: Series, cfg: Config) -> Series:
-    """The flap angle a crank driven at these rpm gives (trapezoids, as
-    MavlinkSource integrates it)."""
-    mav = cfg.mavlink
-    times = np.asarray(rpm.times)
-    rate = np.asarray(rpm.values) / 60.0 / mav.gear_ratio * 2 * math.pi  # crank rad/s
-    steps = np.diff(times)
-    steps[(steps <= 0) | (steps >= 1.0)] = 0.0
-    phase = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * steps)])
-    out = Series(rpm.spec)
-    out.times = rpm.times
-    out.values = (math.radians(mav.crank_mean_deg)
-                  + math.radians(mav.crank_amplitude_deg) * np.sin(phase)).tolist()
-    return out
 
 
 def _inspect_ulog(path: str, cfg: Config) -> dict:
@@ -196,7 +159,7 @@ def _inspect_ulog(path: str, cfg: Config) -> dict:
             from None
     except Exception as exc:  # pyulog raises many kinds for a corrupt file
         raise SourceError(f"{path}: not a readable ULog file: {exc}") from None
-    angle = _servo_angle(cfg)
+    calibration = servo_calibration(cfg)
     counts = SourceCounts(max_jump_s=cfg.mavlink.max_time_jump_s)
     types: Counter = Counter()
     series: dict[str, Series] = {}
@@ -205,9 +168,9 @@ def _inspect_ulog(path: str, cfg: Config) -> dict:
         t = data.data["timestamp"] * 1e-6
         types[data.name] += len(t)
         times.append(t)
-        if data.name == "actuator_outputs":
-            for channel in range(1, 17):
-                values = data.data.get(f"output[{channel - 1}]")
+        if data.name == SERVO.ulog_topic:
+            for channel in range(1, SERVO.channels + 1):
+                values = data.data.get(SERVO.ulog_field(channel))
                 if values is None:
                     continue
                 ok = (values > 0) & np.isfinite(values)
@@ -216,7 +179,7 @@ def _inspect_ulog(path: str, cfg: Config) -> dict:
                                                  if data.multi_id else "")
                     s = series.setdefault(spec, Series(spec))
                     s.times.extend(t[ok].tolist())
-                    s.values.extend(angle(values[ok]).tolist())
+                    s.values.extend(calibration.angle(values[ok]).tolist())
     if times:  # the log's time, as a replay trusts it
         for _ in counts.trusted((float(t), None) for t in np.sort(np.concatenate(times))):
             pass
@@ -309,7 +272,7 @@ def _suggestion(path: str, candidates: list, inputs: dict, per_cycle: int) -> di
     best = trackable[0]
     spec = best["flap_source"].split(" (")[0]
     command = ["orni-aero", "replay", path]
-    if spec.startswith(("servo:", "named:", "rpm:")):
+    if spec.startswith(tuple(f"{kind}:" for kind in FLAP_SOURCES)):
         command += ["--flap-source", spec]
     if "mavlink.actuator_instance=" in best["flap_source"]:
         instance = best["flap_source"].split("=")[1].rstrip(")")

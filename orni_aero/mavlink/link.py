@@ -30,6 +30,8 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from orni_aero.flap_sources import flap_messages
+
 # MAVLink constants (common.xml), as pymavlink's dialects define them.
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 MAV_AUTOPILOT_INVALID = 8
@@ -40,31 +42,29 @@ MAV_RESULT = {0: "accepted", 1: "temporarily rejected", 2: "denied", 3: "unsuppo
 MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS = 0, 5
 #: MAV_DATA_STREAM groups of the older REQUEST_DATA_STREAM, as ArduPilot
 #: files the messages under them.
-MAV_DATA_STREAM_RAW_SENSORS, MAV_DATA_STREAM_RC_CHANNELS = 1, 3
+MAV_DATA_STREAM_RAW_SENSORS = 1
 MAV_DATA_STREAM_POSITION, MAV_DATA_STREAM_EXTRA1 = 6, 10
-MAV_DATA_STREAM_EXTRA2, MAV_DATA_STREAM_EXTRA3 = 11, 12
+MAV_DATA_STREAM_EXTRA2 = 11
+#: (The flap sources' messages: from their table, orni_aero.flap_sources.)
 DATA_STREAM_OF = {
-    "SERVO_OUTPUT_RAW": MAV_DATA_STREAM_RC_CHANNELS, "ATTITUDE": MAV_DATA_STREAM_EXTRA1,
+    "ATTITUDE": MAV_DATA_STREAM_EXTRA1,
     "VFR_HUD": MAV_DATA_STREAM_EXTRA2, "SCALED_IMU": MAV_DATA_STREAM_RAW_SENSORS,
     "SCALED_IMU2": MAV_DATA_STREAM_RAW_SENSORS, "HIGHRES_IMU": MAV_DATA_STREAM_RAW_SENSORS,
     "SCALED_PRESSURE": MAV_DATA_STREAM_RAW_SENSORS, "LOCAL_POSITION_NED":
     MAV_DATA_STREAM_POSITION, "GLOBAL_POSITION_INT": MAV_DATA_STREAM_POSITION,
-    "RPM": MAV_DATA_STREAM_EXTRA3, "ESC_TELEMETRY_1_TO_4": MAV_DATA_STREAM_EXTRA3,
-    "ESC_TELEMETRY_5_TO_8": MAV_DATA_STREAM_EXTRA3, "NAMED_VALUE_FLOAT":
-    MAV_DATA_STREAM_EXTRA3, "AIRSPEED": MAV_DATA_STREAM_EXTRA2,
-}
+    "AIRSPEED": MAV_DATA_STREAM_EXTRA2,
+} | {name: message.data_stream for name, message in flap_messages().items()}
 #: Messages that carry the autopilot's time and where: (field, seconds per
 #: unit, the field's wrap-around in its units, 0: none).
 AUTOPILOT_TIME = {
     "ATTITUDE": ("time_boot_ms", 1e-3, 0), "SCALED_IMU": ("time_boot_ms", 1e-3, 0),
     "SCALED_IMU2": ("time_boot_ms", 1e-3, 0), "SCALED_PRESSURE": ("time_boot_ms", 1e-3, 0),
-    "NAMED_VALUE_FLOAT": ("time_boot_ms", 1e-3, 0),
     "LOCAL_POSITION_NED": ("time_boot_ms", 1e-3, 0),
     "GLOBAL_POSITION_INT": ("time_boot_ms", 1e-3, 0),
     "SYSTEM_TIME": ("time_boot_ms", 1e-3, 0),
-    "SERVO_OUTPUT_RAW": ("time_usec", 1e-6, 2**32),  # uint32: wraps after 71.6 min
     "HIGHRES_IMU": ("time_usec", 1e-6, 0),
-}
+} | {name: message.autopilot_time for name, message in flap_messages().items()
+     if message.autopilot_time is not None}
 #: An autopilot time beyond this [s] is a Unix time (GPS-synchronized), not a
 #: time since boot: such messages are stamped on receipt.
 MAX_BOOT_TIME_S = 1e8

@@ -14,13 +14,9 @@ Mapping (MAVLink message / DataFlash record):
   GLOBAL_POSITION_INT.vz (down positive) / XKF1.VD (down), else BARO.CRt;
 * specific force: SCALED_IMU, SCALED_IMU2 (mG), HIGHRES_IMU (m/s^2) / IMU
   AccX, AccY, AccZ (m/s^2), all FRD, as REP 103 FLU;
-* flap angle, from ``mavlink.flap_source``:
-  ``servo:N``: SERVO_OUTPUT_RAW.servoN_raw / RCOU.CN, through the linear PWM
-  calibration ``mavlink.servo_*``;
-  ``named:NAME``: NAMED_VALUE_FLOAT of that name, in rad;
-  ``rpm:N``: RPM.rpmN or ESC_TELEMETRY rpm of motor N / RPM.rpmN, ESC.RPM; the
-  crank phase is integrated from rpm / gear ratio, and the flap angle is
-  ``crank_mean + crank_amplitude*sin(phase)``.
+* flap angle, from ``mavlink.flap_source``: the messages and records of its
+  kind in :mod:`orni_aero.flap_sources` (servo:N, named:NAME, rpm:N),
+  through the decoder :func:`orni_aero.aircraft.flap_decoder` builds.
 
 Messages from other systems (and components, if one is chosen), corrupt
 records (pymavlink's BAD_DATA) and records that fail to decode are counted,
@@ -37,8 +33,10 @@ from collections import Counter, deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from orni_aero.config import CHANNELS, Config, parse_flap_source, stream_rates
+from orni_aero.aircraft import flap_decoder
+from orni_aero.config import Config, parse_flap_source, stream_rates
 from orni_aero.errors import InputError
+from orni_aero.flap_sources import FLAP_SOURCES, SERVO
 from orni_aero.mavlink.link import AutopilotLink, autopilot_time
 from orni_aero.onboard.events import (
     ACCEL,
@@ -261,25 +259,18 @@ class MavlinkSource:
             raise SourceError(f"{url}: no such log file")
         mav = cfg.mavlink
         self.flap_kind, self.flap_arg = parse_flap_source(flap_source or mav.flap_source)
+        self._flap = FLAP_SOURCES[self.flap_kind]
+        self._flap_angle = flap_decoder(cfg, self._flap)
         self.counts = SourceCounts()
         self._want_system = mav.system_id or None
         self._want_component = mav.component_id or None
-        pwm = (mav.servo_pwm_min_us, mav.servo_pwm_max_us)
-        angle = (math.radians(mav.servo_angle_min_deg), math.radians(mav.servo_angle_max_deg))
-        self._angle_per_us = (angle[1] - angle[0]) / (pwm[1] - pwm[0])
-        self._angle_at_zero = angle[0] - pwm[0] * self._angle_per_us
-        self._gear_ratio = mav.gear_ratio
-        self._crank_amplitude = math.radians(mav.crank_amplitude_deg)
-        self._crank_mean = math.radians(mav.crank_mean_deg)
-        self._crank_phase = 0.0
-        self._last_rpm: tuple[float, float] | None = None
         self._size = os.path.getsize(url) if self.log else 0
         self._best_rank: dict[str, int] = {}
         self._stopped = False
         #: Servo channels whose value changes, in order; the first value of each.
         self.servo_channels_changing: list[int] = []
         self._servo_first_values: dict[int, int] = {}
-        self._servo_channels_watched = list(range(1, CHANNELS["servo"] + 1))
+        self._servo_channels_watched = list(range(1, SERVO.channels + 1))
         self._servo_changing_known = 0
         self._servo_messages = 0
         self.counts.max_jump_s = mav.max_time_jump_s
@@ -302,7 +293,8 @@ class MavlinkSource:
         self._reconnect_delay = RECONNECT_MIN_S
         self._reconnect_at = math.inf
         if not self.log:
-            self.link = AutopilotLink(stream_rates(mav.stream_rates), self._flap_message(),
+            self.link = AutopilotLink(stream_rates(mav.stream_rates),
+                                      self._flap.stream_message(self.flap_arg),
                                       mav.request_streams)
             self.link.connected(self.connection)
         #: mavlink.forward_url: a ground station or MAVROS sharing the link.
@@ -324,18 +316,6 @@ class MavlinkSource:
                 raise SourceError(f"mavlink.forward_url: {mav.forward_url}: cannot open: "
                                   f"{exc}") from None
 
-    def _flap_message(self) -> str:
-        """The MAVLink message the flap source streams in (the one asked for
-        as "flap"): for rpm:N, RPM for its two sensors, else the ESC
-        telemetry of motor N's group of four."""
-        if self.flap_kind == "servo":
-            return "SERVO_OUTPUT_RAW"
-        if self.flap_kind == "named":
-            return "NAMED_VALUE_FLOAT"
-        if self.flap_arg <= 2:
-            return "RPM"
-        return "ESC_TELEMETRY_1_TO_4" if self.flap_arg <= 4 else "ESC_TELEMETRY_5_TO_8"
-
     # -- progress (logs) ------------------------------------------------------------
 
     @property
@@ -352,43 +332,17 @@ class MavlinkSource:
 
     # -- message handlers ---------------------------------------------------------
 
-    def _servo_angle(self, pwm: float) -> float | None:
-        if not pwm or pwm == 65535:  # 0 / UINT16_MAX: channel not set
-            return None
-        return self._angle_at_zero + pwm * self._angle_per_us
-
-    def _rpm_angle(self, t: float, rpm: float) -> float | None:
-        """Flap angle from the crank phase, integrated from rpm (trapezoids)."""
-        if not math.isfinite(rpm):
-            return None
-        if self._last_rpm is not None:
-            t0, rpm0 = self._last_rpm
-            dt = t - t0
-            if 0.0 < dt < 1.0:
-                self._crank_phase += math.pi * (rpm0 + rpm) / 60.0 / self._gear_ratio * dt
-            self._crank_phase %= 2 * math.pi
-        self._last_rpm = (t, rpm)
-        return self._crank_mean + self._crank_amplitude * math.sin(self._crank_phase)
-
-    @staticmethod
-    def _flap_handler(angle_of):
-        """A handler giving a flap event where ``angle_of(msg, t)`` gives an
-        angle (None: not this channel, or not set)."""
-        def handler(m, t):
-            angle = angle_of(m, t)
-            return [] if angle is None else [Event(t, FLAP, angle)]
-        return handler
-
-    def _servo_handler(self, field_name: str):
-        return self._flap_handler(lambda m, t: self._servo_angle(getattr(m, field_name, 0)))
-
-    def _rpm_handler(self, rpm_of):
-        """``rpm_of(msg)`` gives the motor's rpm, or None where the message is
-        another motor's."""
-        def angle_of(m, t):
-            rpm = rpm_of(m)
-            return None if rpm is None else self._rpm_angle(t, float(rpm))
-        return self._flap_handler(angle_of)
+    def _flap_handlers(self, raw_values: dict) -> dict:
+        """A handler per message of the flap source: an Event(t, FLAP, angle)
+        where the message carries the source's value (the table's raw value,
+        through its decoder), none where it does not."""
+        def handler_of(raw_value):
+            def handler(m, t):
+                raw = raw_value(m)
+                angle = None if raw is None else self._flap_angle(t, raw)
+                return [] if angle is None else [Event(t, FLAP, angle)]
+            return handler
+        return {mtype: handler_of(raw_value) for mtype, raw_value in raw_values.items()}
 
     def _ranked(self, kind: str, rank: int, value_of):
         """A handler for one of several messages that carry the same input:
@@ -428,21 +382,7 @@ class MavlinkSource:
             "SCALED_PRESSURE": lambda m, t: [Event(t, PRESSURE, 100.0 * m.press_abs),
                                              Event(t, TEMPERATURE, 0.01 * m.temperature)],
         }
-        kind, arg = self.flap_kind, self.flap_arg
-        if kind == "servo":
-            handlers["SERVO_OUTPUT_RAW"] = self._servo_handler(f"servo{arg}_raw")
-        elif kind == "named":
-            def named(m, t):
-                name = m.name.decode(errors="replace") if isinstance(m.name, bytes) else m.name
-                return m.value if name.rstrip("\x00") == arg else None
-            handlers["NAMED_VALUE_FLOAT"] = self._flap_handler(named)
-        else:
-            if arg <= 2:
-                handlers["RPM"] = self._rpm_handler(lambda m: getattr(m, f"rpm{arg}"))
-            if arg <= 8:
-                group = "ESC_TELEMETRY_1_TO_4" if arg <= 4 else "ESC_TELEMETRY_5_TO_8"
-                handlers[group] = self._rpm_handler(lambda m: m.rpm[(arg - 1) % 4])
-        return handlers
+        return handlers | self._flap_handlers(self._flap.mavlink(self.flap_arg))
 
     def _dataflash_handlers(self) -> dict:
         def airspeed(field_name):
@@ -474,17 +414,9 @@ class MavlinkSource:
             "IMU": self._ranked(ACCEL, 0, first_instance(
                 lambda m: (float(m.AccX), -float(m.AccY), -float(m.AccZ)))),
         }
-        kind, arg = self.flap_kind, self.flap_arg
-        if kind == "servo":
-            handlers["RCOU"] = self._servo_handler(f"C{arg}")
-        elif kind == "rpm":
-            handlers["RPM"] = self._rpm_handler(lambda m: getattr(m, f"rpm{arg}", None))
-            handlers["ESC"] = self._rpm_handler(
-                lambda m: m.RPM if getattr(m, "Instance", -1) == arg - 1 else None)
-        else:
-            raise SourceError(f"{self.url}: a DataFlash log has no NAMED_VALUE_FLOAT; use "
-                              "servo:N or rpm:N")
-        return handlers
+        if self._flap.dataflash is None:
+            raise SourceError(f"{self.url}: {self._flap.dataflash_missing}")
+        return handlers | self._flap_handlers(self._flap.dataflash(self.flap_arg))
 
     # -- reading -------------------------------------------------------------------
 

@@ -23,13 +23,14 @@ events are then given in time order.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Iterator
 
 import numpy as np
 
+from orni_aero.aircraft import servo_calibration
 from orni_aero.config import Config, parse_flap_source
+from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.mavlink.source import SourceCounts, SourceError
 from orni_aero.onboard.events import (
     ACCEL,
@@ -69,7 +70,8 @@ class UlogSource:
         self.link = None
         mav = cfg.mavlink
         self.flap_kind, self.flap_arg = parse_flap_source(flap_source or mav.flap_source)
-        if self.flap_kind != "servo":
+        self._flap = FLAP_SOURCES[self.flap_kind]
+        if self._flap.ulog_topic is None:
             raise SourceError(f"{path}: a PX4 log's flap source is actuator_outputs; use "
                               "servo:N")
         self.counts = SourceCounts(max_jump_s=mav.max_time_jump_s)
@@ -85,10 +87,7 @@ class UlogSource:
             self._ulog = ULog(path, list(TOPICS))
         except Exception as exc:  # pyulog raises many kinds for a corrupt file
             raise SourceError(f"{path}: not a readable ULog file: {exc}") from None
-        pwm = (mav.servo_pwm_min_us, mav.servo_pwm_max_us)
-        angle = (math.radians(mav.servo_angle_min_deg), math.radians(mav.servo_angle_max_deg))
-        self._angle_per_us = (angle[1] - angle[0]) / (pwm[1] - pwm[0])
-        self._angle_at_zero = angle[0] - pwm[0] * self._angle_per_us
+        self._calibration = servo_calibration(cfg)
         self._stopped = False
         self._instance = mav.actuator_instance
         #: actuator_outputs instance -> the channels that carry a value.
@@ -117,17 +116,17 @@ class UlogSource:
             self.counts.messages += n
             self.counts.by_type[data.name if not data.multi_id
                                 else f"{data.name}[{data.multi_id}]"] += n
-            if data.name == "actuator_outputs":
+            if data.name == self._flap.ulog_topic:
                 actuators.append(data)
             else:
                 first.setdefault(data.name, data)
         chosen = self._actuator_instance(actuators)
         if chosen is not None:
             d = chosen.data
-            pwm = d[f"output[{self.flap_arg - 1}]"].astype(float)
+            pwm = d[self._flap.ulog_field(self.flap_arg)].astype(float)
             ok = (pwm > 0) & np.isfinite(pwm)
             out.append((d["timestamp"][ok] * 1e-6, FLAP,
-                        (self._angle_at_zero + pwm[ok] * self._angle_per_us).tolist()))
+                        self._calibration.angle(pwm[ok]).tolist()))
         for name, data in first.items():
             d, t = data.data, data.data["timestamp"] * 1e-6
             try:
