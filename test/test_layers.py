@@ -100,8 +100,7 @@ def test_the_layer_test_fails_on_an_upward_import(tmp_path, monkeypatch):
 def test_the_layer_test_fails_when_the_schema_imports_the_model(monkeypatch):
     """The configuration knows the variants' names (orni_aero.variants), not
     the model: an import of the model from config is named."""
-    fake = PACKAGE / "config.py" if (PACKAGE / "config.py").exists() else \
-        PACKAGE / "config" / "__init__.py"
+    fake = PACKAGE / "config" / "checks.py"
     text = fake.read_text() + "\nfrom orni_aero.aero.wing import make_wing\n"
     monkeypatch.setattr(Path, "read_text",
                         lambda self, *a, **k: text if self == fake else

@@ -103,6 +103,9 @@ def test_unreadable_and_malformed_files(tmp_path):
 def test_the_documented_table_is_the_schema():
     from pathlib import Path
 
-    from orni_aero.config import schema_markdown
+    from orni_aero.config import RULES, schema_markdown
     docs = (Path(__file__).resolve().parents[1] / "docs" / "configuration.md").read_text()
     assert schema_markdown() in docs
+    # Every cross-key rule is named there, in the order it is checked.
+    places = [docs.find(f"`{rule.__name__}`") for rule in RULES]
+    assert -1 not in places and places == sorted(places)
