@@ -30,7 +30,7 @@ PROBE = r"""
 import json, math, statistics, sys, time
 sys.path.insert(0, sys.argv[1])
 from orni_aero.config import load_config
-from orni_aero.mavlink.replay import replay
+from orni_aero.replay.driver import replay
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.aero.model import KinematicState
 from orni_aero.onboard.estimator import AeroEstimator
@@ -86,7 +86,7 @@ def main() -> None:
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT))
     from orni_aero.config import load_config
-    from orni_aero.mavlink.flightlog import write_tlog
+    from orni_aero.synthetic.tlog import write_tlog
 
     work = Path(tempfile.mkdtemp(prefix="bench-builds-"))
     base = work / "base"

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from orni_aero.config import load_config  # noqa: E402
-from orni_aero.mavlink.flightlog import write_tlog  # noqa: E402
+from orni_aero.synthetic.tlog import write_tlog  # noqa: E402
 
 
 def campaign(folder: Path, jobs: int) -> float:

@@ -16,8 +16,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from orni_aero.config import load_config  # noqa: E402
-from orni_aero.mavlink.flightlog import write_tlog  # noqa: E402
-from orni_aero.mavlink.replay import replay  # noqa: E402
+from orni_aero.replay.driver import replay  # noqa: E402
+from orni_aero.synthetic.tlog import write_tlog  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink"
 

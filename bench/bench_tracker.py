@@ -26,7 +26,7 @@ from orni_aero.onboard.estimator import AeroEstimator  # noqa: E402
 from orni_aero.onboard.tracker import FlapTracker, TrackerSettings  # noqa: E402
 
 try:
-    from orni_aero.mavlink.synthetic import Segment, synthesize  # noqa: E402
+    from orni_aero.synthetic.flight import Segment, synthesize  # noqa: E402
 except ImportError:  # an earlier layout
     from orni_aero.synthetic import Segment, synthesize  # noqa: E402
 

@@ -321,9 +321,9 @@ def cmd_power_curve(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from orni_aero.mavlink.campaign import expand
-    from orni_aero.mavlink.replay import replay
     from orni_aero.onboard.estimator import MAX_ONBOARD_LOAD, flap_rate_expected, onboard_cost
+    from orni_aero.replay.campaign import expand
+    from orni_aero.replay.driver import replay
 
     logs = expand(args.logs)
     if len(logs) != 1 or args.summary or args.out or args.jobs or len(args.logs) != 1 \
@@ -381,7 +381,7 @@ def cmd_replay(args) -> int:
 
 def cmd_campaign(args, logs: list[str]) -> int:
     """Many logs: a process pool, one summary row per flight."""
-    from orni_aero.mavlink.campaign import SUMMARY_COLUMNS, jobs_default, run_campaign
+    from orni_aero.replay.campaign import SUMMARY_COLUMNS, jobs_default, run_campaign
 
     _config(args)  # a bad configuration is refused once, before any worker starts
     if not logs:
@@ -455,7 +455,7 @@ def print_replay_summary(log: str, summary: dict) -> None:
 
 
 def cmd_inspect(args) -> int:
-    from orni_aero.mavlink.inspect import inspect
+    from orni_aero.replay.inspect import inspect
 
     cfg = _config(args)
     with contextlib.redirect_stdout(sys.stderr):  # pymavlink's prints of a corrupt log
@@ -491,7 +491,7 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_make_log(args) -> int:
-    from orni_aero.mavlink.flightlog import write_tlog
+    from orni_aero.synthetic.tlog import write_tlog
 
     cfg = _config(args)
     output_file("OUT", args.out)

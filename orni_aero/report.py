@@ -18,8 +18,6 @@ import numpy as np
 
 from orni_aero.errors import InputError
 
-NANOSECONDS = 1_000_000_000
-
 
 def _json_value(value):
     if isinstance(value, np.generic):
@@ -155,19 +153,3 @@ def output_file(option: str, path: str | None, formats: tuple[str, ...] = ()) ->
     if not folder.is_dir():
         raise InputError(f"{option} {path}: folder {folder} does not exist")
     return path
-
-
-def stamp_seconds(sec: int, nanosec: int) -> float:
-    """A ROS time stamp (sec, nanosec) as seconds."""
-    return sec + 1e-9 * nanosec
-
-
-def seconds_stamp(t: float) -> tuple[int, int]:
-    """Seconds as a ROS time stamp (sec, nanosec), nanosec in [0, 1e9). The
-    whole seconds are split off first (exactly), so that the nanoseconds keep
-    all the fraction has: ``stamp_seconds`` of the result gives ``t`` back."""
-    sec = math.floor(t)
-    nanosec = round((t - sec) * NANOSECONDS)
-    if nanosec == NANOSECONDS:
-        sec, nanosec = sec + 1, 0
-    return int(sec), int(nanosec)

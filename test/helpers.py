@@ -22,7 +22,7 @@ from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
 
 from orni_aero.aero.model import KinematicState
-from orni_aero.report import seconds_stamp, stamp_seconds
+from orni_aero.timing import seconds_stamp, stamp_seconds
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "config" / "ornithopter.yaml"

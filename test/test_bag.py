@@ -14,9 +14,9 @@ import pytest
 
 from orni_aero.config import load_config
 from orni_aero.mavlink.bag import INPUTS, OUTPUTS, topic_name
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.replay import replay, write_replay_csv
 from orni_aero.mavlink.source import SourceError
+from orni_aero.replay.driver import replay, write_replay_csv
+from orni_aero.synthetic.tlog import write_tlog
 
 ROOT = Path(__file__).resolve().parents[1]
 

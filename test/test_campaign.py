@@ -12,9 +12,9 @@ import sys
 import pytest
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.campaign import SUMMARY_COLUMNS
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.synthetic import Segment
+from orni_aero.replay.campaign import SUMMARY_COLUMNS
+from orni_aero.synthetic.flight import Segment
+from orni_aero.synthetic.tlog import write_tlog
 
 
 def run_cli(*args, timeout=300):

@@ -149,8 +149,8 @@ def test_the_core_subpackages_import_no_ros():
     code = ("import sys; import orni_aero.aero.model, orni_aero.aircraft, "
             "orni_aero.aircraft, orni_aero.design.optimizer, orni_aero.design.sweep, "
             "orni_aero.onboard.estimator, orni_aero.onboard.markers, "
-            "orni_aero.onboard.diagnostics, orni_aero.mavlink.replay, "
-            "orni_aero.mavlink.flightlog, orni_aero.cli, orni_aero.report; "
+            "orni_aero.onboard.diagnostics, orni_aero.replay.driver, "
+            "orni_aero.synthetic.tlog, orni_aero.cli, orni_aero.report; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in "
             "('rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs')))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

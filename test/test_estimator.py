@@ -12,10 +12,10 @@ from tracking import assert_tracks, wrap
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
-from orni_aero.mavlink.synthetic import Segment, synthesize
 from orni_aero.onboard.diagnostics import estimator_statuses
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, Refusal, density_from_air_data
 from orni_aero.onboard.tracker import FlapTracker, TrackerState
+from orni_aero.synthetic.flight import Segment, synthesize
 from orni_aero.variants import VARIANTS
 
 
@@ -192,7 +192,7 @@ def test_bad_airspeed_gives_no_estimate(airspeed, reason):
     assert isinstance(refusal, Refusal)
     assert any(reason in r for r in refusal.reasons)
     assert sum(reason in r for r in refusal.reasons) == 1
-    name, level, message, _ = estimator_statuses(estimator, flight.time[-1])[0]
+    name, level, message, _ = estimator_statuses(estimator.snapshot(flight.time[-1]))[0]
     assert level == 2 and reason in message
 
 
@@ -246,12 +246,12 @@ def test_the_inputs_status_judges_the_flap_rate(rate, level):
     flight = synthesize([Segment(4.0, (4.0, 4.0), (7.0, 7.0))], rate_hz=rate, seed=3)
     estimator, _ = run_estimator(flight, cfg)
     now = float(flight.time[-1])
-    got, problem, needed = flap_rate_check(estimator, now)
+    got, problem, needed = flap_rate_check(estimator.snapshot(now))
     # 2*(1 + 3 harmonics) a cycle at 4 Hz: the tracked frequency where locked,
     # the configured one where not.
     assert needed == pytest.approx(8 * 4.0, rel=0.01)
     assert got == level
-    status = {s[0]: s for s in estimator_statuses(estimator, now)}[INPUTS]
+    status = {s[0]: s for s in estimator_statuses(estimator.snapshot(now))}[INPUTS]
     assert float(status[3]["flap rate [Hz]"]) == pytest.approx(rate, rel=0.05)
     if level:
         assert status[1] >= level and "the tracker needs 8 samples a cycle" in status[2]

@@ -17,14 +17,14 @@ from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle
 from orni_aero.aero.model import STANDARD_GRAVITY, CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.replay import replay
 from orni_aero.mavlink.source import MavlinkSource
-from orni_aero.mavlink.synthetic import Segment, synthesize
+from orni_aero.onboard.calibration import CycleAverage
 from orni_aero.onboard.diagnostics import estimator_statuses
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.onboard.events import ACCEL, CLIMB
-from orni_aero.onboard.flight import CycleAverage
+from orni_aero.replay.driver import replay
+from orni_aero.synthetic.flight import Segment, synthesize
+from orni_aero.synthetic.tlog import write_tlog
 
 
 def model_at(cfg, angle_of_attack_deg, frequency=4.0, airspeed=7.0):
@@ -83,7 +83,7 @@ def fly(cfg, segments, accelerometer=True, climb=True, lift_factor=1.0, drag_are
     """An estimator fed a synthetic flight as an autopilot reports it:
     attitude pitch (theta_a + gamma), climb rate, and the accelerometer of a
     truth aircraft at every 4th flap sample."""
-    from orni_aero.mavlink.synthetic import specific_force
+    from orni_aero.synthetic.flight import specific_force
     flight = synthesize(segments, seed=seed)
     estimator = AeroEstimator(cfg)
     imu = {}
@@ -138,7 +138,7 @@ def test_without_a_climb_rate_level_flight_is_assumed_and_said():
                                  climb=False)
     e = late(out, 2.0)[-1]
     assert math.degrees(e.angle_of_attack) == pytest.approx(12.0, abs=1e-4)  # the pitch
-    name, level, message, values = estimator_statuses(estimator, flight.time[-1])[0]
+    name, level, message, values = estimator_statuses(estimator.snapshot(flight.time[-1]))[0]
     assert "level flight assumed" in message and level == 0
     assert values["flight path source"] == "level flight assumed"
 
@@ -156,7 +156,7 @@ def test_the_accelerometer_checks_the_model_and_calibrates_it():
     assert state.drag_area_m2 == pytest.approx(8e-4, abs=1.5e-4)
     assert state.cycles > 30
     statuses = {name: (level, message, values) for name, level, message, values
-                in estimator_statuses(estimator, flight.time[-1])}
+                in estimator_statuses(estimator.snapshot(flight.time[-1]))}
     level, message, values = statuses["model vs accelerometer"]
     assert level == 1 and "differ by" in message
     # The residual is the lift the model misses, 0.3 L cos a, in body z.
@@ -173,7 +173,7 @@ def test_model_and_accelerometer_agree_on_the_models_own_aircraft():
     estimator, flight, _ = fly(cfg, [Segment(6.0, (4.0, 4.0), (7.0, 7.0),
                                               body_pitch_deg=4.0)])
     statuses = {name: (level, message, values) for name, level, message, values
-                in estimator_statuses(estimator, flight.time[-1])}
+                in estimator_statuses(estimator.snapshot(flight.time[-1]))}
     level, _, values = statuses["model vs accelerometer"]
     assert level == 0 and float(values["residual [% of weight]"]) < 3.0
     assert estimator.calibration.state.lift_factor == pytest.approx(1.0, abs=0.03)

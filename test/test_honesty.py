@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 
 from orni_aero.config import ConfigError, load_config
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.replay import COLUMNS
 from orni_aero.mavlink.source import MavlinkSource, SourceCounts, SourceError
-from orni_aero.mavlink.synthetic import Segment
 from orni_aero.onboard.estimator import check_onboard
+from orni_aero.replay.driver import COLUMNS
+from orni_aero.synthetic.flight import Segment
+from orni_aero.synthetic.tlog import write_tlog
 
 STEADY = [Segment(10.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
 TRUTH = ["synthetic.lift_factor=1.3", "synthetic.drag_area_m2=8e-4"]
@@ -407,8 +407,8 @@ def test_a_ulog_topic_without_a_field_is_named_or_read_without_it(tmp_path, demo
 def demo_bag(tmp_path, demo_log, extra_channel: bool = False) -> Path:
     """The demo flight's replay bag; with a service-event channel whose schema
     no parser here reads, as `ros2 bag record --all` leaves one."""
-    from orni_aero.mavlink.bag import BagRecorder
-    from orni_aero.mavlink.replay import open_source
+    from orni_aero.mavlink.sources import open_source
+    from orni_aero.replay.bag_recorder import BagRecorder
     cfg = load_config()
     path = tmp_path / ("services.mcap" if extra_channel else "plain.mcap")
     recorder = BagRecorder(str(path), cfg, chunk_size=64 * 1024)  # rosbag2's are 768 KiB

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.synthetic import Segment
+from orni_aero.synthetic.flight import Segment
+from orni_aero.synthetic.tlog import write_tlog
 
 STEADY = [Segment(6.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink"

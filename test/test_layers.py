@@ -10,13 +10,14 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "orni_aero"
 #: Layer of each module, bottom up (a module path prefix, most specific first).
 LAYERS = [
-    ("errors", 0), ("variants", 0), ("flap_sources", 0), ("report", 0), ("cdr", 0),
+    ("errors", 0), ("variants", 0), ("flap_sources", 0), ("timing", 0), ("report", 0),
+    ("cdr", 0),
     ("aero", 1), ("config", 1),
     ("aircraft", 2),
     ("onboard", 3), ("design", 3), ("validation", 3),
-    ("mavlink.replay", 5), ("mavlink.campaign", 5), ("mavlink.inspect", 5),
-    ("mavlink.flightlog", 5),
+    ("synthetic.flight", 3),
     ("mavlink", 4),
+    ("replay", 5), ("synthetic", 5),
     ("nodes", 6), ("cli", 6), ("__main__", 6),
 ]
 #: Modules of one layer that know nothing of each other: the model's numpy

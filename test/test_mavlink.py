@@ -17,10 +17,10 @@ import pytest
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
-from orni_aero.mavlink.flightlog import START_TIME, write_tlog
-from orni_aero.mavlink.replay import replay
 from orni_aero.mavlink.source import SourceError
-from orni_aero.mavlink.synthetic import Segment
+from orni_aero.replay.driver import replay
+from orni_aero.synthetic.flight import Segment
+from orni_aero.synthetic.tlog import START_TIME, write_tlog
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink"
 STEADY = [Segment(8.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
@@ -223,7 +223,7 @@ def assert_late_means_match(rows, expected, after_s=5.0):
 
 @pytest.mark.parametrize("flap_source", ["servo:1", "named:FLAP"])
 def test_a_crank_rocker_stroke_replays_to_the_model_at_the_true_stroke(tmp_path, flap_source):
-    from orni_aero.mavlink.flightlog import with_stroke
+    from orni_aero.synthetic.tlog import with_stroke
     cfg = load_config(overrides=[f"kinematics.flap_harmonics={CRANK}"])
     path = tmp_path / "crank.tlog"
     steady = [Segment(10.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
@@ -362,3 +362,35 @@ def test_real_logs_replay_end_to_end(name):
         assert bad == 1314 and summary["other_system_messages"] > 0
     if name.startswith("alfa"):
         assert bad == 13
+
+
+def test_every_source_satisfies_the_protocol_and_gives_the_same_flap_events(tmp_path):
+    """open_source opens a .tlog, the PX4 log and the rosbag2 bag of the same
+    flight, and a live link for the nodes: each is an events.Source, and the
+    three logs give the same flap samples (the bag holds what the replay
+    read; the ULog the same servo PWM)."""
+    pytest.importorskip("pyulog")
+    from ulog_writer import ulog_of_tlog
+
+    from orni_aero.mavlink.sources import open_source
+    from orni_aero.onboard.events import FLAP, Source
+    cfg = load_config()
+    tlog, ulg, bag = tmp_path / "f.tlog", tmp_path / "f.ulg", tmp_path / "f.mcap"
+    write_tlog(str(tlog), cfg, [Segment(2.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=100.0)
+    ulog_of_tlog(str(tlog), str(ulg))
+    replay(str(tlog), cfg, bag=str(bag))
+    flaps = {}
+    for path in (tlog, ulg, bag):
+        source = open_source(str(path), cfg)
+        assert isinstance(source, Source) and source.log and source.link is None
+        flaps[path.suffix] = [e.value for e in source.events() if e.kind == FLAP]
+    assert len(flaps[".tlog"]) > 150
+    assert flaps[".mcap"] == pytest.approx(flaps[".tlog"], abs=1e-12)
+    assert flaps[".ulg"] == pytest.approx(flaps[".tlog"], abs=1e-12)
+    live = open_source("udpin:127.0.0.1:0", cfg, live=True)
+    try:
+        assert isinstance(live, Source) and not live.log and live.link is not None
+    finally:
+        live.stop()
+    with pytest.raises(SourceError, match="a live link, not a log"):
+        open_source("udpin:127.0.0.1:0", cfg)

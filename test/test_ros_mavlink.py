@@ -10,9 +10,9 @@ import time
 import pytest
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.replay import replay
-from orni_aero.mavlink.synthetic import Segment
+from orni_aero.replay.driver import replay
+from orni_aero.synthetic.flight import Segment
+from orni_aero.synthetic.tlog import write_tlog
 
 pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
@@ -42,15 +42,11 @@ def replay_through_bridge(domain, log, *bridge_args):
     return wrench, mean, bridge
 
 
-def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
-    cfg = load_config()
-    log = tmp_path / "flight.tlog"
-    write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
-                               Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
-               flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
-    wrench, mean, _ = replay_through_bridge(domain, log, "-p", "mavlink.flap_source:=named:FLAP",
-                                            "-p", "mavlink.replay_rate:=2.0")
-    offline = replay(str(log), cfg, "named:FLAP")
+def assert_close_to_the_offline_replay(wrench, mean, offline) -> None:
+    """aero_node's lift over ROS (fed by the bridge) against the offline
+    replay of the same log, matched by stamp: nearly every estimate, and the
+    same lift to a few per cent of its swing (about 0.9 N): best-effort DDS
+    may drop a sample, and the tracker then differs a little."""
     rows = offline.rows
     by_time = {round(rows["time_s"][i], 4): i for i in range(len(rows["time_s"]))
                if rows["status"][i] == "ok"}
@@ -61,9 +57,7 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
         i = by_time.get(round(t, 4))
         if i is not None:
             differences.append(abs(msg.wrench.force.z - rows["lift_n"][i]))
-    assert len(differences) > 0.8 * len(by_time), (len(differences), len(by_time))
-    # Best-effort DDS may drop a sample, and the tracker then differs a little
-    # from the offline one: a few per cent of the lift's swing (about 0.9 N).
+    assert len(differences) > 0.8 * len(by_time) > 500, (len(differences), len(by_time))
     differences.sort()
     assert differences[int(0.95 * len(differences))] < 0.02
     assert differences[-1] < 0.08
@@ -71,18 +65,35 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
     assert mean[-1][1].wrench.force.z == pytest.approx(last_offline, rel=0.01)
 
 
+def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
+    cfg = load_config()
+    log = tmp_path / "flight.tlog"
+    write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
+                               Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
+               flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
+    wrench, mean, _ = replay_through_bridge(domain, log, "-p", "mavlink.flap_source:=named:FLAP",
+                                            "-p", "mavlink.replay_rate:=2.0")
+    assert_close_to_the_offline_replay(wrench, mean, replay(str(log), cfg, "named:FLAP"))
+
+
+@pytest.mark.parametrize("kind", ["tlog", "bag"])
 def test_aero_node_reading_a_log_itself_gives_every_estimate_of_the_offline_replay(
-        tmp_path, domain):
+        tmp_path, domain, kind):
     """mavlink.url set: one process, no ROS message per sample. At 2 x real
     time every estimate of the offline replay is published, equal to it (the
     same estimator on the same events), stamped with log time; /clock
-    follows the log; the node ends with the log."""
+    follows the log; the node ends with the log. A rosbag2 bag of the inputs
+    (one a replay recorded) is read the same way: one open_source for the
+    replay and the nodes."""
     from rosgraph_msgs.msg import Clock
     cfg = load_config()
     log = tmp_path / "flight.tlog"
     write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
                                Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
                flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
+    if kind == "bag":
+        replay(str(log), cfg, "named:FLAP", bag=str(tmp_path / "flight.mcap"))
+        log = tmp_path / "flight.mcap"
     peer = RosPeer(domain)
     try:
         wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
@@ -99,6 +110,7 @@ def test_aero_node_reading_a_log_itself_gives_every_estimate_of_the_offline_repl
         node.stop()
     offline = replay(str(log), cfg, "named:FLAP")
     rows, start = offline.rows, offline.summary["start_time"]
+    assert offline.summary["estimates"] > 1000
     ok = [i for i in range(len(rows["time_s"])) if rows["status"][i] == "ok"]
     assert len(wrench) == len(ok) == offline.summary["estimates"], node.output()
     for (_, msg), i in zip(wrench, ok, strict=True):
@@ -307,8 +319,8 @@ def test_the_bridge_says_silence_warn_then_error(domain):
 
 
 def test_the_bridge_replays_a_px4_log(tmp_path, domain):
-    """A .ulg through mavlink_bridge (with /clock) gives aero_node's estimates,
-    as many as the offline replay of the same file makes."""
+    """A .ulg through mavlink_bridge (with /clock) gives aero_node's estimates:
+    nearly every one of the offline replay of the same file, with its lift."""
     pytest.importorskip("pyulog")
     from ulog_writer import ulog_of_tlog
 
@@ -317,10 +329,8 @@ def test_the_bridge_replays_a_px4_log(tmp_path, domain):
     write_tlog(str(tlog), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=200.0,
                seed=6)
     ulog_of_tlog(str(tlog), str(ulg))
-    wrench, _, bridge = replay_through_bridge(domain, ulg)
-    offline = replay(str(ulg), cfg)
-    assert len(wrench) >= 0.8 * offline.summary["estimates"] > 500, (len(wrench),
-                                                                      bridge.output())
+    wrench, mean, _ = replay_through_bridge(domain, ulg)
+    assert_close_to_the_offline_replay(wrench, mean, replay(str(ulg), cfg))
 
 
 def test_a_log_whose_clock_jumps_is_replayed_without_waiting_out_the_jump(tmp_path, domain):

@@ -14,10 +14,10 @@ from tracking import assert_tracks, wrap
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
-from orni_aero.mavlink.synthetic import Segment, synthesize
 from orni_aero.onboard.diagnostics import estimator_statuses
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.onboard.tracker import FlapTracker, TrackerSettings, TrackerState
+from orni_aero.synthetic.flight import Segment, synthesize
 
 rng = np.random.default_rng(20261216)
 #: Strokes of the issue's range, (f, ((2, h2, p2_deg), (3, h3, p3_deg))): the
@@ -162,7 +162,7 @@ def test_the_instant_follows_the_tracked_waveform():
 
 def test_a_stroke_given_in_the_configuration_is_flown_and_tracked():
     """kinematics.flap_harmonics as the synthetic flights take it."""
-    from orni_aero.mavlink.flightlog import DEMO_FLIGHT, with_stroke
+    from orni_aero.synthetic.tlog import DEMO_FLIGHT, with_stroke
     cfg = load_config(overrides=["kinematics.flap_harmonics=[[2, 0.15, 40], [3, 0.05, -60]]",
                                  "kinematics.flap_mean_deg=3"])
     segments = with_stroke(DEMO_FLIGHT, cfg)
@@ -201,8 +201,8 @@ def test_a_huge_sample_while_locked_is_rejected_and_nothing_goes_non_finite():
     ok = finite_and_bounded(out, truth(cfg, frequency, harmonics))
     assert ok[-1].time == flight.time[-1]  # estimating to the end
     assert_cycle_means_match(out, truth(cfg, frequency, harmonics), after_s=4.0)
-    status = dict(zip(["inputs", "tracker"], estimator_statuses(estimator, flight.time[-1])[:2],
-                      strict=True))
+    statuses = estimator_statuses(estimator.snapshot(flight.time[-1]))
+    status = dict(zip(["inputs", "tracker"], statuses[:2], strict=True))
     assert status["tracker"][2] == "locked"
     assert math.isfinite(float(status["tracker"][3]["frequency [Hz]"]))
 

@@ -9,9 +9,9 @@ import pytest
 from ulog_writer import ulog_of_tlog
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.flightlog import write_tlog
-from orni_aero.mavlink.replay import replay
 from orni_aero.mavlink.source import SourceError
+from orni_aero.replay.driver import replay
+from orni_aero.synthetic.tlog import write_tlog
 
 pytest.importorskip("pyulog")
 

@@ -2,17 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """rosbag2 in and out, with rosbags (pure Python; no ROS needed).
 
-* :class:`BagRecorder` writes a replay into one MCAP file as a ROS system
-  would have recorded it: aero_node's inputs (``/flap_state``, ``/airspeed``,
-  ``/velocity``, ``/imu``, ``/air_pressure``, ``/air_temperature``) as
-  mavlink_bridge publishes them, and aero_node's outputs (``/aero/...`` and
-  ``/diagnostics``) at the rates it publishes them, stamped and timed in log
-  time, with the message types and the offered QoS that ``ros2 bag`` records.
+* the topics and types of a recording (:data:`INPUTS`, :data:`OUTPUTS`) that
+  orni_aero.replay.bag_recorder writes;
 * :class:`BagSource` reads a rosbag2 bag (MCAP or sqlite3: a bag folder, a
   ``.mcap`` or a ``.db3`` file) of those input topics as estimator input
-  events, for :func:`orni_aero.mavlink.replay.replay`.
+  events, for :func:`orni_aero.replay.driver.replay`.
 
-The messages are written as plain little-endian CDR by the packers below
+The recorder's messages are written as plain little-endian CDR by the packers below
 (the diagnostics, once a second, by rosbags' serializer): at hundreds of
 samples a second rosbags' general serializer would cost several times more
 (``bench/bench_replay.py``); the tests read every message back with rclpy's
@@ -21,23 +17,12 @@ deserializer.
 
 from __future__ import annotations
 
-import math
-from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 
-from orni_aero.aero.frames import pitch_from_quaternion, quaternion_rep103
-from orni_aero.cdr import (
-    float64_cdr,
-    imu_cdr,
-    joint_state_packer,
-    scalar_cdr,
-    twist_cdr,
-    wrench_packer,
-)
+from orni_aero.aero.frames import pitch_from_quaternion
 from orni_aero.config import Config
 from orni_aero.mavlink.mcap_reader import McapChannel, McapError, McapReadReport, read_messages
-from orni_aero.mavlink.mcap_writer import McapWriter
 from orni_aero.mavlink.source import SourceCounts, SourceError
 from orni_aero.onboard.events import (
     ACCEL,
@@ -50,7 +35,7 @@ from orni_aero.onboard.events import (
     Event,
 )
 from orni_aero.onboard.outputs import OUTPUTS as OUTPUT_TABLE
-from orni_aero.report import NANOSECONDS, OutputFile, seconds_stamp
+from orni_aero.timing import NANOSECONDS
 
 BAG_SUFFIXES = (".mcap", ".db3")
 #: The node a replay's bag records the outputs of (names and hardware id of
@@ -80,12 +65,12 @@ def topic_name(name: str) -> str:
 # --- writing -----------------------------------------------------------------------
 
 
-def _typestore():
+def typestore():
     from rosbags.typesys import Stores, get_typestore
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def _qos(reliable: bool):
+def offered_qos(reliable: bool):
     """The offered QoS of a publisher: sensor data (best effort, depth 5) for
     the inputs, reliable and volatile (depth 10) for aero_node's outputs."""
     from rosbags.interfaces import (
@@ -102,162 +87,6 @@ def _qos(reliable: bool):
                QosDurability.VOLATILE, never, never, QosLiveliness.AUTOMATIC, never, False)
 
 
-class BagRecorder:
-    """Writes inputs and outputs of a replay into one MCAP file at ``path``,
-    as rosbag2's MCAP storage does: profile ``ros2``, a ``ros2msg`` schema per
-    type, ``cdr`` channels with their offered QoS and type hash
-    (:class:`~orni_aero.mavlink.mcap_writer.McapWriter`)."""
-
-    def __init__(self, path: str, cfg: Config, chunk_size: int = 1 << 20):
-        import yaml
-        from rosbags.rosbag2.metadata import dump_qos_v9
-        self.path = Path(path)
-        self.counts: Counter = Counter()
-        self._store = _typestore()
-        self._output = OutputFile(path)  # renamed into place by close(keep=True)
-        self._file = open(self._output.temporary, "wb")  # noqa: SIM115 - closed in close()
-        self._writer = McapWriter(self._file, profile="ros2", library="orni_aero",
-                                  chunk_size=chunk_size)
-        schemas: dict[str, int] = {}
-        self._channels = {}
-        for names, reliable in ((INPUTS, False), (OUTPUTS, True)):
-            qos = yaml.safe_dump(dump_qos_v9([_qos(reliable)]), default_flow_style=False)
-            for name, msgtype in names.items():
-                if msgtype not in schemas:
-                    msgdef, _ = self._store.generate_msgdef(msgtype, ros_version=2)
-                    schemas[msgtype] = self._writer.schema(msgtype, "ros2msg",
-                                                           msgdef.encode())
-                self._channels[name] = self._writer.channel(
-                    topic_name(name), "cdr", schemas[msgtype],
-                    {"offered_qos_profiles": qos.strip(),
-                     "topic_type_hash": self._store.hash_rihs01(msgtype)})
-        self._cfg = cfg
-        self._joint = cfg.inputs.flap_joint.encode()
-        self._frame = cfg.inputs.frame_id.encode()
-        self._flap_state = joint_state_packer(self._joint)
-        self._body_wrench = wrench_packer(self._frame)
-        self._wind_wrench = wrench_packer(cfg.inputs.wind_frame_id.encode())
-        self._mean_period = 1.0 / cfg.diagnostics.mean_rate_hz
-        self._diagnostics_period = 1.0 / cfg.diagnostics.rate_hz
-        self._next_mean = self._next_diagnostics = -math.inf
-        t = self._store.types
-        self._types = t
-        self._time, self._header = t["builtin_interfaces/msg/Time"], t["std_msgs/msg/Header"]
-
-    def _stamp(self, t: float) -> tuple[int, int]:
-        """A log time as a ROS stamp, whose seconds are an int32 from 0
-        (builtin_interfaces/Time): a time outside cannot be recorded."""
-        sec, nanosec = seconds_stamp(t)
-        if not 0 <= sec < 2**31:
-            raise SourceError(f"{self.path}: the log's time {t:.0f} s is not a ROS time "
-                              "stamp (int32 seconds from 1970: up to 2038); the log's clock "
-                              "is not Unix time, or its records are corrupt")
-        return sec, nanosec
-
-    def _write(self, name: str, time_ns: int, data: bytes) -> None:
-        self._writer.message(self._channels[name], time_ns, data)
-        self.counts[name] += 1
-
-    def _serialized(self, name: str, msg) -> bytes:
-        return bytes(self._store.serialize_cdr(msg, (INPUTS | OUTPUTS)[name]))
-
-    def _stamped(self, t: float, frame_id: str = ""):
-        sec, nanosec = seconds_stamp(t)
-        return self._header(stamp=self._time(sec=sec, nanosec=nanosec), frame_id=frame_id)
-
-    # -- what aero_node receives ----------------------------------------------
-
-    def input(self, event: Event) -> None:
-        """One input event, as mavlink_bridge publishes it."""
-        kind, value = event.kind, event.value
-        sec, nanosec = self._stamp(event.time)
-        t = sec * NANOSECONDS + nanosec  # the log time of the message [ns]
-        if kind == FLAP:
-            self._write("flap_state", t, self._flap_state(sec, nanosec, value))
-        elif kind == AIRSPEED:
-            self._write("airspeed", t, twist_cdr(sec, nanosec, self._frame, (value, 0.0, 0.0)))
-        elif kind == CLIMB:  # a local level ENU frame
-            self._write("velocity", t, twist_cdr(sec, nanosec, b"map", (0.0, 0.0, value)))
-        elif kind == ATTITUDE:
-            self._write("imu", t, imu_cdr(sec, nanosec, self._frame,
-                                          orientation=quaternion_rep103(*value)))
-        elif kind == ACCEL:
-            self._write("imu", t, imu_cdr(sec, nanosec, self._frame, acceleration=value))
-        elif kind == PRESSURE:
-            self._write("air_pressure", t, scalar_cdr(sec, nanosec, value))
-        elif kind == TEMPERATURE:
-            self._write("air_temperature", t, scalar_cdr(sec, nanosec, value))
-
-    # -- what aero_node publishes ----------------------------------------------
-
-    def outputs(self, t: float, estimate, estimator) -> None:
-        """After a flap sample at ``t``: the per-sample outputs of its estimate
-        (if any); the means at diagnostics.mean_rate_hz while estimating; the
-        diagnostics at diagnostics.rate_hz. All in log time."""
-        sec, nanosec = self._stamp(t)
-        time_ns = sec * NANOSECONDS + nanosec
-        if estimate is not None:
-            now = estimate.instant_forces
-            self._write("aero/wrench", time_ns, self._body_wrench(sec, nanosec, now.body_x,
-                                                                 now.body_z))
-            self._write("aero/wind_wrench", time_ns, self._wind_wrench(sec, nanosec, now.thrust,
-                                                                      now.lift))
-            self._write("aero/power", time_ns, float64_cdr(estimate.instant.power_mech))
-            self._write("aero/stall_fraction", time_ns,
-                        float64_cdr(estimate.instant.stall_fraction))
-            if t >= self._next_mean:
-                self._next_mean = t + self._mean_period
-                self._means(time_ns, sec, nanosec, estimate)
-        if t >= self._next_diagnostics:
-            self._next_diagnostics = t + self._diagnostics_period
-            self._diagnostics(t, time_ns, estimator)
-
-    def _means(self, t: int, sec: int, nanosec: int, estimate) -> None:
-        """The cycle means, at log time ``t`` [ns], as aero_node's timer sends them."""
-        mean, cycle = estimate.mean_forces, estimate.cycle
-        self._write("aero/wrench_mean", t, self._body_wrench(sec, nanosec, mean.body_x,
-                                                             mean.body_z))
-        self._write("aero/wind_wrench_mean", t, self._wind_wrench(sec, nanosec, mean.thrust,
-                                                                  mean.lift))
-        if estimate.measured_mean is not None:
-            self._write("aero/measured_wrench_mean", t, self._body_wrench(
-                sec, nanosec, *estimate.measured_mean))
-        self._write("aero/power_mean", t, float64_cdr(cycle.power_mech))
-        if math.isfinite(cycle.efficiency):
-            self._write("aero/efficiency", t, float64_cdr(cycle.efficiency))
-        self._write("aero/lift_to_weight", t, float64_cdr(estimate.lift_to_weight))
-        self._write("aero/flap_frequency", t, float64_cdr(estimate.flap.frequency_hz))
-
-    def _diagnostics(self, t: float, time_ns: int, estimator) -> None:
-        from orni_aero.onboard.diagnostics import estimator_statuses, named, with_estimate_policy
-        types = self._types
-        statuses = named(with_estimate_policy(estimator_statuses(estimator, t), estimator, t),
-                         RECORDED_NODE)
-        array = types["diagnostic_msgs/msg/DiagnosticArray"](
-            header=self._stamped(t), status=[types["diagnostic_msgs/msg/DiagnosticStatus"](
-                level=level, name=name, message=message, hardware_id=f"/{RECORDED_NODE}",
-                values=[types["diagnostic_msgs/msg/KeyValue"](key=k, value=v)
-                        for k, v in values.items()])
-                for name, level, message, values in statuses])
-        self._write("/diagnostics", time_ns, self._serialized("/diagnostics", array))
-
-    def close(self, keep: bool = True) -> None:
-        """Finish the MCAP file (its summary and index) and rename it into
-        place; or, with ``keep`` false (the replay failed), remove it."""
-        try:
-            if keep:
-                self._writer.finish()
-        finally:
-            self._file.close()
-            if keep:
-                self._output.commit()
-            else:
-                self._output.discard()
-
-
-# --- reading -----------------------------------------------------------------------
-
-
 class BagSource:
     """Estimator input events from a rosbag2 bag of aero_node's input topics,
     with the counts MavlinkSource keeps. ``topics`` renames inputs
@@ -272,6 +101,8 @@ class BagSource:
     def __init__(self, path: str, cfg: Config, topics: dict[str, str] | None = None):
         self.url = path
         self.log = True
+        self.link = None  # a bag is no live link
+        self._stopped = False
         self.flap_kind, self.flap_arg = "joint", cfg.inputs.flap_joint
         self.counts = SourceCounts(max_jump_s=cfg.mavlink.max_time_jump_s)
         self._joint = cfg.inputs.flap_joint
@@ -281,7 +112,7 @@ class BagSource:
             raise SourceError(f"--topic {', '.join(sorted(unknown))}: not an input; inputs are "
                               + ", ".join(INPUTS))
         self._by_topic = {self._names[name]: name for name in INPUTS}
-        self._store = _typestore()
+        self._store = typestore()
         self.report = McapReadReport()
         #: Whether the read ended before the file did (no footer).
         self.truncated = False
@@ -341,7 +172,13 @@ class BagSource:
             self.report.truncated = False
         self.counts.bad_records += self.report.bad_chunks
 
-    def events(self) -> Iterator[Event]:
+    def stop(self) -> None:
+        """Make :meth:`events` end at its next message."""
+        self._stopped = True
+
+    def events(self, blocking: bool = False) -> Iterator[Event]:
+        """The bag's input events, in its log time (``blocking`` is the
+        protocol's: a bag never waits)."""
         counts = self.counts
 
         def timed():
@@ -350,6 +187,8 @@ class BagSource:
                 counts.by_type[topic] += 1
                 yield t, topic, msgtype, data
         for _, topic, msgtype, data in counts.trusted(timed()):
+            if self._stopped:
+                return
             try:
                 msg = self._store.deserialize_cdr(data, msgtype)
                 produced = list(self._events(self._by_topic[topic], msg))

@@ -48,7 +48,7 @@ from orni_aero.onboard.events import (
     TEMPERATURE,
     Event,
 )
-from orni_aero.onboard.inputs import RateMeter
+from orni_aero.timing import RateMeter
 
 MILLI_G = 9.80665e-3  # m/s^2 per mG
 LOG_SUFFIXES = (".tlog", ".bin", ".log")

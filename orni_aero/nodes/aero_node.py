@@ -48,12 +48,12 @@ from orni_aero.aero.frames import pitch_from_quaternion
 from orni_aero.cdr import float64_cdr, joint_position, wrench_packer
 from orni_aero.config import Config
 from orni_aero.mavlink.source import SOURCE_STATUS, end_of_log, paced, source_status
+from orni_aero.mavlink.sources import open_source
 from orni_aero.nodes.input_thread import InputThread
 from orni_aero.nodes.mavlink_io import (
     ClockPublisher,
     InputPublishers,
     LinkLogger,
-    open_mavlink,
     to_stamp,
     wait_for_subscribers,
 )
@@ -62,10 +62,9 @@ from orni_aero.nodes.run import run_node
 from orni_aero.onboard.diagnostics import estimator_statuses, named, with_estimate_policy
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.events import feed
-from orni_aero.onboard.inputs import StampGate
 from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
 from orni_aero.onboard.outputs import OUTPUTS, PER_SAMPLE
-from orni_aero.report import seconds_stamp, stamp_seconds
+from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -171,7 +170,7 @@ class AeroNode(Node):
         node's freshness is judged by it, and /clock is published from it
         for the tools and nodes on sim time; the node ends with the log."""
         mav = self.cfg.mavlink
-        self.source = open_mavlink(mav.url, self.cfg)
+        self.source = open_source(mav.url, self.cfg, live=True)
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE) \
             if self.source.log else None
         rate = self.cfg.inputs.republish_rate_hz
@@ -464,8 +463,9 @@ class AeroNode(Node):
         array.header.stamp = self.get_clock().now().to_msg() if self._log_time is None \
             else to_stamp(now)
         with self._lock:
-            statuses = with_estimate_policy(estimator_statuses(self.estimator, now), self.estimator,
-                                            now, self.missing_joint,
+            snapshot = self.estimator.snapshot(now)
+            statuses = with_estimate_policy(estimator_statuses(snapshot), snapshot,
+                                            self.missing_joint,
                                             self.stamps if self.source is None else None)
         if self.source is not None:
             level, message, values = source_status(self.source, time.time())

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """``orni-aero demo``: the built-in demo flight through the real ROS nodes.
 
-Writes a synthetic ornithopter flight log (orni_aero.mavlink.flightlog.DEMO_FLIGHT:
+Writes a synthetic ornithopter flight log (orni_aero.synthetic.tlog.DEMO_FLIGHT:
 steady flapping, a frequency step with an airspeed change, a glide, flapping
 again), starts the installed ``aero_node`` reading it itself (``mavlink.url``,
 one process, as on the aircraft) on a ROS domain of its own with discovery
@@ -23,9 +23,9 @@ from pathlib import Path
 from orni_aero.aircraft import weight_n
 from orni_aero.config import Config, parse_override
 from orni_aero.errors import InputError
-from orni_aero.mavlink.flightlog import START_TIME, write_tlog
-from orni_aero.mavlink.replay import COLUMNS, ReplayResult, replay, write_replay_csv
-from orni_aero.report import stamp_seconds
+from orni_aero.replay.driver import COLUMNS, ReplayResult, replay, write_replay_csv
+from orni_aero.synthetic.tlog import START_TIME, write_tlog
+from orni_aero.timing import stamp_seconds
 
 
 def ros_argument(cfg: Config, override: str) -> str:

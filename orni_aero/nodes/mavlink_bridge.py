@@ -48,11 +48,11 @@ from orni_aero.mavlink.source import (
     paced,
     source_status,
 )
+from orni_aero.mavlink.sources import open_source
 from orni_aero.nodes.mavlink_io import (
     ClockPublisher,
     InputPublishers,
     LinkLogger,
-    open_mavlink,
     wait_for_subscribers,
 )
 from orni_aero.nodes.parameters import declare_config
@@ -70,7 +70,7 @@ class MavlinkBridge(Node):
             raise ConfigError("mavlink.url: not set; expected a MAVLink link "
                               "(udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600) "
                               "or a .tlog/.bin/.ulg log")
-        self.source = open_mavlink(url, self.cfg)
+        self.source = open_source(url, self.cfg, live=True)
         self.inputs = InputPublishers(self, self.cfg.inputs.frame_id, self.cfg.inputs.flap_joint,
                                       qos_profile_sensor_data)
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE) \

@@ -17,10 +17,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 
 from orni_aero.aero.frames import quaternion_rep103
-from orni_aero.mavlink.source import MavlinkSource
-from orni_aero.mavlink.ulog import UlogSource, is_ulog
 from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP, PRESSURE, TEMPERATURE
-from orni_aero.report import seconds_stamp
+from orni_aero.timing import seconds_stamp
 
 #: How long a log replay waits for a subscriber before it starts [s].
 LOG_SUBSCRIBER_WAIT_S = 10.0
@@ -146,8 +144,3 @@ class ClockPublisher:
         if t >= self._next or t < self._next - 2 * CLOCK_PERIOD_S:  # a new segment too
             self._next = t + CLOCK_PERIOD_S
             self._publisher.publish(Clock(clock=to_stamp(t)))
-
-
-def open_mavlink(url: str, cfg):
-    """The source of ``mavlink.url``: a live link, a .tlog/.bin/.log or a .ulg."""
-    return UlogSource(url, cfg) if is_ulog(url) else MavlinkSource(url, cfg)

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING
 from orni_aero.onboard.tracker import TrackerState
 
 if TYPE_CHECKING:
-    from orni_aero.onboard.estimator import AeroEstimator
-    from orni_aero.onboard.inputs import StampGate
+    from orni_aero.onboard.estimator import EstimatorSnapshot
+    from orni_aero.timing import StampGate
 
 # Diagnostic levels, as diagnostic_msgs/DiagnosticStatus has them.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -37,21 +37,22 @@ def named(statuses: list[Status], node_name: str) -> list[Status]:
             for task, level, message, values in statuses]
 
 
-def estimator_statuses(estimator: AeroEstimator, now: float) -> list[Status]:
-    """Every status of the estimator at ``now``."""
-    return [inputs_status(estimator, now), tracker_status(estimator),
-            envelope_status(estimator), performance_status(estimator),
-            accelerometer_status(estimator), calibration_status(estimator)]
+def estimator_statuses(snapshot: EstimatorSnapshot) -> list[Status]:
+    """Every status of the estimator, from its snapshot
+    (``AeroEstimator.snapshot(now)``)."""
+    return [inputs_status(snapshot), tracker_status(snapshot),
+            envelope_status(snapshot), performance_status(snapshot),
+            accelerometer_status(snapshot), calibration_status(snapshot)]
 
 
-def inputs_status(estimator: AeroEstimator, now: float) -> Status:
+def inputs_status(snapshot: EstimatorSnapshot) -> Status:
     """Freshness and validity of each input, and what stands in for the
     optional ones."""
-    inputs = estimator.cfg.inputs
+    inputs, now = snapshot.cfg.inputs, snapshot.now
     values, level, problems = {}, OK, []
     for name, sample, warn, error in (
-            ("flap", estimator.flap, inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s),
-            ("airspeed", estimator.airspeed, inputs.airspeed_warn_timeout_s,
+            ("flap", snapshot.flap, inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s),
+            ("airspeed", snapshot.airspeed, inputs.airspeed_warn_timeout_s,
              inputs.airspeed_error_timeout_s)):
         age = sample.age(now)
         values[f"{name} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
@@ -64,26 +65,25 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
             level, problems = max(level, ERROR), problems + [f"{name} stale"]
         elif age > warn:
             level, problems = max(level, WARN), problems + [f"{name} late"]
-    for name, meter in estimator.rates.items():
-        values[f"{name} rate [Hz]"] = f"{meter.rate(now):.1f}"
-    rate_level, rate_problem, needed = flap_rate_check(estimator, now)
+    for name, rate in snapshot.rates.items():
+        values[f"{name} rate [Hz]"] = f"{rate:.1f}"
+    rate_level, rate_problem, needed = flap_rate_check(snapshot)
     values["flap rate needed [Hz]"] = f"{needed:.1f}"
     if rate_problem:
         level, problems = max(level, rate_level), problems + [rate_problem]
-    _, imu_fresh = estimator.attitude_pitch_at(now)
-    _, air_fresh = estimator.density_at(now)
-    climb_fresh = estimator.climb_fresh(now)
+    imu_fresh, air_fresh = snapshot.imu_fresh, snapshot.air_data_fresh
+    climb_fresh = snapshot.climb_fresh
     values["body pitch source"] = "imu" if imu_fresh else "parameter"
     values["flight path source"] = "climb rate" if climb_fresh else "level flight assumed"
     values["density source"] = "air data" if air_fresh else "parameter"
-    c = estimator.counters
+    c = snapshot.counters
     values.update({"rejected flap samples": str(c.rejected_flap),
                    "flap samples missing (gaps in their stamps)": str(c.missing_flap),
                    "invalid airspeed samples": str(c.invalid_airspeed),
                    "invalid imu samples": str(c.invalid_imu),
                    "invalid velocity samples": str(c.invalid_velocity),
                    "model failures": str(c.model_failures),
-                   "tracker restarts": str(estimator.tracker.restarts)})
+                   "tracker restarts": str(snapshot.tracker_restarts)})
     if not imu_fresh and level == OK:
         problems.append("no fresh imu: angle of attack from kinematics.body_pitch_deg")
     if imu_fresh and not climb_fresh and level == OK:
@@ -100,18 +100,18 @@ def inputs_status(estimator: AeroEstimator, now: float) -> Status:
 RATE_WARN_MARGIN = 1.5
 
 
-def flap_rate_check(estimator: AeroEstimator, now: float) -> tuple[int, str | None, float]:
+def flap_rate_check(snapshot: EstimatorSnapshot) -> tuple[int, str | None, float]:
     """(level, problem or None, the rate needed [Hz]) of the flap source: at
     least 2*(1 + tracker.harmonics) samples a cycle of the flapping the
     tracker is locked on (else of kinematics.frequency_hz: a source too slow
     to lock on may hold the tracker on an alias)."""
-    flap = estimator.last_flap_estimate
+    flap = snapshot.last_flap_estimate
     locked = flap is not None and flap.state is TrackerState.LOCKED
-    frequency = flap.frequency_hz if locked else estimator.cfg.kinematics.frequency_hz
-    per_cycle = 2 * (1 + estimator.cfg.tracker.harmonics)
+    frequency = flap.frequency_hz if locked else snapshot.cfg.kinematics.frequency_hz
+    per_cycle = 2 * (1 + snapshot.cfg.tracker.harmonics)
     needed = per_cycle * frequency
-    rate = estimator.rates["flap"].rate(now)
-    if rate == 0.0 or math.isinf(estimator.flap.age(now)):
+    rate = snapshot.rates["flap"]
+    if rate == 0.0 or math.isinf(snapshot.flap.age(snapshot.now)):
         return OK, None, needed  # no rate yet: the age rules speak
     text = (f"flap source at {rate:.1f} Hz: the tracker needs {per_cycle} samples a cycle, "
             f"{needed:.0f} Hz at {frequency:.2f} Hz flapping")
@@ -122,9 +122,9 @@ def flap_rate_check(estimator: AeroEstimator, now: float) -> tuple[int, str | No
     return OK, None, needed
 
 
-def tracker_status(estimator: AeroEstimator) -> Status:
+def tracker_status(snapshot: EstimatorSnapshot) -> Status:
     """The flap tracker's state and what it tracks."""
-    flap = estimator.last_flap_estimate
+    flap = snapshot.last_flap_estimate
     name = "flap tracker"
     if flap is None:
         return (name, STALE, "no flap samples", {})
@@ -140,10 +140,10 @@ def tracker_status(estimator: AeroEstimator) -> Status:
     return (name, WARN, f"{flap.state.value}: not locked", values)
 
 
-def envelope_status(estimator: AeroEstimator) -> Status:
+def envelope_status(snapshot: EstimatorSnapshot) -> Status:
     """Whether the latest estimate lies where the model can be trusted."""
-    d = estimator.cfg.diagnostics
-    est = estimator.last_estimate
+    d = snapshot.cfg.diagnostics
+    est = snapshot.last_estimate
     name = "flight envelope"
     if est is None:
         return (name, STALE, "no estimate yet", {})
@@ -168,10 +168,10 @@ def envelope_status(estimator: AeroEstimator) -> Status:
             "; ".join(problems) if problems else "within the model's envelope", values)
 
 
-def performance_status(estimator: AeroEstimator) -> Status:
+def performance_status(snapshot: EstimatorSnapshot) -> Status:
     """Stall and lift margin of the latest estimate's cycle."""
-    d = estimator.cfg.diagnostics
-    est = estimator.last_estimate
+    d = snapshot.cfg.diagnostics
+    est = snapshot.last_estimate
     name = "aerodynamics"
     if est is None:
         return (name, STALE, "no estimate yet", {})
@@ -196,16 +196,16 @@ def performance_status(estimator: AeroEstimator) -> Status:
             "; ".join(problems) if problems else "lift carries the weight", values)
 
 
-def accelerometer_status(estimator: AeroEstimator) -> Status:
+def accelerometer_status(snapshot: EstimatorSnapshot) -> Status:
     """The measured cycle-mean force (mass times the accelerometer's mean
     specific force) against the model's prediction for the whole aircraft."""
     name = "model vs accelerometer"
-    est = estimator.last_estimate
+    est = snapshot.last_estimate
     if est is None or est.measured_mean is None:
         return (name, STALE, "no whole cycle of accelerometer data with a locked tracker "
                 "and fresh inputs", {})
-    weight = estimator.calibration.weight_n
-    predicted = estimator.predicted_body_force(est)
+    weight = snapshot.weight_n
+    predicted = snapshot.predicted_body_force
     residual = math.hypot(est.measured_mean[0] - predicted[0],
                           est.measured_mean[1] - predicted[1])
     share = residual / weight
@@ -214,20 +214,20 @@ def accelerometer_status(estimator: AeroEstimator) -> Status:
               "modelled force x [N]": f"{predicted[0]:.4f}",
               "modelled force z [N]": f"{predicted[1]:.4f}",
               "residual [N]": f"{residual:.4f}", "residual [% of weight]": f"{100 * share:.1f}"}
-    limit = estimator.cfg.diagnostics.accelerometer_warn_share
+    limit = snapshot.cfg.diagnostics.accelerometer_warn_share
     if share > limit:
         return (name, WARN, f"model and accelerometer differ by {100 * share:.0f} % of the "
                 f"weight (more than {100 * limit:g} %)", values)
     return (name, OK, f"agree within {100 * share:.1f} % of the weight", values)
 
 
-def calibration_status(estimator: AeroEstimator) -> Status:
+def calibration_status(snapshot: EstimatorSnapshot) -> Status:
     """The lift factor and drag area the accelerometer gives, and whether
     they are trusted: a refused fit is an ERROR and is not applied; cycles
     set aside by the innovation gate warn."""
     name = "calibration"
-    state = estimator.calibration.state
-    requested = estimator.cfg.calibration.apply
+    state = snapshot.calibration
+    requested = snapshot.cfg.calibration.apply
     applied = requested and state.trusted
     values = {"lift factor": f"{state.lift_factor:.3f}",
               "drag area [cm^2]": f"{1e4 * state.drag_area_m2:.2f}",
@@ -249,14 +249,14 @@ def calibration_status(estimator: AeroEstimator) -> Status:
     return (name, OK, text, values)
 
 
-def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: float,
+def with_estimate_policy(statuses: list[Status], snapshot: EstimatorSnapshot,
                          samples_without_joint: int = 0,
                          stamps: StampGate | None = None) -> list[Status]:
     """The statuses a node publishes: the inputs status says why no estimate
     is made (WARN at least while samples are refused, ERROR when no recent
     flap sample came at all) and counts flap messages without the flap
     joint."""
-    refusal = estimator.last_refusal
+    refusal, now = snapshot.last_refusal, snapshot.now
     out = []
     for name, level, message, values in statuses:
         if name == INPUTS:
@@ -265,7 +265,7 @@ def with_estimate_policy(statuses: list[Status], estimator: AeroEstimator, now: 
             if refusal is not None and level < ERROR:
                 level = max(level, WARN)
                 message = "no estimates: " + "; ".join(refusal.reasons)
-            elif refusal is None and not estimator.estimating(now):
+            elif refusal is None and not snapshot.estimating:
                 level = ERROR
                 message = "no estimates: no recent flap sample"
             if stamps is not None:  # stamps far from the clock

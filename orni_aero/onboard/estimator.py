@@ -14,6 +14,7 @@ published: no repeated or made-up numbers.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 import time
@@ -36,8 +37,7 @@ from orni_aero.aircraft import (
     wing_from_config,
 )
 from orni_aero.config import MAX_AIRSPEED, MIN_AIRSPEED, Config, ConfigError, stream_rates
-from orni_aero.onboard.flight import Calibration, CalibrationState, CycleAverage
-from orni_aero.onboard.inputs import RateMeter
+from orni_aero.onboard.calibration import Calibration, CalibrationState, CycleAverage
 from orni_aero.onboard.tracker import (
     FlapEstimate,
     FlapTracker,
@@ -45,6 +45,7 @@ from orni_aero.onboard.tracker import (
     TrackerState,
     stroke_harmonics,
 )
+from orni_aero.timing import RateMeter
 
 GAS_CONSTANT_AIR = 287.05  # J/(kg K), dry air
 #: The kinds of reason a flap sample gives no estimate (Refusal.kinds).
@@ -293,6 +294,35 @@ def check_onboard(cfg: Config, flap_rate_hz: float | None = None) -> OnboardCost
             f"({MAX_ONBOARD_LOAD:g} core): fewer strips or time steps, or a larger cycle "
             "tolerance")
     return cost
+
+
+@dataclass(frozen=True)
+class EstimatorSnapshot:
+    """What the diagnostics read of the estimator at one time ``now``: copies
+    and immutable values, taken by :meth:`AeroEstimator.snapshot`; the
+    statuses of onboard/diagnostics.py are functions of it alone."""
+
+    now: float
+    cfg: Config
+    #: The latest flap and airspeed samples (Sample: value, time, valid).
+    flap: Sample
+    airspeed: Sample
+    #: Receive rate of each input [Hz].
+    rates: dict[str, float]
+    imu_fresh: bool
+    air_data_fresh: bool
+    climb_fresh: bool
+    counters: Counters
+    tracker_restarts: int
+    last_flap_estimate: FlapEstimate | None
+    last_estimate: Estimate | None
+    last_refusal: Refusal | None
+    #: The uncalibrated model's body force of the latest estimate [N], for
+    #: the accelerometer check (None without an estimate).
+    predicted_body_force: tuple[float, float] | None
+    calibration: CalibrationState
+    weight_n: float
+    estimating: bool
 
 
 class AeroEstimator:
@@ -724,6 +754,23 @@ class AeroEstimator:
         wings_x, wings_z = body_force(estimate.cycle.thrust, estimate.cycle.lift, angle)
         drag_x, drag_z = body_drag_force(q, self.cfg.body.drag_area_m2, angle)
         return wings_x + drag_x, wings_z + drag_z
+
+    def snapshot(self, now: float) -> EstimatorSnapshot:
+        """What the diagnostics read, at ``now``, as a read-only copy."""
+        estimate = self.last_estimate
+        return EstimatorSnapshot(
+            now=now, cfg=self.cfg, flap=dataclasses.replace(self.flap),
+            airspeed=dataclasses.replace(self.airspeed),
+            rates={name: meter.rate(now) for name, meter in self.rates.items()},
+            imu_fresh=self.attitude_pitch_at(now)[1], air_data_fresh=self.density_at(now)[1],
+            climb_fresh=self.climb_fresh(now), counters=dataclasses.replace(self.counters),
+            tracker_restarts=self.tracker.restarts,
+            last_flap_estimate=self.last_flap_estimate, last_estimate=estimate,
+            last_refusal=self.last_refusal,
+            predicted_body_force=(None if estimate is None
+                                  else self.predicted_body_force(estimate)),
+            calibration=self.calibration.state, weight_n=self.calibration.weight_n,
+            estimating=self.estimating(now))
 
     def estimating(self, now: float) -> bool:
         """Estimates are being made: the latest flap sample gave one, and its

@@ -7,7 +7,9 @@ MAVLink itself both go through it). No ROS here."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, Refusal
 
@@ -29,6 +31,37 @@ class Event:
     time: float
     kind: str
     value: object
+
+
+@runtime_checkable
+class Source(Protocol):
+    """What every source satisfies (MavlinkSource, UlogSource, BagSource):
+    the replay, the bridge and aero_node read any of them the same way."""
+
+    url: str
+    #: A log (read to its end, paced in its own time) or a live link.
+    log: bool
+    #: The autopilot link of a live MAVLink source (heartbeat, streams,
+    #: clock, health), else None.
+    link: Any
+    #: What was read: messages, bad records, events by kind, log time.
+    counts: Any
+
+    def events(self, blocking: bool = False) -> Iterator[Event]:
+        """The input events, in time order (a live link's never end)."""
+
+    @property
+    def size(self) -> int:
+        """A log's size [bytes] (0: a live link), for progress."""
+
+    def position(self) -> int:
+        """How far the reading is [bytes]."""
+
+    def stop(self) -> None:
+        """Make :meth:`events` end."""
+
+    def check_flap_source(self) -> None:
+        """Raise SourceError saying why, where no flap sample was read."""
 
 
 def feed(estimator: AeroEstimator, event: Event) -> Estimate | Refusal | None:

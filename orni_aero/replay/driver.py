@@ -12,16 +12,14 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from orni_aero.config import Config
-from orni_aero.mavlink.bag import BagRecorder, BagSource, is_bag
-from orni_aero.mavlink.source import MavlinkSource, SourceError, is_log
-from orni_aero.mavlink.ulog import UlogSource, is_ulog
+from orni_aero.mavlink.sources import open_source
 from orni_aero.onboard.estimator import (
     INVALID_AIRSPEED,
     NO_AIRSPEED,
@@ -30,17 +28,46 @@ from orni_aero.onboard.estimator import (
     Estimate,
 )
 from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP, feed
+from orni_aero.replay.bag_recorder import BagRecorder
 from orni_aero.report import OutputFile, cell, write_csv
 
-#: lift and thrust in wind axes (as published, calibrated when
-#: calibration.apply), body_x/body_z in body axes; measured_* the
-#: accelerometer's cycle mean (body axes).
-COLUMNS = ("time_s", "status", "tracker", "frequency_hz", "amplitude_deg", "mean_deg",
-           "airspeed_m_s", "angle_of_attack_deg", "flight_path_deg", "lift_n", "thrust_n",
-           "power_w", "stall_fraction", "lift_mean_n", "thrust_mean_n", "power_mean_w",
-           "lift_to_weight", "efficiency", "body_x_n", "body_z_n", "body_x_mean_n",
-           "body_z_mean_n", "measured_x_mean_n", "measured_z_mean_n", "lift_factor",
-           "drag_area_m2")
+
+class ReplayRow(NamedTuple):
+    """One row of a replay, per flap sample: the CSV's columns. lift and
+    thrust in wind axes (as published, calibrated when calibration.apply),
+    body_x/body_z in body axes; measured_* the accelerometer's cycle mean
+    (body axes). Without an estimate, the status is its reasons and the
+    numbers are NaN (but the tracker's, where it tracks)."""
+
+    time_s: float
+    status: str
+    tracker: str
+    frequency_hz: float = math.nan
+    amplitude_deg: float = math.nan
+    mean_deg: float = math.nan
+    airspeed_m_s: float = math.nan
+    angle_of_attack_deg: float = math.nan
+    flight_path_deg: float = math.nan
+    lift_n: float = math.nan
+    thrust_n: float = math.nan
+    power_w: float = math.nan
+    stall_fraction: float = math.nan
+    lift_mean_n: float = math.nan
+    thrust_mean_n: float = math.nan
+    power_mean_w: float = math.nan
+    lift_to_weight: float = math.nan
+    efficiency: float = math.nan
+    body_x_n: float = math.nan
+    body_z_n: float = math.nan
+    body_x_mean_n: float = math.nan
+    body_z_mean_n: float = math.nan
+    measured_x_mean_n: float = math.nan
+    measured_z_mean_n: float = math.nan
+    lift_factor: float = math.nan
+    drag_area_m2: float = math.nan
+
+
+COLUMNS = ReplayRow._fields
 
 
 @dataclass
@@ -64,7 +91,7 @@ class RowStore:
         self.rows, self.limit = rows, limit
         self.stride, self._seen = 1, 0
 
-    def add(self, values: tuple) -> None:
+    def add(self, values: ReplayRow) -> None:
         seen, self._seen = self._seen, self._seen + 1
         if self.limit == 0 or seen % self.stride:
             return
@@ -87,7 +114,7 @@ class CsvStream:
         self._writer = csv.writer(self._file)
         self._writer.writerow(COLUMNS)
 
-    def add(self, values: tuple) -> None:
+    def add(self, values: ReplayRow) -> None:
         self._writer.writerow([cell(v, 7) for v in values])
 
     def close(self, keep: bool) -> None:
@@ -105,11 +132,11 @@ class Extremes:
         self.lift_mean = [math.inf, -math.inf]
         self.lift_to_weight = [math.inf, -math.inf]
 
-    def add(self, values: tuple) -> None:
-        if values[1] != "ok":
+    def add(self, row: ReplayRow) -> None:
+        if row.status != "ok":
             return
-        for span, value in ((self.lift_mean, values[LIFT_MEAN]),
-                            (self.lift_to_weight, values[LIFT_TO_WEIGHT])):
+        for span, value in ((self.lift_mean, row.lift_mean_n),
+                            (self.lift_to_weight, row.lift_to_weight)):
             span[0], span[1] = min(span[0], value), max(span[1], value)
 
     def summary(self) -> dict:
@@ -119,59 +146,33 @@ class Extremes:
                 "lift_to_weight": pair(self.lift_to_weight)}
 
 
-LIFT_MEAN, LIFT_TO_WEIGHT = COLUMNS.index("lift_mean_n"), COLUMNS.index("lift_to_weight")
-
-
-def _row(t: float, result, estimator: AeroEstimator) -> tuple:
-    """One row of COLUMNS for a flap sample."""
+def _row(t: float, result, estimator: AeroEstimator) -> ReplayRow:
+    """The row of a flap sample."""
     flap = estimator.last_flap_estimate
-    if isinstance(result, Estimate):
-        i, c, now, mean = result.instant, result.cycle, result.instant_forces, result.mean_forces
-        measured = result.measured_mean or (math.nan, math.nan)
-        calibration = result.calibration
-        values = ("ok", flap.state.value, flap.frequency_hz, math.degrees(flap.amplitude),
-                  math.degrees(flap.mean_angle), result.airspeed,
-                  math.degrees(result.angle_of_attack), math.degrees(result.flight_path),
-                  now.lift, now.thrust, i.power_mech, i.stall_fraction, mean.lift,
-                  mean.thrust, c.power_mech,
-                  mean.lift / estimator.calibration.weight_n,
-                  c.efficiency, now.body_x, now.body_z,
-                  mean.body_x, mean.body_z, *measured,
-                  calibration.lift_factor if calibration.cycles else math.nan,
-                  calibration.drag_area_m2 if calibration.cycles else math.nan)
-    else:
-        state = flap.state.value if flap is not None else "rejected"
-        values = ("; ".join(result.reasons), state) + (math.nan,) * (len(COLUMNS) - 3)
-        if flap is not None:
-            values = values[:2] + (flap.frequency_hz, math.degrees(flap.amplitude),
-                                   math.degrees(flap.mean_angle)) + values[5:]
-    return (t, *values)
-
-
-#: The forms of a live link pymavlink takes, which replay refuses.
-LIVE_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:", "serial:",
-                 "/dev/", "com")
-
-
-def open_source(path: str, cfg: Config, flap_source: str | None = None,
-                topics: dict[str, str] | None = None):
-    """The source of a log or bag (MavlinkSource, UlogSource, BagSource), by
-    what the file is. A live link is refused: a replay reads logs (a link
-    never ends, and the replay would talk to the vehicle)."""
-    if is_bag(path):
-        return BagSource(path, cfg, topics)
-    if topics:
-        raise SourceError("--topic: only for a rosbag2 bag")
-    if is_ulog(path):
-        return UlogSource(path, cfg, flap_source)
-    if is_log(path) or os.path.exists(path):  # a file of another type is refused there
-        return MavlinkSource(path, cfg, flap_source)
-    if path.lower().startswith(LIVE_PREFIXES):
-        raise SourceError(f"{path}: a live link, not a log; replay reads logs (.tlog, .bin, "
-                          ".ulg, a rosbag2 bag); for a live link run aero_node or "
-                          "mavlink_bridge with mavlink.url")
-    raise SourceError(f"{path}: no such log file (replay reads .tlog, .bin, .log, .ulg and "
-                      "rosbag2 bags)")
+    if flap is None:
+        return ReplayRow(t, "; ".join(result.reasons), "rejected")
+    tracked = {"tracker": flap.state.value, "frequency_hz": flap.frequency_hz,
+               "amplitude_deg": math.degrees(flap.amplitude),
+               "mean_deg": math.degrees(flap.mean_angle)}
+    if not isinstance(result, Estimate):
+        return ReplayRow(t, "; ".join(result.reasons), **tracked)
+    instant, cycle = result.instant, result.cycle
+    now, mean = result.instant_forces, result.mean_forces
+    measured_x, measured_z = result.measured_mean or (math.nan, math.nan)
+    calibration = result.calibration
+    return ReplayRow(
+        t, "ok", **tracked, airspeed_m_s=result.airspeed,
+        angle_of_attack_deg=math.degrees(result.angle_of_attack),
+        flight_path_deg=math.degrees(result.flight_path),
+        lift_n=now.lift, thrust_n=now.thrust, power_w=instant.power_mech,
+        stall_fraction=instant.stall_fraction, lift_mean_n=mean.lift,
+        thrust_mean_n=mean.thrust, power_mean_w=cycle.power_mech,
+        lift_to_weight=mean.lift / estimator.calibration.weight_n,
+        efficiency=cycle.efficiency, body_x_n=now.body_x, body_z_n=now.body_z,
+        body_x_mean_n=mean.body_x, body_z_mean_n=mean.body_z,
+        measured_x_mean_n=measured_x, measured_z_mean_n=measured_z,
+        lift_factor=calibration.lift_factor if calibration.cycles else math.nan,
+        drag_area_m2=calibration.drag_area_m2 if calibration.cycles else math.nan)
 
 
 def replay(path: str, cfg: Config, flap_source: str | None = None,

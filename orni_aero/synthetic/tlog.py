@@ -22,8 +22,8 @@ from orni_aero.aircraft import flap_encoder, kinematics_from_config, model_from_
 from orni_aero.config import Config, harmonic_triples, parse_flap_source
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.mavlink.source import MILLI_G
-from orni_aero.mavlink.synthetic import Segment, SyntheticFlight, specific_force, synthesize
 from orni_aero.report import atomic_path
+from orni_aero.synthetic.flight import Segment, SyntheticFlight, specific_force, synthesize
 
 #: The built-in demo flight: steady flapping at Table 3's point, a frequency
 #: step with an airspeed change, a climb, a gliding descent, and flapping

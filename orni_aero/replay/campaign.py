@@ -65,7 +65,7 @@ def replay_one(log: str, config: str | None, overrides: list[str], node: str,
                out: str | None, name: str, bag: bool) -> dict:
     """One flight's summary row (in a worker): never raises."""
     from orni_aero.config import load_config
-    from orni_aero.mavlink.replay import replay
+    from orni_aero.replay.driver import replay
 
     row = dict.fromkeys(SUMMARY_COLUMNS, "")
     row["log"] = log

@@ -1,12 +1,33 @@
 # Copyright 2026 orni_aero developers
 # SPDX-License-Identifier: Apache-2.0
-"""Input health, as diagnostic_updater's FrequencyStatus and TimeStampStatus
-judge it: the rate of each input, and stamps too far from the clock."""
+"""Time, shared by every layer: ROS stamps (sec, nanosec) and seconds, and
+input health as diagnostic_updater's FrequencyStatus and TimeStampStatus
+judge it: the rate of each input (:class:`RateMeter`), and stamps too far
+from the clock (:class:`StampGate`)."""
 
 from __future__ import annotations
 
 import math
 from collections import deque
+
+NANOSECONDS = 1_000_000_000
+
+
+def stamp_seconds(sec: int, nanosec: int) -> float:
+    """A ROS time stamp (sec, nanosec) as seconds."""
+    return sec + 1e-9 * nanosec
+
+
+def seconds_stamp(t: float) -> tuple[int, int]:
+    """Seconds as a ROS time stamp (sec, nanosec), nanosec in [0, 1e9). The
+    whole seconds are split off first (exactly), so that the nanoseconds keep
+    all the fraction has: ``stamp_seconds`` of the result gives ``t`` back."""
+    sec = math.floor(t)
+    nanosec = round((t - sec) * NANOSECONDS)
+    if nanosec == NANOSECONDS:
+        sec, nanosec = sec + 1, 0
+    return int(sec), int(nanosec)
+
 
 #: How long a rejected stamp keeps the inputs status at WARN [s].
 STAMP_PROBLEM_S = 5.0

@@ -1,0 +1,40 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""One way to open what a user names, for the replay and the nodes alike:
+:func:`open_source` gives the source of a log, a bag or (for the nodes) a
+live link, each satisfying orni_aero.onboard.events.Source."""
+
+from __future__ import annotations
+
+import os
+
+from orni_aero.config import Config
+from orni_aero.mavlink.bag import BagSource, is_bag
+from orni_aero.mavlink.source import MavlinkSource, SourceError, is_log
+from orni_aero.mavlink.ulog import UlogSource, is_ulog
+
+#: The forms of a live link pymavlink takes.
+LIVE_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:", "serial:",
+                 "/dev/", "com")
+
+
+def open_source(path: str, cfg: Config, flap_source: str | None = None,
+                topics: dict[str, str] | None = None, live: bool = False):
+    """The source of a log or bag (MavlinkSource, UlogSource, BagSource), by
+    what the file is; with ``live``, a live MAVLink link too (the nodes'
+    mavlink.url). Without, a live link is refused: a replay reads logs (a
+    link never ends, and the replay would talk to the vehicle)."""
+    if is_bag(path):
+        return BagSource(path, cfg, topics)
+    if topics:
+        raise SourceError("--topic: only for a rosbag2 bag")
+    if is_ulog(path):
+        return UlogSource(path, cfg, flap_source)
+    if live or is_log(path) or os.path.exists(path):  # another file type is refused there
+        return MavlinkSource(path, cfg, flap_source)
+    if path.lower().startswith(LIVE_PREFIXES):
+        raise SourceError(f"{path}: a live link, not a log; replay reads logs (.tlog, .bin, "
+                          ".ulg, a rosbag2 bag); for a live link run aero_node or "
+                          "mavlink_bridge with mavlink.url")
+    raise SourceError(f"{path}: no such log file (replay reads .tlog, .bin, .log, .ulg and "
+                      "rosbag2 bags)")
