@@ -5,12 +5,11 @@ the bag replayed, both storages, a second reader, and the layouts."""
 
 import csv
 import json
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from common import run_cli
 
 from orni_aero.config import load_config
 from orni_aero.mavlink.bag import INPUTS, OUTPUTS, topic_name
@@ -19,11 +18,6 @@ from orni_aero.replay.driver import replay, write_replay_csv
 from orni_aero.synthetic.tlog import write_tlog
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *args], capture_output=True,
-                          text=True, timeout=180)
 
 
 @pytest.fixture(scope="module")

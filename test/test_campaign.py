@@ -10,16 +10,12 @@ import subprocess
 import sys
 
 import pytest
+from common import run_cli
 
 from orni_aero.config import load_config
 from orni_aero.replay.campaign import SUMMARY_COLUMNS
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
-
-
-def run_cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")

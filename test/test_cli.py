@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from common import run_cli
 
 from orni_aero.aircraft import evaluate_config
 from orni_aero.config import load_config
@@ -17,13 +18,8 @@ JSON_KEYS = {"lift_n", "thrust_n", "power_aero_w", "power_mech_w", "efficiency",
              "lift_to_weight", "power_coefficient", "stall_fraction"}
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *args],
-                          capture_output=True, text=True, timeout=120)
-
-
 def test_evaluate_json_matches_the_python_api():
-    proc = run("evaluate", "--json", "--set", "kinematics.frequency_hz=5")
+    proc = run_cli("evaluate", "--json", "--set", "kinematics.frequency_hz=5")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert JSON_KEYS <= set(out)
@@ -35,7 +31,7 @@ def test_evaluate_json_matches_the_python_api():
 
 def test_evaluate_timeseries_csv(tmp_path):
     path = tmp_path / "cycle.csv"
-    proc = run("evaluate", "--timeseries", str(path), "--set", "model.n_time_steps=50")
+    proc = run_cli("evaluate", "--timeseries", str(path), "--set", "model.n_time_steps=50")
     assert proc.returncode == 0, proc.stderr
     with open(path) as f:
         rows = list(csv.DictReader(f))
@@ -61,21 +57,21 @@ def test_evaluate_timeseries_csv(tmp_path):
     (["--set", "power.alpha_e=1.5"], "power.alpha_e"),
 ])
 def test_bad_input_exits_2_with_the_reason(args, fragment):
-    proc = run("evaluate", *args)
+    proc = run_cli("evaluate", *args)
     assert proc.returncode == 2
     assert fragment in proc.stderr
     assert proc.stdout == ""
 
 
 def test_human_readable_output():
-    proc = run("evaluate")
+    proc = run_cli("evaluate")
     assert proc.returncode == 0
     assert "mean thrust" in proc.stdout and "lift / weight" in proc.stdout
 
 
 def test_a_steady_wing_has_one_row_of_time_series(tmp_path):
     path = tmp_path / "steady.csv"
-    proc = run("evaluate", "--timeseries", str(path), "--set", "kinematics.frequency_hz=0")
+    proc = run_cli("evaluate", "--timeseries", str(path), "--set", "kinematics.frequency_hz=0")
     assert proc.returncode == 0, proc.stderr
     rows = list(csv.DictReader(open(path)))
     expected = evaluate_config(load_config(overrides=["kinematics.frequency_hz=0"]))
@@ -110,7 +106,7 @@ def test_a_params_file_is_merged_as_rcl_merges_it(tmp_path, node, weight):
     path.write_text(PARAMS_FILE)
     cfg = load_config(path, node=node)
     assert cfg.mass.weight_kg == weight and cfg.wing.span_m == 0.5
-    proc = run("evaluate", "--json", "-c", str(path), "--node", node)
+    proc = run_cli("evaluate", "--json", "-c", str(path), "--node", node)
     expected = evaluate_config(cfg)
     assert json.loads(proc.stdout)["lift_to_weight"] == pytest.approx(
         expected.lift_to_weight, rel=1e-12)
@@ -120,7 +116,7 @@ def test_the_cli_reads_a_params_file_as_the_node_that_does_the_job(tmp_path):
     """replay reads aero_node's sections, the design commands optimizer_node's."""
     path = tmp_path / "params.yaml"
     path.write_text(PARAMS_FILE)
-    proc = run("evaluate", "--json", "-c", str(path))
+    proc = run_cli("evaluate", "--json", "-c", str(path))
     expected = evaluate_config(load_config(path, node="optimizer_node"))
     assert json.loads(proc.stdout)["lift_to_weight"] == pytest.approx(
         expected.lift_to_weight, rel=1e-12)
@@ -134,13 +130,13 @@ def test_the_cli_reads_a_params_file_as_the_node_that_does_the_job(tmp_path):
 def test_a_malformed_params_file_is_an_error_naming_what(tmp_path, text, fragment):
     path = tmp_path / "params.yaml"
     path.write_text(text)
-    proc = run("evaluate", "-c", str(path))
+    proc = run_cli("evaluate", "-c", str(path))
     assert proc.returncode == 2 and fragment in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
 
 
 def test_demo_says_that_it_takes_no_config_file():
-    proc = run("demo", "-c", "/nonexistent/missing.yaml")
+    proc = run_cli("demo", "-c", "/nonexistent/missing.yaml")
     assert proc.returncode == 2 and "-c is not taken" in proc.stderr
 
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from common import feed_flight
 from tracking import assert_tracks, wrap
 
 from orni_aero.aero.model import CycleKinematics
@@ -112,13 +113,8 @@ def test_a_gap_under_max_gap_keeps_the_lock_at_every_phase(gap_start):
 
 def run_estimator(flight, cfg, imu=True):
     estimator = AeroEstimator(cfg)
-    out = []
-    for i, t in enumerate(flight.time):
-        estimator.airspeed_sample(t, flight.airspeed[i])
-        if imu:
-            estimator.pitch_sample(t, flight.axis_incidence[i])
-        out.append(estimator.flap_sample(t, flight.flap_angle[i]))
-    return estimator, out
+    return estimator, feed_flight(estimator, flight,
+                                  pitch=flight.axis_incidence if imu else None)
 
 
 @pytest.mark.parametrize("variant", VARIANTS)

@@ -7,15 +7,14 @@ bytes and `orni-aero replay`."""
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from common import feed_flight, run_cli
 
 from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle, wind_force
 from orni_aero.aero.model import STANDARD_GRAVITY, CycleKinematics
-from orni_aero.aircraft import model_from_config
+from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import load_config
 from orni_aero.mavlink.source import MavlinkSource
 from orni_aero.onboard.calibration import CycleAverage
@@ -88,22 +87,13 @@ def fly(cfg, segments, accelerometer=True, climb=True, lift_factor=1.0, drag_are
     estimator = AeroEstimator(cfg)
     imu = {}
     if accelerometer:
-        k = cfg.kinematics
+        k = kinematics_from_config(cfg)
         times, xs, zs = specific_force(flight, model_from_config(cfg),
-                                       math.radians(k.twist_rate_deg_per_m),
-                                       math.radians(k.twist_phase_deg), cfg.mass.weight_kg,
-                                       lift_factor, drag_area, every=4)
+                                       k.twist_gradient_amplitude, k.twist_phase,
+                                       cfg.mass.weight_kg, lift_factor, drag_area, every=4)
         imu = {float(t): (x, z) for t, x, z in zip(times, xs, zs, strict=True)}
-    out = []
-    for i, t in enumerate(flight.time):
-        estimator.airspeed_sample(t, flight.airspeed[i])
-        estimator.pitch_sample(t, flight.attitude_pitch[i])
-        if climb:
-            estimator.velocity_sample(t, flight.climb_rate[i])
-        if float(t) in imu:
-            x, z = imu[float(t)]
-            estimator.accel_sample(t, x, 0.0, z)
-        out.append(estimator.flap_sample(t, flight.flap_angle[i]))
+    out = feed_flight(estimator, flight, pitch=flight.attitude_pitch,
+                      climb=flight.climb_rate if climb else None, accel=imu)
     return estimator, flight, out
 
 
@@ -255,11 +245,6 @@ def test_replayed_climbs_and_descents_give_the_model_at_the_true_angle(tmp_path)
             assert rows["flight_path_deg"][i] == pytest.approx(gamma, abs=0.05)
             assert rows["lift_mean_n"][i] == pytest.approx(truth.lift, rel=0.03)
             assert abs(rows["thrust_mean_n"][i] - truth.thrust) < 0.1 * scale
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *args], capture_output=True,
-                          text=True, timeout=120)
 
 
 def test_calibration_acceptance_through_orni_aero_replay(tmp_path):

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from common import run_cli
 
 from orni_aero.config import ConfigError, load_config
 from orni_aero.mavlink.source import MavlinkSource, SourceCounts, SourceError
@@ -27,11 +28,6 @@ from orni_aero.synthetic.tlog import write_tlog
 
 STEADY = [Segment(10.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
 TRUTH = ["synthetic.lift_factor=1.3", "synthetic.drag_area_m2=8e-4"]
-
-
-def run_cli(*args, timeout=180):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
 
 
 def one_line(proc) -> str:

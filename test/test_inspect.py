@@ -5,11 +5,10 @@ command line it suggests, checked by running that command."""
 
 import json
 import shlex
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from common import run_cli
 
 from orni_aero.config import load_config
 from orni_aero.synthetic.flight import Segment
@@ -17,11 +16,6 @@ from orni_aero.synthetic.tlog import write_tlog
 
 STEADY = [Segment(6.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink"
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *map(str, args)],
-                          capture_output=True, text=True, timeout=180)
 
 
 def inspected(path) -> dict:

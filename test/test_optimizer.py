@@ -5,11 +5,10 @@
 import csv
 import itertools
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from common import run_cli
 
 from orni_aero.aircraft import body_drag, evaluate_config
 from orni_aero.config import load_config
@@ -158,13 +157,8 @@ def test_paper_figure_sweeps_span_the_bounds():
 # --- the command line ------------------------------------------------------------
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "orni_aero", *args],
-                          capture_output=True, text=True, timeout=300)
-
-
 def test_optimize_json_keys():
-    proc = run("optimize", "--json", *sum((["--set", o] for o in REDUCED), []))
+    proc = run_cli("optimize", "--json", *sum((["--set", o] for o in REDUCED), []))
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["success"] is True
@@ -177,16 +171,16 @@ def test_optimize_json_keys():
 
 
 def test_optimize_infeasible_exits_1_and_bad_input_exits_2():
-    proc = run("optimize", "--set", "mass.weight_kg=0.4", "--set", "optimizer.multistart=0")
+    proc = run_cli("optimize", "--set", "mass.weight_kg=0.4", "--set", "optimizer.multistart=0")
     assert proc.returncode == 1
     assert "no feasible point" in proc.stdout
-    proc = run("optimize", "--set", "optimizer.frequency_hz_bounds=[5, 1]")
+    proc = run_cli("optimize", "--set", "optimizer.frequency_hz_bounds=[5, 1]")
     assert proc.returncode == 2 and "lower < upper" in proc.stderr
 
 
 def test_sweep_csv_and_plot(tmp_path):
     csv_path, png = tmp_path / "s.csv", tmp_path / "s.png"
-    proc = run("sweep", "kinematics.frequency_hz", "2", "6", "5", "--csv", str(csv_path),
+    proc = run_cli("sweep", "kinematics.frequency_hz", "2", "6", "5", "--csv", str(csv_path),
                "--plot", str(png))
     assert proc.returncode == 0, proc.stderr
     rows = list(csv.DictReader(open(csv_path)))
@@ -194,16 +188,16 @@ def test_sweep_csv_and_plot(tmp_path):
     expected = evaluate_config(load_config(overrides=["kinematics.frequency_hz=3"]))
     assert float(rows[1]["thrust_n"]) == pytest.approx(expected.thrust, rel=1e-8)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert run("sweep", "model.variant", "0", "1", "3").returncode == 2
+    assert run_cli("sweep", "model.variant", "0", "1", "3").returncode == 2
 
 
 def test_figures_and_power_curve_files(tmp_path):
-    proc = run("figures", "--out", str(tmp_path / "fig"), "--points", "8")
+    proc = run_cli("figures", "--out", str(tmp_path / "fig"), "--points", "8")
     assert proc.returncode == 0, proc.stderr
     for name in ("fig4_frequency", "fig5_airspeed", "fig6_twist", "fig7_pitch"):
         assert (tmp_path / "fig" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
     csv_path = tmp_path / "pc.csv"
-    proc = run("power-curve", "--from", "3", "--to", "9", "--points", "2", "--csv",
+    proc = run_cli("power-curve", "--from", "3", "--to", "9", "--points", "2", "--csv",
                str(csv_path), "--plot", str(tmp_path / "pc.png"),
                "--set", "optimizer.multistart=1")
     assert proc.returncode == 0, proc.stderr

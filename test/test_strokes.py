@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from common import feed_flight
 from tracking import assert_tracks, wrap
 
 from orni_aero.aero.model import CycleKinematics
@@ -44,13 +45,8 @@ def truth(cfg, frequency, harmonics, mean_deg=0.0):
 
 def run_estimator(cfg, flight, angles=None):
     estimator = AeroEstimator(cfg)
-    angles = flight.flap_angle if angles is None else angles
-    out = []
-    for t, angle in zip(flight.time, angles, strict=True):
-        estimator.airspeed_sample(t, 7.0)
-        estimator.pitch_sample(t, math.radians(4))
-        out.append(estimator.flap_sample(t, angle))
-    return estimator, out
+    return estimator, feed_flight(estimator, flight, angles=angles, airspeed=7.0,
+                                  pitch=math.radians(4))
 
 
 def assert_cycle_means_match(estimates, expected, after_s=5.0, missing=3):
