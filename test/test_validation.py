@@ -122,6 +122,36 @@ def test_validate_writes_its_report(tmp_path):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_a_third_variant_is_one_record_through_the_model_and_the_validation(tmp_path,
+                                                                             monkeypatch):
+    """A variant added as a record alone (here DeLaurier's switches under
+    another name and colour) is a model.variant the configuration takes,
+    the model runs, and the validation checks, tabulates and plots like the
+    two: no list of names elsewhere to extend."""
+    import dataclasses
+    from types import MappingProxyType
+
+    from orni_aero import variants
+    from orni_aero.cli import main
+    from orni_aero.config import SCHEMA, load_config
+    from orni_aero.validation import report
+    third = dataclasses.replace(VARIANTS["delaurier1993"], name="third", plot_color="tab:olive")
+    records = MappingProxyType(dict(VARIANTS) | {"third": third})
+    for module in (variants, cases, report):
+        monkeypatch.setattr(module, "VARIANTS", records)
+    monkeypatch.setitem(SCHEMA["model"], "variant", dataclasses.replace(
+        SCHEMA["model"]["variant"], choices=tuple(records)))
+    cfg = load_config(overrides=["model.variant=third"])
+    same = load_config(overrides=["model.variant=delaurier1993"])
+    assert model_from_config(cfg).cycle(kinematics_from_config(cfg), 32).lift == \
+        model_from_config(same).cycle(kinematics_from_config(same), 32).lift
+    assert main(["validate", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "validation.md").read_text()
+    for case in ("yeo2011 third", "exact garrick third", "okamoto linear third",
+                 "okamoto paper third", "okamoto uvlm third", "uvlm flap30_4hz third"):
+        assert case in text, case
+
+
 def test_validate_exits_1_when_a_case_leaves_its_tolerance(tmp_path, monkeypatch):
     from orni_aero.cli import main
     monkeypatch.setattr(cases, "YEO_LIFT_MAE", 0.001)  # tighter than the model is
