@@ -24,13 +24,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The last build that landed before this stop's work.
-BASE = "2480aca"
+BASE = "4f11002"
 
 PROBE = r"""
 import json, math, statistics, sys, time
 sys.path.insert(0, sys.argv[1])
 from orni_aero.config import load_config
-from orni_aero.replay.driver import replay
+try:  # this build's home of the replay driver; the base's in mavlink/
+    from orni_aero.replay.driver import replay
+except ImportError:
+    from orni_aero.mavlink.replay import replay
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.aero.model import KinematicState
 from orni_aero.onboard.estimator import AeroEstimator

@@ -27,8 +27,11 @@ from orni_aero.onboard.tracker import FlapTracker, TrackerSettings  # noqa: E402
 
 try:
     from orni_aero.synthetic.flight import Segment, synthesize  # noqa: E402
-except ImportError:  # an earlier layout
-    from orni_aero.synthetic import Segment, synthesize  # noqa: E402
+except ImportError:  # earlier layouts
+    try:
+        from orni_aero.mavlink.synthetic import Segment, synthesize  # noqa: E402
+    except ImportError:
+        from orni_aero.synthetic import Segment, synthesize  # noqa: E402
 
 HAS_HARMONICS = "harmonics" in inspect.signature(TrackerSettings).parameters
 CRANK = ((2, 0.2, 90.0), (3, 0.1, 200.0))
