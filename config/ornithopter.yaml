@@ -83,6 +83,7 @@
       frame_id: base_link           # body axes (REP 103)
       wind_frame_id: wind           # wind axes: x thrust, z lift
       input_thread: true            # sensor inputs on their own thread (CPU at 500 Hz)
+      wakeup_interval_s: 0.004      # its wake-ups at most every 4 ms, each taking all waiting
       flap_warn_timeout_s: 0.05
       flap_error_timeout_s: 0.2
       airspeed_warn_timeout_s: 0.5

@@ -82,6 +82,31 @@ def joint_position(buffer: bytes, joint: bytes) -> JointSample | None:
     return JointSample(sec, nanosec, position)
 
 
+#: The doubles of the messages read raw after their header: TwistStamped's
+#: twist (linear x, y, z, angular x, y, z); Imu's orientation (x, y, z, w),
+#: its covariance, angular velocity, covariance, linear acceleration,
+#: covariance (fixed-size arrays: no length before them).
+TWIST_DOUBLES, IMU_DOUBLES = 6, 37
+_DOUBLES = {n: struct.Struct(f"<{n}d") for n in (TWIST_DOUBLES, IMU_DOUBLES)}
+
+
+def stamped_doubles(buffer: bytes, count: int) -> tuple[int, int, tuple] | None:
+    """(sec, nanosec, the ``count`` doubles after the header) of a serialized
+    stamped message whose body is doubles alone (TwistStamped: 6, Imu: 37),
+    or None when the buffer is not little-endian XCDR1.
+
+    Raises ValueError when the buffer ends before the fields it announces."""
+    if buffer[:2] != CDR_LE:
+        return None
+    try:
+        sec, nanosec, length = _STAMP.unpack_from(buffer, _HEADER)
+        offset = 12 + length
+        offset += -offset % 8
+        return sec, nanosec, _DOUBLES[count].unpack_from(buffer, _HEADER + offset)
+    except struct.error as exc:
+        raise ValueError(f"truncated message: {exc}") from None
+
+
 # --- writing: the per-sample messages --------------------------------------------
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"

@@ -80,3 +80,40 @@ def test_truncated_buffers_are_errors_not_numbers():
     end = buffer.index(struct.pack("<d", 0.2)) + 4
     with pytest.raises(ValueError):
         joint_position(buffer[:end], b"flap")
+
+
+@pytest.mark.parametrize("frame", ["", "b", "base_link", "a" * 37])
+def test_twist_and_imu_are_read_as_rclpy_serializes_them(frame):
+    """TwistStamped and Imu serialized by rclpy (every frame length: each
+    alignment of the doubles), read back: the stamp and every double."""
+    from geometry_msgs.msg import TwistStamped
+    from sensor_msgs.msg import Imu
+
+    from orni_aero.cdr import IMU_DOUBLES, TWIST_DOUBLES, stamped_doubles
+    rng = random.Random(len(frame))
+    twist = TwistStamped()
+    twist.header.stamp.sec, twist.header.stamp.nanosec = 1_700_000_123, 999_999_999
+    twist.header.frame_id = frame
+    values = [rng.uniform(-1e3, 1e3) for _ in range(6)]
+    (twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z,
+     twist.twist.angular.x, twist.twist.angular.y, twist.twist.angular.z) = values
+    assert stamped_doubles(serialize_message(twist), TWIST_DOUBLES) == (
+        1_700_000_123, 999_999_999, tuple(values))
+    imu = Imu()
+    imu.header.stamp.sec, imu.header.stamp.nanosec = -5, 7
+    imu.header.frame_id = frame
+    q = [rng.uniform(-1, 1) for _ in range(4)]
+    imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = q
+    imu.orientation_covariance = [rng.uniform(-1, 1) for _ in range(9)]
+    imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = 1.0, 2.0, 3.0
+    imu.angular_velocity_covariance[0] = -1.0
+    imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = 0.1, 0.2, 9.8
+    imu.linear_acceleration_covariance = [float(i) for i in range(9)]
+    sec, nanosec, v = stamped_doubles(serialize_message(imu), IMU_DOUBLES)
+    assert (sec, nanosec) == (-5, 7) and list(v[0:4]) == q
+    assert list(v[4:13]) == list(imu.orientation_covariance)
+    assert v[13:17] == (1.0, 2.0, 3.0, -1.0)
+    assert v[25:28] == (0.1, 0.2, 9.8) and list(v[28:37]) == [float(i) for i in range(9)]
+    with pytest.raises(ValueError):
+        stamped_doubles(serialize_message(imu)[:-1], IMU_DOUBLES)
+    assert stamped_doubles(b"\x00\x00" + serialize_message(imu)[2:], IMU_DOUBLES) is None

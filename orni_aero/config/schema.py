@@ -268,6 +268,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "input_thread": Key(True, "aero_node serves its sensor inputs on a thread of their "
                             "own, off the executor (saves a quarter of a core at 500 Hz); "
                             "read at start", read_only=True),
+        "wakeup_interval_s": _num(0.004, "the input thread's shortest time between two "
+                                  "wake-ups: the messages that came meanwhile are all taken "
+                                  "at the next (less CPU per sample at hundreds a second; "
+                                  "at most this much latency added; 0: a wake-up per "
+                                  "message); read at start", low=1e-4, high=0.1, zero=True,
+                                  read_only=True),
         "flap_warn_timeout_s": _num(0.05, "flap input age that warns", low=1e-3, high=3600),
         "flap_error_timeout_s": _num(0.2, "flap input age that stops estimates", low=1e-3,
                                      high=3600),

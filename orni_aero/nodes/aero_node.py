@@ -45,7 +45,14 @@ from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
 from orni_aero.aero.frames import pitch_from_quaternion
-from orni_aero.cdr import float64_cdr, joint_position, wrench_packer
+from orni_aero.cdr import (
+    IMU_DOUBLES,
+    TWIST_DOUBLES,
+    float64_cdr,
+    joint_position,
+    stamped_doubles,
+    wrench_packer,
+)
 from orni_aero.config import Config
 from orni_aero.mavlink.source import SOURCE_STATUS, end_of_log, paced, source_status
 from orni_aero.mavlink.sources import open_source
@@ -151,10 +158,14 @@ class AeroNode(Node):
                   (FluidPressure, "air_pressure", self.on_pressure),
                   (Temperature, "air_temperature", self.on_temperature)]
         if self.cfg.inputs.input_thread:
-            # The flap samples (hundreds a second) are read serialized.
-            self.input_thread = InputThread(
-                self, [(JointState, "flap_state", self.on_flap_serialized, True), *inputs],
-                sensor)
+            # Read serialized (no Python message built per sample): the flap
+            # samples, the airspeed and climb rate, the imu.
+            raw = [(JointState, "flap_state", self.on_flap_serialized, True),
+                   (TwistStamped, "airspeed", self.on_airspeed_serialized, True),
+                   (TwistStamped, "velocity", self.on_velocity_serialized, True),
+                   (Imu, "imu", self.on_imu_serialized, True)]
+            self.input_thread = InputThread(self, raw + inputs[3:], sensor,
+                                            min_interval_s=self.cfg.inputs.wakeup_interval_s)
         else:
             overriding = QoSOverridingOptions.with_default_policies()
             for msg_type, topic, callback in [(JointState, "flap_state", self.on_flap),
@@ -270,7 +281,10 @@ class AeroNode(Node):
 
     def _time_of(self, header) -> float | None:
         """The message's time, or None where its stamp is refused."""
-        t = stamp_seconds(*self._stamp_or_now(header.stamp.sec, header.stamp.nanosec))
+        return self._time_of_stamp(header.stamp.sec, header.stamp.nanosec)
+
+    def _time_of_stamp(self, sec: int, nanosec: int) -> float | None:
+        t = stamp_seconds(*self._stamp_or_now(sec, nanosec))
         return t if self._accepted(t) else None
 
     def on_flap(self, msg: JointState) -> None:
@@ -304,6 +318,41 @@ class AeroNode(Node):
             result = self.estimator.flap_sample(t, angle)
         if isinstance(result, Estimate):
             self._publish_instant(result, sec, nanosec)
+
+    def on_airspeed_serialized(self, buffer: bytes) -> None:
+        read = stamped_doubles(buffer, TWIST_DOUBLES)
+        if read is None:  # not plain little-endian CDR: let rclpy read it
+            self.on_airspeed(deserialize_message(buffer, TwistStamped))
+            return
+        t = self._time_of_stamp(read[0], read[1])
+        if t is not None:
+            with self._lock:
+                self.estimator.airspeed_sample(t, read[2][0])
+
+    def on_velocity_serialized(self, buffer: bytes) -> None:
+        read = stamped_doubles(buffer, TWIST_DOUBLES)
+        if read is None:
+            self.on_velocity(deserialize_message(buffer, TwistStamped))
+            return
+        t = self._time_of_stamp(read[0], read[1])
+        if t is not None:
+            with self._lock:
+                self.estimator.velocity_sample(t, read[2][2])
+
+    def on_imu_serialized(self, buffer: bytes) -> None:
+        read = stamped_doubles(buffer, IMU_DOUBLES)
+        if read is None:
+            self.on_imu(deserialize_message(buffer, Imu))
+            return
+        t = self._time_of_stamp(read[0], read[1])
+        if t is None:
+            return
+        v = read[2]  # orientation 0-3, its covariance 4-12, rate 13-15, ..., accel 25-27
+        with self._lock:
+            if v[4] != -1.0:
+                self.estimator.pitch_sample(t, pitch_from_quaternion(v[0], v[1], v[2], v[3]))
+            if v[28] != -1.0:
+                self.estimator.accel_sample(t, v[25], v[26], v[27])
 
     def on_airspeed(self, msg: TwistStamped) -> None:
         t = self._time_of(msg.header)

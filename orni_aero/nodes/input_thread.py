@@ -23,6 +23,7 @@ takes their messages; this thread does.
 from __future__ import annotations
 
 import threading
+import time
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -53,8 +54,12 @@ class InputThread:
     (bytes), as with rclpy's ``create_subscription(..., raw=True)``. The
     subscriptions are created on ``owner`` with its QoS overriding options."""
 
-    def __init__(self, owner: Node, inputs: list[tuple], qos, name: str = "inputs"):
+    def __init__(self, owner: Node, inputs: list[tuple], qos, name: str = "inputs",
+                 min_interval_s: float = 0.0):
         self._owner = owner
+        #: The shortest time between two wake-ups [s]: the messages that came
+        #: meanwhile are all taken at the next one (0: a wake-up per message).
+        self._min_interval_s = min_interval_s
         self.errors = 0  # callbacks that raised (logged, at most every 5 s)
         group = ServedElsewhere()
         self._inputs = []
@@ -79,6 +84,7 @@ class InputThread:
                 handle.__enter__()
             try:
                 wait_set = _rclpy.WaitSet(len(handles), 1, 0, 0, 0, 0, context.handle)
+                interval, woken = self._min_interval_s, -1.0
                 while self._running and context.ok():
                     wait_set.clear_entities()
                     for handle, *_ in handles:
@@ -86,23 +92,33 @@ class InputThread:
                     wait_set.add_guard_condition(guard)
                     wait_set.wait(200_000_000)  # 0.2 s, so that shutdown is seen
                     ready = wait_set.get_ready_entities("subscription")
+                    if interval:
+                        # Let the messages of the rest of the interval gather,
+                        # then take them all: one wait for several.
+                        now = time.monotonic()
+                        if now - woken < interval:
+                            time.sleep(interval - (now - woken))
+                        woken = time.monotonic()
                     for handle, msg_type, callback, raw in handles:
                         if handle.pointer in ready:  # an empty take costs too
-                            self._take(handle, msg_type, callback, raw)
+                            while self._take(handle, msg_type, callback, raw) and interval:
+                                pass
             finally:
                 for handle, *_ in handles:
                     handle.__exit__(None, None, None)
 
-    def _take(self, handle, msg_type, callback, raw: bool) -> None:
+    def _take(self, handle, msg_type, callback, raw: bool) -> bool:
+        """Take one message and call its callback; False where there was none."""
         taken = handle.take_message(msg_type, raw)
         if taken is None:
-            return
+            return False
         try:
             callback(taken[0])
         except Exception as exc:  # a bad message must not end the inputs
             self.errors += 1
             self._owner.get_logger().error(f"{self._thread.name}: {exc!r} ({self.errors} "
                                            "so far)", throttle_duration_sec=5.0)
+        return True
 
     def stop(self) -> None:
         self._running = False
