@@ -110,6 +110,12 @@ def _pwm(value) -> float | None:
     return None if not value or value in UNSET_PWM else float(value)
 
 
+def _field_reader(message: str, name: str) -> dict[str, RawValue]:
+    """{message: the PWM of its field ``name``} (the name made once, not per
+    message)."""
+    return {message: lambda m: _pwm(getattr(m, name, 0))}
+
+
 def _servo_encode(mav, t: float, pwm: float, channel: int):
     channels = [1500] * 16
     channels[channel - 1] = int(round(pwm))
@@ -129,8 +135,8 @@ SERVO = FlapSourceKind(
     unit="pwm_us",
     messages=MappingProxyType({"SERVO_OUTPUT_RAW": FlapMessage(
         MAV_DATA_STREAM_RC_CHANNELS, ("time_usec", 1e-6, 2**32))}),  # uint32: 71.6 min
-    mavlink=lambda n: {"SERVO_OUTPUT_RAW": lambda m: _pwm(getattr(m, f"servo{n}_raw", 0))},
-    dataflash=lambda n: {"RCOU": lambda m: _pwm(getattr(m, f"C{n}", 0))},
+    mavlink=lambda n: _field_reader("SERVO_OUTPUT_RAW", f"servo{n}_raw"),
+    dataflash=lambda n: _field_reader("RCOU", f"C{n}"),
     dataflash_missing="",
     ulog_topic="actuator_outputs", ulog_field=lambda n: f"output[{n - 1}]",
     stream_message=lambda n: "SERVO_OUTPUT_RAW",

@@ -333,6 +333,19 @@ def test_the_bridge_replays_a_px4_log(tmp_path, domain):
     assert_close_to_the_offline_replay(wrench, mean, replay(str(ulg), cfg))
 
 
+def test_the_bridge_replays_a_rosbag2_bag(tmp_path, domain):
+    """A bag of the inputs (one a replay recorded) through mavlink_bridge:
+    open_source reads it for the nodes as for the replay, and aero_node's
+    estimates are the offline replay's."""
+    cfg = load_config()
+    tlog, bag = tmp_path / "flight.tlog", tmp_path / "flight.mcap"
+    write_tlog(str(tlog), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=200.0,
+               seed=7)
+    replay(str(tlog), cfg, bag=str(bag))
+    wrench, mean, _ = replay_through_bridge(domain, bag)
+    assert_close_to_the_offline_replay(wrench, mean, replay(str(bag), cfg))
+
+
 def test_a_log_whose_clock_jumps_is_replayed_without_waiting_out_the_jump(tmp_path, domain):
     """Two flights of 2 s joined 1000 s apart: the bridge replays them at
     real time in about 4 s (each segment at its own pace, no wait longer than

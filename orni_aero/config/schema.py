@@ -301,7 +301,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "url": Key("-", "MAVLink link or log that aero_node reads itself (in one process; "
                    "'-': it subscribes to the input topics) or mavlink_bridge publishes: "
                    "udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600, or a "
-                   ".tlog/.bin/.ulg file", max_chars=4096, read_only=True),
+                   ".tlog/.bin/.ulg file or a rosbag2 bag of the input topics",
+                   max_chars=4096, read_only=True),
         "flap_source": Key("servo:1", "where the flap angle comes from: servo:N "
                            "(SERVO_OUTPUT_RAW/RCOU channel N), named:NAME "
                            "(NAMED_VALUE_FLOAT, rad) or rpm:N (RPM/ESC_TELEMETRY, integrated)"),

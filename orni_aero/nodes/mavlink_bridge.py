@@ -69,7 +69,7 @@ class MavlinkBridge(Node):
         if url == "-":
             raise ConfigError("mavlink.url: not set; expected a MAVLink link "
                               "(udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600) "
-                              "or a .tlog/.bin/.ulg log")
+                              "or a .tlog/.bin/.ulg log or a rosbag2 bag")
         self.source = open_source(url, self.cfg, live=True)
         self.inputs = InputPublishers(self, self.cfg.inputs.frame_id, self.cfg.inputs.flap_joint,
                                       qos_profile_sensor_data)
