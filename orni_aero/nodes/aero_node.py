@@ -319,25 +319,23 @@ class AeroNode(Node):
         if isinstance(result, Estimate):
             self._publish_instant(result, sec, nanosec)
 
-    def on_airspeed_serialized(self, buffer: bytes) -> None:
+    def _twist_serialized(self, buffer: bytes, component: int, on_message, sample: str) -> None:
+        """A serialized TwistStamped: twist.linear's ``component`` to the
+        estimator's ``sample`` method at the message's stamp."""
         read = stamped_doubles(buffer, TWIST_DOUBLES)
         if read is None:  # not plain little-endian CDR: let rclpy read it
-            self.on_airspeed(deserialize_message(buffer, TwistStamped))
+            on_message(deserialize_message(buffer, TwistStamped))
             return
         t = self._time_of_stamp(read[0], read[1])
         if t is not None:
             with self._lock:
-                self.estimator.airspeed_sample(t, read[2][0])
+                getattr(self.estimator, sample)(t, read[2][component])
+
+    def on_airspeed_serialized(self, buffer: bytes) -> None:
+        self._twist_serialized(buffer, 0, self.on_airspeed, "airspeed_sample")
 
     def on_velocity_serialized(self, buffer: bytes) -> None:
-        read = stamped_doubles(buffer, TWIST_DOUBLES)
-        if read is None:
-            self.on_velocity(deserialize_message(buffer, TwistStamped))
-            return
-        t = self._time_of_stamp(read[0], read[1])
-        if t is not None:
-            with self._lock:
-                self.estimator.velocity_sample(t, read[2][2])
+        self._twist_serialized(buffer, 2, self.on_velocity, "velocity_sample")  # climb: z
 
     def on_imu_serialized(self, buffer: bytes) -> None:
         read = stamped_doubles(buffer, IMU_DOUBLES)
