@@ -6,7 +6,9 @@ A fake autopilot on 127.0.0.1 (test/fake_autopilot.py: real pymavlink bytes,
 3 ms + U(0, 2) ms of latency, 5 % sampling jitter) streams SERVO_OUTPUT_RAW at
 500 Hz, ATTITUDE and SCALED_IMU at 50 Hz and VFR_HUD at 10 Hz, into
 
-  (a) aero_node with mavlink.url set (one process),
+  (a) aero_node with mavlink.url set (one process), and (a') the same with
+      aero/wrench best-effort (ROS's qos_overrides parameter; the subscriber
+      here best-effort too),
   (b) mavlink_bridge + aero_node on the topics (two processes),
   (c) the naive pair (bench/naive_pair.py): pymavlink publishing a message
       per MAVLink message, and a relay taking each JointState and publishing a
@@ -97,8 +99,12 @@ def run_link(form: str, seconds: float) -> dict:
     domain, port = next_domain(), free_port()
     url = f"udpin:127.0.0.1:{port}"
     live = ["-p", f"mavlink.url:={url}", "-p", f"mavlink.stream_rates:={STREAMS}"]
+    best_effort = form == "e"
     if form == "a":
         processes = [NodeProcess("aero_node", domain, live)]
+    elif form == "e":  # the per-sample outputs best-effort, by ROS's own qos_overrides
+        processes = [NodeProcess("aero_node", domain, live + [
+            "-p", "qos_overrides./aero/wrench.publisher.reliability:=best_effort"])]
     elif form == "b":
         processes = [NodeProcess("aero_node", domain),
                      NodeProcess("mavlink_bridge", domain, live)]
@@ -110,7 +116,8 @@ def run_link(form: str, seconds: float) -> dict:
     try:
         peer.node.create_subscription(
             WrenchStamped, "aero/wrench", lambda m: received.append((time.time(), m)),
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                       else ReliabilityPolicy.RELIABLE))
         peer.wait_for(lambda: peer.node.count_publishers("aero/wrench") > 0, 30, "the consumer")
         fake = TimedAutopilot(UdpTransport(port), seed=1)
         fake.sent_at = []
@@ -211,18 +218,18 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
-    results = {form: [] for form in "abc"}
+    results = {form: [] for form in "aebc"}
     for _ in range(args.rounds):
-        for form in "abc":
+        for form in results:
             results[form].append(run_link(form, args.seconds))
-    names = {"a": "(a) aero_node, mavlink.url set", "b": "(b) mavlink_bridge + aero_node",
-             "c": "(c) naive pair (no model)"}
+    names = {"a": "(a) aero_node, mavlink.url set", "e": "(a') the same, aero/wrench best-effort",
+             "b": "(b) mavlink_bridge + aero_node", "c": "(c) naive pair (no model)"}
     print(f"live UDP link, {args.seconds:g} s of flight a run, medians of {args.rounds} "
           "interleaved rounds")
     print(f"{'':<34s} {'CPU s/s':>8s} {'/ (c)':>6s} {'est./sample':>12s} {'lat. ms':>8s} "
           f"{'p99 ms':>7s}")
     naive_cpu = statistics.median(r["cpu"] for r in results["c"])
-    for form in "abc":
+    for form in results:
         med = {k: statistics.median(r[k] for r in results[form]) for k in results[form][0]}
         print(f"{names[form]:<34s} {med['cpu']:8.3f} {med['cpu'] / naive_cpu:6.2f} "
               f"{med['per_sample']:12.3f} {med['latency_median']:8.2f} {med['latency_p99']:7.2f}")
