@@ -305,3 +305,52 @@ def test_silence_is_warn_then_error():
     assert health.level(10.0 + SILENCE_ERROR_S + 1)[0] == 2
     health.state = "lost (the TCP server closed the connection), reconnecting"
     assert health.level(10.0)[0] == 2
+
+
+def test_a_datagram_of_many_messages_a_split_frame_and_mavlink1_all_come_out():
+    """What the transport holds is parsed at once (not pymavlink's message
+    at a time): every message of a datagram comes out, in order, each
+    stamped with its receive time; a frame cut across two reads comes out
+    whole once its rest arrives; MAVLink 1 frames beside MAVLink 2 ones."""
+    from pymavlink.dialects.v10 import ardupilotmega as mavlink1
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+    port = free_udp_port()
+    cfg = load_config(overrides=["mavlink.request_streams=false",
+                                 "mavlink.time_stamps=receive"])
+    source = MavlinkSource(f"udpin:127.0.0.1:{port}", cfg)
+    v2 = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    v1 = mavlink1.MAVLink(None, srcSystem=1, srcComponent=1)
+
+    def servo(pwm: int, mav=v2) -> bytes:
+        return mav.servo_output_raw_encode(0, 0, pwm, *([1500] * 7)).pack(mav)
+
+    heartbeat = v2.heartbeat_encode(1, 3, 0, 0, 4).pack(v2)
+    pwms = [1100 + 10 * k for k in range(12)]
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    reader = Reader(source)
+    try:
+        time.sleep(0.2)  # the reader waiting on the socket
+        sender.sendto(heartbeat + b"".join(servo(p) for p in pwms[:8]), ("127.0.0.1", port))
+        split = servo(pwms[8])
+        sender.sendto(split[:9], ("127.0.0.1", port))
+        time.sleep(0.05)
+        sender.sendto(split[9:] + servo(pwms[9], v1) + servo(pwms[10]) + servo(pwms[11], v1),
+                      ("127.0.0.1", port))
+        deadline = time.monotonic() + 5.0
+        while len(reader.flaps) < len(pwms) and time.monotonic() < deadline:
+            time.sleep(0.01)
+    finally:
+        reader.stop()
+        sender.close()
+    flaps = reader.flaps
+    assert len(flaps) == len(pwms), flaps
+    # The angle is linear in the PWM: equal steps of PWM, equal steps of angle.
+    angles = np.array([angle for _, angle in flaps])
+    assert np.allclose(np.diff(angles), angles[1] - angles[0], rtol=1e-9), angles
+    assert angles[1] != angles[0]
+    times = [t for t, _ in flaps]
+    assert times[:8] == [times[0]] * 8  # one datagram, one receive time
+    assert times[8] >= times[7] + 0.04  # the split frame: when its rest came
+    assert source.counts.by_type["SERVO_OUTPUT_RAW"] == len(pwms)
+    assert source.counts.bad_records == 0

@@ -297,6 +297,31 @@ class CycleResult:
         }
 
 
+_as_array = np.asarray
+
+
+class _ArrayConstants:
+    """The constants of :meth:`StripModel.strip_loads` that meet strip arrays,
+    as 0-d arrays. numpy takes a Python float beside an array by a slower
+    path than a 0-d array (on 20 strips about 1.0 against 0.6 us an
+    operation on numpy 2.4, 1.6 against 1.2 on 1.26), and one instant is
+    some hundred operations on 20 strips; the scalars of each call that are
+    used more than once are made 0-d there too (making one costs about what
+    it saves on one operation)."""
+
+    def __init__(self, p: AeroParameters):
+        self.wing_pitch = np.asarray(p.wing_pitch)
+        self.three_quarters = np.asarray(0.75)
+        self.half = np.asarray(0.5)
+        self.quarter = np.asarray(0.25)
+        self.two_pi = np.asarray(TWO_PI)
+        self.alpha0 = np.asarray(p.alpha0)
+        self.suction = np.asarray(p.eta_s * TWO_PI)
+        self.camber = np.asarray(-TWO_PI * p.alpha0)
+        self.stall_min = np.asarray(p.alpha_stall_min)
+        self.stall_max = np.asarray(p.alpha_stall_max)
+
+
 class StripModel:
     """The MST model of one aircraft: its wing, airfoil, air and mass.
 
@@ -343,6 +368,7 @@ class StripModel:
 
         self._kurdi_factor = kurdi_negative_factor(params.alpha_e, params.beta_e)
 
+        self._constants = _ArrayConstants(params)
         self._airspeed_terms: tuple | None = None
         self._unsteady_terms: tuple | None = None
 
@@ -389,10 +415,15 @@ class StripModel:
         pitch and frequency are scalars.
         """
         p = self.params
-        U = airspeed
-        inv_u = 1.0 / U
         y, c = self._y, self._c
         theta_bar = axis_incidence + p.wing_pitch  # mean pitch (Eq. 2)
+        w0_over_u = downwash_ratio(p.alpha0, theta_bar, self.wing.aspect_ratio)
+        # U, 1/U and one instant's twist rate meet the strips several times
+        # each: 0-d arrays (see _ArrayConstants), like the constants K.
+        U, inv_u = _as_array(airspeed), _as_array(1.0 / airspeed)
+        if isinstance(twist_gradient, (float, int)):
+            twist_gradient_dot = _as_array(twist_gradient_dot)
+        K = self._constants
 
         # Kinematics of each strip (Eqs. 1-3), exact for a rigid wing rotating
         # about its root: hdot is the downward velocity normal to the wing.
@@ -401,7 +432,7 @@ class StripModel:
         thetadot = twist_gradient_dot * y
         c_thetadot = twist_gradient_dot * self._c_y
         c_thetaddot = twist_gradient_ddot * self._c_y
-        pitch_rel = dtheta + p.wing_pitch  # theta - theta_a
+        pitch_rel = dtheta + K.wing_pitch  # theta - theta_a
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
         one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
         if one_instant:  # two calls beat four products on a single row
@@ -415,24 +446,24 @@ class StripModel:
         plunge_chordwise = hdot * sin_rel   # hdot*sin(theta - theta_a)
 
         # Relative angle of attack at 3/4 chord and its rate (Eq. 4).
-        alpha = (plunge_normal + 0.75 * c_thetadot) * inv_u + dtheta
+        alpha = (plunge_normal + K.three_quarters * c_thetadot) * inv_u + dtheta
         alphadot = ((flap_accel * self._neg_y) * cos_rel - plunge_chordwise * thetadot
-                    + 0.75 * c_thetaddot) * inv_u + thetadot
+                    + K.three_quarters * c_thetaddot) * inv_u + thetadot
 
         # Finite-wing unsteady correction (Eqs. 6-15); k = w*c/(2U) on the
         # local chord (Eq. 9).
-        in_phase, out_of_phase = self._terms_of_frequency(U, frequency_hz)
-        w0_over_u = downwash_ratio(p.alpha0, theta_bar, self.wing.aspect_ratio)
-        alpha_eff = in_phase * alpha + out_of_phase * alphadot - w0_over_u  # Eq. 14
-        alpha_total = alpha_eff + theta_bar
+        in_phase, out_of_phase = self._terms_of_frequency(airspeed, frequency_hz)
+        alpha_eff = (in_phase * alpha + out_of_phase * alphadot
+                     - _as_array(w0_over_u))                                 # Eq. 14
+        alpha_total = alpha_eff + _as_array(theta_bar)
 
         # Velocities at mid and quarter chord (Eqs. 17-22) and the flow angle
         # tau at the quarter chord (Eq. 16, with w0 a velocity: U*w0/U).
-        half_c_thetadot = 0.5 * c_thetadot
-        quarter_c_thetadot = 0.25 * c_thetadot
+        half_c_thetadot = K.half * c_thetadot
+        quarter_c_thetadot = K.quarter * c_thetadot
         vel_x = U * cos_theta - plunge_chordwise
         vel_n = U * sin_theta + plunge_normal + half_c_thetadot
-        vel_n_quarter = vel_n - (quarter_c_thetadot + U * w0_over_u)
+        vel_n_quarter = vel_n - (quarter_c_thetadot + _as_array(airspeed * w0_over_u))
         vel_n_circulation = U * alpha_total - half_c_thetadot               # Eq. 21
         vel_x2 = vel_x * vel_x
         # sqrt of the sum, not np.hypot: a quarter of the cost on a cycle grid
@@ -443,33 +474,33 @@ class StripModel:
         # Attached or separated (Eqs. 23-24); the DeLaurier 1993 variant tests
         # alpha' + theta_bar instead of tau.
         stall_test = ((flow_angle if self._stall_on_flow_angle else alpha_total)
-                      - (0.75 * inv_u) * c_thetadot)
+                      - _as_array(0.75 / airspeed) * c_thetadot)
         if p.xi > 0.0:
             delay = p.xi * np.sqrt(np.abs((0.5 * inv_u) * c * alphadot))
             attached = ((stall_test >= p.alpha_stall_min - delay)
                         & (stall_test <= p.alpha_stall_max + delay))
         else:
-            attached = ((stall_test >= p.alpha_stall_min)
-                        & (stall_test <= p.alpha_stall_max))
+            attached = ((stall_test >= K.stall_min)
+                        & (stall_test <= K.stall_max))
 
         # Attached-flow forces (Eqs. 26-29, 33-36), q = rho*U*V/2*c*dy.
-        dynamic, friction = self._terms_of_airspeed(U)
+        dynamic, friction = self._terms_of_airspeed(airspeed)
         q = v_quarter * dynamic
-        normal_coefficient = TWO_PI * (alpha_total + p.alpha0)       # Cn, Eq. 27
+        normal_coefficient = K.two_pi * (alpha_total + K.alpha0)     # Cn, Eq. 27
         normal_apparent_mass = self._apparent_mass * (
-            U * alphadot - 0.25 * c_thetaddot)                       # Eqs. 28-29
+            U * alphadot - K.quarter * c_thetaddot)                  # Eqs. 28-29
         suction_angle = alpha_total - inv_u * quarter_c_thetadot
         if self._forces_on_flow_angle:
             # q*cos(tau) and q*sin(tau) without more trigonometry.
             q_over_r = q / np.sqrt(vel_x2 + vel_n_quarter * vel_n_quarter)
             q_cos_tau, q_sin_tau = vel_x * q_over_r, vel_n_quarter * q_over_r
             normal_circulatory = normal_coefficient * q_cos_tau                # Eq. 26
-            leading_edge_suction = (p.eta_s * TWO_PI) * suction_angle * q_sin_tau  # Eq. 33
-            camber_drag = (-TWO_PI * p.alpha0) * alpha_total * q_cos_tau       # Eq. 34
+            leading_edge_suction = K.suction * suction_angle * q_sin_tau      # Eq. 33
+            camber_drag = K.camber * alpha_total * q_cos_tau                  # Eq. 34
         else:
             normal_circulatory = normal_coefficient * q
-            leading_edge_suction = (p.eta_s * TWO_PI) * suction_angle**2 * q
-            camber_drag = (-TWO_PI * p.alpha0) * alpha_total * q
+            leading_edge_suction = K.suction * suction_angle**2 * q
+            camber_drag = K.camber * alpha_total * q
         chordwise = leading_edge_suction - camber_drag                        # Eq. 32
         if p.skin_friction:
             chordwise -= friction * vel_x2                                     # Eq. 35

@@ -199,6 +199,9 @@ def open_link(url: str):
 #: once in this many (a flapping channel changes in every one): what only an
 #: error message and a warning need costs a tenth.
 SERVO_SCAN_EVERY = 10
+#: The most bytes taken from a live link's transport in one read (a UDP
+#: datagram whole; what a serial port or TCP stream holds).
+READ_BYTES = 65536
 #: Hosts that are this machine, for a UDP endpoint.
 LOCAL_HOSTS = ("127.", "localhost", "0.0.0.0", "::1", "[::1]")
 
@@ -303,6 +306,8 @@ class MavlinkSource:
         self.forwarded = [0, 0]  # messages to the endpoint, and from it
         #: The latest messages forwarded (their bytes), and the ones that came back.
         self._recently_forwarded: deque[bytes] = deque(maxlen=64)
+        #: Messages parsed from the link's last read and not yet returned.
+        self._parsed: deque = deque()
         self.forward_echoes = 0
         if not self.log and mav.forward_url != "-":
             if same_endpoint(url, mav.forward_url):
@@ -485,8 +490,7 @@ class MavlinkSource:
         if self.forward is not None:
             self._from_forward()
         try:
-            msg = self.connection.recv_match(blocking=blocking,
-                                             timeout=0.1 if self.forward is None else 0.01)
+            msg = self._receive(0.1 if self.forward is None else 0.01, blocking)
             if msg is not None and self.forward is not None and msg.get_type() != "BAD_DATA":
                 if self._came_back(msg):
                     return None  # our own forwarding, looped back by the network
@@ -499,6 +503,38 @@ class MavlinkSource:
         except Exception:  # bytes pymavlink cannot decode: count them, go on
             self.counts.undecodable += 1
         return None
+
+    def _receive(self, timeout: float, blocking: bool):
+        """The next message of the live link, or None (after ``timeout`` [s]
+        without one where ``blocking``).
+
+        Not pymavlink's recv_match: at 500 flap samples a second its
+        per-message path (a read of the transport for every message, even
+        while parsed ones wait, and a copy of each message with an instance
+        field, SERVO_OUTPUT_RAW, into per-system tables that nothing here
+        reads) costs about as much as the parsing. Here what the transport
+        holds is read at once and parsed at once (``parse_buffer``), and each
+        message is stamped with its receive time (``_timestamp``, as
+        recv_match does; here the time its bytes were read)."""
+        if self._parsed:
+            return self._parsed.popleft()
+        connection = self.connection
+        data = connection.recv(READ_BYTES)
+        if not data and blocking:
+            connection.select(timeout)
+            data = connection.recv(READ_BYTES)
+        if not data:
+            return None
+        received = time.time()  # when the bytes were read, before the parsing
+        if connection.first_byte:  # MAVLink 1 or 2, from the first frame (it may
+            connection.auto_mavlink_version(data)  # replace connection.mav)
+        messages = connection.mav.parse_buffer(data)
+        if not messages:
+            return None
+        for msg in messages:
+            msg._timestamp = received
+        self._parsed.extend(messages[1:])
+        return messages[0]
 
     def _to_forward(self, msg) -> None:
         """Every message of the link, as its bytes, to the endpoint."""

@@ -81,6 +81,9 @@ RELIABLE_PER_SAMPLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIA
                                  durability=DurabilityPolicy.VOLATILE)
 #: Queue of each input subscription: a second's flap samples at 100 Hz.
 INPUT_DEPTH = 100
+#: The reader of mavlink.url asks whether ROS is still up once in this many
+#: input events.
+READER_OK_EVERY = 64
 #: Length of a force arrow per newton of strip force [m/N].
 ARROW_SCALE = 2.0
 GREEN = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9)
@@ -203,8 +206,10 @@ class AeroNode(Node):
         clock = ClockPublisher(self.pub_clock) if source.log else None
         segment = 1
         try:
-            for event in events:
-                if not rclpy.ok():
+            for count, event in enumerate(events):
+                # rclpy.ok() takes a lock and a call into rcl: asked every
+                # READER_OK_EVERY events (a tenth of a second at the flap rate).
+                if count % READER_OK_EVERY == 0 and not rclpy.ok():
                     return
                 if clock is not None:
                     self._log_time = event.time
@@ -219,7 +224,8 @@ class AeroNode(Node):
                 if isinstance(result, Estimate):
                     self._publish_instant(result, *seconds_stamp(event.time))
         except Exception as exc:  # never let a bad record end the node silently
-            self.get_logger().error(f"mavlink reader stopped: {exc!r}")
+            if rclpy.ok():  # not a publish in the moment of shutting down
+                self.get_logger().error(f"mavlink reader stopped: {exc!r}")
         finally:
             if source.log:
                 self.get_logger().info(end_of_log(source, self.estimator.counters.estimates))
