@@ -421,7 +421,8 @@ class StripModel:
         # U, 1/U and one instant's twist rate meet the strips several times
         # each: 0-d arrays (see _ArrayConstants), like the constants K.
         U, inv_u = _as_array(airspeed), _as_array(1.0 / airspeed)
-        if isinstance(twist_gradient, (float, int)):
+        one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
+        if one_instant:
             twist_gradient_dot = _as_array(twist_gradient_dot)
         K = self._constants
 
@@ -434,7 +435,6 @@ class StripModel:
         c_thetaddot = twist_gradient_ddot * self._c_y
         pitch_rel = dtheta + K.wing_pitch  # theta - theta_a
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
-        one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
         if one_instant:  # two calls beat four products on a single row
             theta = pitch_rel + axis_incidence
             cos_theta, sin_theta = np.cos(theta), np.sin(theta)
