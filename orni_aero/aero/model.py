@@ -297,9 +297,6 @@ class CycleResult:
         }
 
 
-_as_array = np.asarray
-
-
 class _ArrayConstants:
     """The constants of :meth:`StripModel.strip_loads` that meet strip arrays,
     as 0-d arrays. numpy takes a Python float beside an array by a slower
@@ -420,10 +417,10 @@ class StripModel:
         w0_over_u = downwash_ratio(p.alpha0, theta_bar, self.wing.aspect_ratio)
         # U, 1/U and one instant's twist rate meet the strips several times
         # each: 0-d arrays (see _ArrayConstants), like the constants K.
-        U, inv_u = _as_array(airspeed), _as_array(1.0 / airspeed)
+        U, inv_u = np.asarray(airspeed), np.asarray(1.0 / airspeed)
         one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
         if one_instant:
-            twist_gradient_dot = _as_array(twist_gradient_dot)
+            twist_gradient_dot = np.asarray(twist_gradient_dot)
         K = self._constants
 
         # Kinematics of each strip (Eqs. 1-3), exact for a rigid wing rotating
@@ -453,9 +450,8 @@ class StripModel:
         # Finite-wing unsteady correction (Eqs. 6-15); k = w*c/(2U) on the
         # local chord (Eq. 9).
         in_phase, out_of_phase = self._terms_of_frequency(airspeed, frequency_hz)
-        alpha_eff = (in_phase * alpha + out_of_phase * alphadot
-                     - _as_array(w0_over_u))                                 # Eq. 14
-        alpha_total = alpha_eff + _as_array(theta_bar)
+        alpha_eff = in_phase * alpha + out_of_phase * alphadot - w0_over_u  # Eq. 14
+        alpha_total = alpha_eff + theta_bar
 
         # Velocities at mid and quarter chord (Eqs. 17-22) and the flow angle
         # tau at the quarter chord (Eq. 16, with w0 a velocity: U*w0/U).
@@ -463,7 +459,7 @@ class StripModel:
         quarter_c_thetadot = K.quarter * c_thetadot
         vel_x = U * cos_theta - plunge_chordwise
         vel_n = U * sin_theta + plunge_normal + half_c_thetadot
-        vel_n_quarter = vel_n - (quarter_c_thetadot + _as_array(airspeed * w0_over_u))
+        vel_n_quarter = vel_n - (quarter_c_thetadot + airspeed * w0_over_u)
         vel_n_circulation = U * alpha_total - half_c_thetadot               # Eq. 21
         vel_x2 = vel_x * vel_x
         # sqrt of the sum, not np.hypot: a quarter of the cost on a cycle grid
@@ -474,11 +470,11 @@ class StripModel:
         # Attached or separated (Eqs. 23-24); the DeLaurier 1993 variant tests
         # alpha' + theta_bar instead of tau.
         stall_test = ((flow_angle if self._stall_on_flow_angle else alpha_total)
-                      - _as_array(0.75 / airspeed) * c_thetadot)
+                      - (0.75 / airspeed) * c_thetadot)
         if p.xi > 0.0:
             delay = p.xi * np.sqrt(np.abs((0.5 * inv_u) * c * alphadot))
-            attached = ((stall_test >= p.alpha_stall_min - delay)
-                        & (stall_test <= p.alpha_stall_max + delay))
+            attached = ((stall_test >= K.stall_min - delay)
+                        & (stall_test <= K.stall_max + delay))
         else:
             attached = ((stall_test >= K.stall_min)
                         & (stall_test <= K.stall_max))
