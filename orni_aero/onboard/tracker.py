@@ -114,6 +114,12 @@ def diagonal(values) -> list[list[float]]:
     return [[v if i == j else 0.0 for j in range(len(values))] for i, v in enumerate(values)]
 
 
+def symmetric(p00, p01, p02, p03, p04, p11, p12, p13, p14, p22, p23, p24, p33, p34, p44):
+    """The symmetric 5 x 5 matrix of this upper triangle, as a list of rows."""
+    return [[p00, p01, p02, p03, p04], [p01, p11, p12, p13, p14], [p02, p12, p22, p23, p24],
+            [p03, p13, p23, p33, p34], [p04, p14, p24, p34, p44]]
+
+
 @dataclass(frozen=True)
 class StrokeFit:
     """A least-squares stroke over a window, referred to its latest sample:
@@ -544,33 +550,38 @@ class FlapTracker:
         gated out (the prediction stands, the update is skipped)."""
         s = self.settings
         m, a, theta, w, w_rate = self._x
-        P = self._P
+        # P is symmetric: its upper triangle, as 15 floats.
+        ((p00, p01, p02, p03, p04), (_, p11, p12, p13, p14), (_, _, p22, p23, p24),
+         (_, _, _, p33, p34), (_, _, _, _, p44)) = self._P
         # Predict: theta, w, wdot move as a constant-rate ramp, x' = F x with
         # F = I + dt*E(2,3) + dt^2/2*E(2,4) + dt*E(3,4); then P' = F P F^T + Q.
+        # F adds into rows 2 and 3 of P (G = F P: G_2 = P_2 + dt*P_3 +
+        # dt^2/2*P_4, G_3 = P_3 + dt*P_4), then into the same columns of G.
         half_dt2 = 0.5 * dt * dt
         theta += (w + 0.5 * w_rate * dt) * dt
         w += w_rate * dt
-        row2, row3, row4 = P[2], P[3], P[4]
-        P = [P[0][:], P[1][:],
-             [row2[j] + dt * row3[j] + half_dt2 * row4[j] for j in range(5)],
-             [row3[j] + dt * row4[j] for j in range(5)],
-             row4[:]]
-        for row in P:
-            col3, col4 = row[3], row[4]
-            row[2] += dt * col3 + half_dt2 * col4
-            row[3] = col3 + dt * col4
+        g23 = p23 + dt * p33 + half_dt2 * p34
+        g24 = p24 + dt * p34 + half_dt2 * p44
+        g34 = p34 + dt * p44
+        p22 = (p22 + dt * p23 + half_dt2 * p24) + dt * g23 + half_dt2 * g24
+        p23, p24 = g23 + dt * g24, g24
+        p33, p34 = (p33 + dt * p34) + dt * g34, g34
+        p02, p12 = p02 + dt * p03 + half_dt2 * p04, p12 + dt * p13 + half_dt2 * p14
+        p03, p13 = p03 + dt * p04, p13 + dt * p14
         # Q: a white jerk drives wdot; m and A wander as random walks.
         q_j = (TWO_PI * self._jerk_rate(w)) ** 2  # (rad/s^3)^2 per s
         q_ma = (AMPLITUDE_WANDER_FRACTION * s.min_amplitude) ** 2 * dt  # rad^2
+        p00 += q_ma
+        p11 += q_ma
+        # The jerk's covariance over dt on (theta, w, wdot): q_j times
+        # [[dt^5/20, dt^4/8, dt^3/6], [dt^4/8, dt^3/3, dt^2/2], [dt^3/6, dt^2/2, dt]].
         dt2 = dt * dt
-        P[0][0] += q_ma
-        P[1][1] += q_ma
-        jerk = ((dt2 * dt2 * dt / 20, dt2 * dt2 / 8, dt2 * dt / 6),
-                (dt2 * dt2 / 8, dt2 * dt / 3, dt2 / 2),
-                (dt2 * dt / 6, dt2 / 2, dt))
-        for i in range(3):
-            for j in range(3):
-                P[2 + i][2 + j] += q_j * jerk[i][j]
+        p22 += q_j * (dt2 * dt2 * dt / 20)
+        p23 += q_j * (dt2 * dt2 / 8)
+        p24 += q_j * (dt2 * dt / 6)
+        p33 += q_j * (dt2 * dt / 3)
+        p34 += q_j * (dt2 / 2)
+        p44 += q_j * dt
         # Update with beta = m + A*(sin(theta) + S(theta)), the harmonics S
         # held by their own average: H = [1, sin + S, A*(cos + S'), 0, 0].
         sin_t, cos_t = math.sin(theta), math.cos(theta)
@@ -582,8 +593,12 @@ class FlapTracker:
         else:  # the sinusoid of Eq. 1
             h1, h2 = sin_t, a * cos_t
         residual = angle - (m + a * h1)
-        PH = [row[0] + h1 * row[1] + h2 * row[2] for row in P]
-        innovation_variance = PH[0] + h1 * PH[1] + h2 * PH[2] + s.angle_noise**2
+        ph0 = p00 + h1 * p01 + h2 * p02  # P H^T
+        ph1 = p01 + h1 * p11 + h2 * p12
+        ph2 = p02 + h1 * p12 + h2 * p22
+        ph3 = p03 + h1 * p13 + h2 * p23
+        ph4 = p04 + h1 * p14 + h2 * p24
+        innovation_variance = ph0 + h1 * ph1 + h2 * ph2 + s.angle_noise**2
         gate = s.gate_sigmas * s.gate_sigmas * innovation_variance
         # Gated once locked (before, the filter is still pulling in from the
         # hand-over fit, and the lock fit clears its window of outliers).
@@ -592,7 +607,8 @@ class FlapTracker:
             self._gated_share += min(1.0, dt * w / TWO_PI) * (gated - self._gated_share)
         if gated:
             self._x = [m, a, theta % TWO_PI, w, w_rate]
-            self._P = P
+            self._P = symmetric(p00, p01, p02, p03, p04, p11, p12, p13, p14,
+                                p22, p23, p24, p33, p34, p44)
             if self._gated_since is None:
                 self._gated_since = time
             self._track_residual(dt, gate)
@@ -607,14 +623,19 @@ class FlapTracker:
                 self._reset(forget_flapping=False)
             return False
         self._gated_since = None
-        K = [v / innovation_variance for v in PH]
-        m, a, theta, w, w_rate = (m + K[0] * residual, a + K[1] * residual,
-                                  theta + K[2] * residual, w + K[3] * residual,
-                                  w_rate + K[4] * residual)
-        for i in range(5):  # P - K PH^T is symmetric: compute one triangle
-            for j in range(i, 5):
-                P[i][j] -= K[i] * PH[j]
-                P[j][i] = P[i][j]
+        k0, k1, k2, k3, k4 = (ph0 / innovation_variance, ph1 / innovation_variance,
+                              ph2 / innovation_variance, ph3 / innovation_variance,
+                              ph4 / innovation_variance)
+        m, a, theta, w, w_rate = (m + k0 * residual, a + k1 * residual,
+                                  theta + k2 * residual, w + k3 * residual,
+                                  w_rate + k4 * residual)
+        # P - K (P H^T)^T, symmetric: its upper triangle.
+        p00, p01, p02, p03, p04 = (p00 - k0 * ph0, p01 - k0 * ph1, p02 - k0 * ph2,
+                                   p03 - k0 * ph3, p04 - k0 * ph4)
+        p11, p12, p13, p14 = p11 - k1 * ph1, p12 - k1 * ph2, p13 - k1 * ph3, p14 - k1 * ph4
+        p22, p23, p24 = p22 - k2 * ph2, p23 - k2 * ph3, p24 - k2 * ph4
+        p33, p34, p44 = p33 - k3 * ph3, p34 - k3 * ph4, p44 - k4 * ph4
+        P = symmetric(p00, p01, p02, p03, p04, p11, p12, p13, p14, p22, p23, p24, p33, p34, p44)
         if locked and harmonics and a > 0.0:
             # A running Fourier average of the residual: c_k += 2/n*r/A*sin(k*theta),
             # d_k += 2/n*r/A*cos(k*theta), over all n samples since (and in) the
