@@ -186,8 +186,10 @@ def theodorsen_jones_scherer(k_squared, c1: float, c2: float):
     """F'(k) and G'(k)/k (Eqs. 7-8) from k^2, with the coefficients of
     :func:`jones_scherer_coefficients`. G'/k is regular as k -> 0 (gliding)."""
     inverse_denominator = 1.0 / (k_squared + c2 * c2)
-    f_prime = 1.0 - c1 * k_squared * inverse_denominator
-    g_prime_over_k = -c1 * c2 * inverse_denominator
+    # 1 - C1*k^2/(k^2 + C2^2), with k^2/(k^2 + C2^2) = 1 - C2^2/(k^2 + C2^2):
+    # an operation on the strips fewer.
+    f_prime = (1.0 - c1) + (c1 * c2 * c2) * inverse_denominator
+    g_prime_over_k = (-c1 * c2) * inverse_denominator
     return f_prime, g_prime_over_k
 
 
@@ -419,6 +421,10 @@ class StripModel:
         # each: 0-d arrays (see _ArrayConstants), like the constants K.
         U, inv_u = np.asarray(airspeed), np.asarray(1.0 / airspeed)
         one_instant = isinstance(twist_gradient, (float, int))  # np.float64 is a float
+        # The twist rates' products in the moment powers (Eq. 40), while they
+        # are still floats at one instant (a 0-d product costs 25 times more).
+        twist_rate_squared_u = twist_gradient_dot * twist_gradient_dot * airspeed
+        twist_rate_accel = twist_gradient_dot * twist_gradient_ddot
         if one_instant:
             twist_gradient_dot = np.asarray(twist_gradient_dot)
         K = self._constants
@@ -526,8 +532,8 @@ class StripModel:
         #   dMac*thetadot = q * cmac*c*y * twist_gradient_dot
         #   dMa*thetadot = -(rho*pi*c^3*U/16*thetadot^2 + rho*pi*c^4/128*thetaddot*thetadot)*dy
         moment_power = (q * (twist_gradient_dot * self._cmac_c_y)
-                        - (twist_gradient_dot * twist_gradient_dot * U) * self._moment_rate_y2
-                        - (twist_gradient_dot * twist_gradient_ddot) * self._moment_accel_y2)
+                        - twist_rate_squared_u * self._moment_rate_y2
+                        - twist_rate_accel * self._moment_accel_y2)
         power = (normal * (plunge_normal + quarter_c_thetadot)
                  + chordwise * plunge_chordwise)
         attached_extra = normal_apparent_mass * quarter_c_thetadot - moment_power
