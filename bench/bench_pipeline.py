@@ -14,7 +14,8 @@ A fake autopilot on 127.0.0.1 (test/fake_autopilot.py: real pymavlink bytes,
       per MAVLink message, and a relay taking each JointState and publishing a
       WrenchStamped (no model at all),
 
-for ``--seconds`` of flight each, interleaved over ``--rounds``. Reported:
+for ``--seconds`` of flight each, interleaved over ``--rounds`` (every other
+round in the reverse order), with (a)/(c) also round by round. Reported:
 CPU-seconds of the consumer processes per second of flight (from
 /proc/PID/stat, after 2 s of warm-up), the estimates per flap sample sent
 after lock, and the latency from a MAVLink message's arrival to its
@@ -219,8 +220,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
     results = {form: [] for form in "aebc"}
-    for _ in range(args.rounds):
-        for form in results:
+    for round_number in range(args.rounds):
+        # Each round in the other order than the last: a drift of the
+        # machine's speed within a round favours no form.
+        order = list(results) if round_number % 2 == 0 else list(reversed(results))
+        for form in order:
             results[form].append(run_link(form, args.seconds))
     names = {"a": "(a) aero_node, mavlink.url set", "e": "(a') the same, aero/wrench best-effort",
              "b": "(b) mavlink_bridge + aero_node", "c": "(c) naive pair (no model)"}
@@ -233,6 +237,11 @@ def main() -> None:
         med = {k: statistics.median(r[k] for r in results[form]) for k in results[form][0]}
         print(f"{names[form]:<34s} {med['cpu']:8.3f} {med['cpu'] / naive_cpu:6.2f} "
               f"{med['per_sample']:12.3f} {med['latency_median']:8.2f} {med['latency_p99']:7.2f}")
+    # Each round's own ratio, of two runs of the same round: their spread is
+    # the machine's noise on the ratio.
+    paired = [a["cpu"] / c["cpu"] for a, c in zip(results["a"], results["c"], strict=True)]
+    print("(a)/(c) round by round: " + " ".join(f"{r:.2f}" for r in paired)
+          + f"   median {statistics.median(paired):.2f}   target <= 0.6")
     topics = {"node": [], "relay": []}
     for _ in range(args.rounds):
         for form in topics:
