@@ -274,3 +274,52 @@ def test_samples_that_never_came_are_counted_from_the_gaps_in_their_stamps():
         estimator.flap_sample(t, 0.5 * math.sin(2 * math.pi * 4.0 * t) + outlier)
     assert estimator.counters.rejected_flap >= 1
     assert estimator.counters.missing_flap == 10
+
+
+@pytest.mark.parametrize("harmonics", [0, 2])
+def test_the_filter_step_is_the_matrix_ekf_step(harmonics):
+    """The tracker's unrolled predict-update on plain floats is the extended
+    Kalman filter written with matrices: x' = F x, P' = F P F^T + Q, and the
+    update with H = d(beta)/d(m, A, theta, w, wdot), K = P'H^T/(H P'H^T + r)."""
+    from orni_aero.onboard import tracker as tracker_module
+    from orni_aero.onboard.tracker import TrackerSettings, harmonic_terms
+
+    rng = np.random.default_rng(7 + harmonics)
+    tracker = FlapTracker(TrackerSettings(harmonics=harmonics))
+    tracker.state = TrackerState.TRACKING  # not gated: the update is always made
+    x = np.array([0.05, 0.5, 1.3, 2 * math.pi * 4.0, 0.4])
+    # A covariance small beside the process noise of a 10 ms step, so that
+    # each of Q's terms shows in the result.
+    root = rng.normal(size=(5, 5)) * [1e-4, 1e-4, 1e-5, 1e-4, 1e-3]
+    P = root @ root.T + np.diag([1e-9, 1e-9, 1e-11, 1e-9, 1e-7])
+    coefficients = list(rng.normal(0.0, 0.05, 2 * harmonics))
+    tracker._x, tracker._P, tracker._h = list(x), P.tolist(), list(coefficients)
+    dt, angle = 0.01, 0.43
+    assert tracker._filter(1.0, dt, angle)
+
+    F = np.eye(5)
+    F[2, 3], F[2, 4], F[3, 4] = dt, dt * dt / 2, dt
+    predicted = F @ x
+    q_j = (2 * math.pi * tracker._jerk_rate(predicted[3])) ** 2
+    q_ma = (tracker_module.AMPLITUDE_WANDER_FRACTION * tracker.settings.min_amplitude) ** 2 * dt
+    Q = np.zeros((5, 5))
+    Q[0, 0] = Q[1, 1] = q_ma
+    Q[2:, 2:] = q_j * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6],
+                                [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+                                [dt**3 / 6, dt**2 / 2, dt]])
+    P_predicted = F @ P @ F.T + Q
+    m, a, theta = predicted[:3]
+    stroke, slope, _ = harmonic_terms(coefficients, math.sin(theta), math.cos(theta))
+    H = np.array([1.0, math.sin(theta) + stroke, a * (math.cos(theta) + slope), 0.0, 0.0])
+    innovation = H @ P_predicted @ H + tracker.settings.angle_noise**2
+    K = P_predicted @ H / innovation
+    updated = predicted + K * (angle - (m + a * (math.sin(theta) + stroke)))
+    P_updated = P_predicted - np.outer(K, H @ P_predicted)
+
+    assert tracker._x[0] == pytest.approx(updated[0], abs=1e-12)
+    assert tracker._x[1] == pytest.approx(updated[1], abs=1e-12)
+    assert wrap(tracker._x[2] - updated[2]) == pytest.approx(0.0, abs=1e-12)
+    assert tracker._x[3:] == pytest.approx(updated[3:], rel=1e-12)
+    P_tracker = np.array(tracker._P)
+    assert np.array_equal(P_tracker, P_tracker.T)  # kept exactly symmetric
+    assert np.allclose(P_tracker, P_updated, rtol=1e-9, atol=0.0)
