@@ -343,6 +343,9 @@ TIMESYNC_BURST_S, TIMESYNC_BURST_PERIOD_S = 2.0, 0.05
 #: Silence after which the next HEARTBEAT of the autopilot asks for the
 #: streams again (it may have rebooted, or the link been down) [s].
 RESTREAM_SILENCE_S = 3.0
+#: How often ``tick`` looks at what is due [s]: it is called at every read
+#: (500 times a second and more), the periods it keeps are 50 ms and longer.
+TICK_PERIOD_S = 0.01
 
 
 class AutopilotLink:
@@ -367,7 +370,7 @@ class AutopilotLink:
         self.target: tuple[int, int] | None = None
         self.acks: dict[str, int] = {}
         self.timesync_answers = 0
-        self._next_heartbeat = self._next_timesync = -math.inf
+        self._next_heartbeat = self._next_timesync = self._next_tick = -math.inf
         self._burst_until = math.inf
         self._last_vehicle_heartbeat = -math.inf
         self._timesync_sent: dict[int, float] = {}
@@ -376,7 +379,7 @@ class AutopilotLink:
         """A (re)opened connection: ask for everything again."""
         self.connection = connection
         self.health.state = "connected"
-        self._next_heartbeat = self._next_timesync = -math.inf
+        self._next_heartbeat = self._next_timesync = self._next_tick = -math.inf
         self._burst_until = math.inf  # from the first TIMESYNC sent: see tick
         if self.target is not None:
             self.streams.start()
@@ -387,8 +390,10 @@ class AutopilotLink:
         self.health.losses += 1
 
     def tick(self, now: float) -> None:
-        if not self.request_streams or self.health.state != "connected":
+        if now < self._next_tick or not self.request_streams \
+                or self.health.state != "connected":
             return
+        self._next_tick = now + TICK_PERIOD_S
         mav = self.connection.mav
         if now >= self._next_heartbeat:
             self._next_heartbeat = now + HEARTBEAT_PERIOD_S
@@ -426,6 +431,7 @@ class AutopilotLink:
             if self.target is None or now - self._last_vehicle_heartbeat > RESTREAM_SILENCE_S:
                 self.target = (msg.get_srcSystem(), msg.get_srcComponent())
                 self.streams.start()
+                self._next_tick = -math.inf  # the requests at the next read
             self._last_vehicle_heartbeat = now
         elif mtype == "COMMAND_ACK" and msg.command == MAV_CMD_SET_MESSAGE_INTERVAL:
             name = MAV_RESULT.get(msg.result, f"result {msg.result}")
@@ -441,7 +447,7 @@ class AutopilotLink:
     def rebooted(self) -> None:
         """The autopilot's time went back: its stream settings are gone, and
         the clock wants round trips at once."""
-        self._next_timesync = -math.inf
+        self._next_timesync = self._next_tick = -math.inf
         self._burst_until = math.inf
         if self.target is not None:
             self.streams.start()
