@@ -310,6 +310,9 @@ class _ArrayConstants:
 
     def __init__(self, p: AeroParameters):
         self.wing_pitch = np.asarray(p.wing_pitch)
+        self.three_quarters = np.asarray(0.75)
+        self.half = np.asarray(0.5)
+        self.quarter = np.asarray(0.25)
         self.two_pi = np.asarray(TWO_PI)
         self.alpha0 = np.asarray(p.alpha0)
         self.suction = np.asarray(p.eta_s * TWO_PI)
@@ -340,12 +343,8 @@ class StripModel:
         self._y = y
         self._neg_y = -y
         self._c = c
-        # The twist is linear in y, so c*thetadot = twist_gradient_dot*(c*y):
-        # the shares of c*y that the pitch rate and acceleration move with
-        # (the quarter, mid and three-quarter chord points).
-        self._quarter_c_y = 0.25 * c * y
-        self._half_c_y = 0.5 * c * y
-        self._three_quarter_c_y = 0.75 * c * y
+        # The twist is linear in y, so c*thetadot = twist_gradient_dot*(c*y).
+        self._c_y = c * y
         self._jones_factor = wing.aspect_ratio / (2.0 + wing.aspect_ratio)  # Eqs. 6, 14
         self._jones_c1, self._jones_c2 = jones_scherer_coefficients(wing.aspect_ratio)
         self._jones_c = self._jones_factor * c
@@ -428,7 +427,6 @@ class StripModel:
         twist_rate_accel = twist_gradient_dot * twist_gradient_ddot
         if one_instant:
             twist_gradient_dot = np.asarray(twist_gradient_dot)
-            twist_gradient_ddot = np.asarray(twist_gradient_ddot)
         K = self._constants
 
         # Kinematics of each strip (Eqs. 1-3), exact for a rigid wing rotating
@@ -436,13 +434,8 @@ class StripModel:
         hdot = flap_rate * self._neg_y
         dtheta = twist_gradient * y
         thetadot = twist_gradient_dot * y
-        # The pitching's velocities and accelerations at chord points:
-        # c*thetadot/4, c*thetadot/2, 3*c*thetadot/4, c*thetaddot/4, 3*c*thetaddot/4.
-        quarter_c_thetadot = twist_gradient_dot * self._quarter_c_y
-        half_c_thetadot = twist_gradient_dot * self._half_c_y
-        three_quarter_c_thetadot = twist_gradient_dot * self._three_quarter_c_y
-        quarter_c_thetaddot = twist_gradient_ddot * self._quarter_c_y
-        three_quarter_c_thetaddot = twist_gradient_ddot * self._three_quarter_c_y
+        c_thetadot = twist_gradient_dot * self._c_y
+        c_thetaddot = twist_gradient_ddot * self._c_y
         pitch_rel = dtheta + K.wing_pitch  # theta - theta_a
         cos_rel, sin_rel = np.cos(pitch_rel), np.sin(pitch_rel)
         if one_instant:  # two calls beat four products on a single row
@@ -456,9 +449,9 @@ class StripModel:
         plunge_chordwise = hdot * sin_rel   # hdot*sin(theta - theta_a)
 
         # Relative angle of attack at 3/4 chord and its rate (Eq. 4).
-        alpha = (plunge_normal + three_quarter_c_thetadot) * inv_u + dtheta
+        alpha = (plunge_normal + K.three_quarters * c_thetadot) * inv_u + dtheta
         alphadot = ((flap_accel * self._neg_y) * cos_rel - plunge_chordwise * thetadot
-                    + three_quarter_c_thetaddot) * inv_u + thetadot
+                    + K.three_quarters * c_thetaddot) * inv_u + thetadot
 
         # Finite-wing unsteady correction (Eqs. 6-15); k = w*c/(2U) on the
         # local chord (Eq. 9).
@@ -467,13 +460,12 @@ class StripModel:
         alpha_total = alpha_eff + theta_bar
 
         # Velocities at mid and quarter chord (Eqs. 17-22) and the flow angle
-        # tau at the quarter chord (Eq. 16, with w0 a velocity: U*w0/U). The
-        # mid chord's normal velocity Vn = U*sin(theta) + hdot*cos + c*thetadot/2
-        # is needed only where the flow separates (below); the quarter
-        # chord's is c*thetadot/4 less, and less the downwash.
+        # tau at the quarter chord (Eq. 16, with w0 a velocity: U*w0/U).
+        half_c_thetadot = K.half * c_thetadot
+        quarter_c_thetadot = K.quarter * c_thetadot
         vel_x = U * cos_theta - plunge_chordwise
-        vel_n_plunge = U * sin_theta + plunge_normal
-        vel_n_quarter = vel_n_plunge + (quarter_c_thetadot - airspeed * w0_over_u)
+        vel_n = U * sin_theta + plunge_normal + half_c_thetadot
+        vel_n_quarter = vel_n - (quarter_c_thetadot + airspeed * w0_over_u)
         vel_n_circulation = U * alpha_total - half_c_thetadot               # Eq. 21
         vel_x2 = vel_x * vel_x
         # sqrt of the sum, not np.hypot: a quarter of the cost on a cycle grid
@@ -484,7 +476,7 @@ class StripModel:
         # Attached or separated (Eqs. 23-24); the DeLaurier 1993 variant tests
         # alpha' + theta_bar instead of tau.
         stall_test = ((flow_angle if self._stall_on_flow_angle else alpha_total)
-                      - three_quarter_c_thetadot * inv_u)
+                      - (0.75 / airspeed) * c_thetadot)
         if p.xi > 0.0:
             delay = p.xi * np.sqrt(np.abs((0.5 * inv_u) * c * alphadot))
             attached = ((stall_test >= K.stall_min - delay)
@@ -498,7 +490,7 @@ class StripModel:
         q = v_quarter * dynamic
         normal_coefficient = K.two_pi * (alpha_total + K.alpha0)     # Cn, Eq. 27
         normal_apparent_mass = self._apparent_mass * (
-            U * alphadot - quarter_c_thetaddot)                      # Eqs. 28-29
+            U * alphadot - K.quarter * c_thetaddot)                  # Eqs. 28-29
         suction_angle = alpha_total - inv_u * quarter_c_thetadot
         if self._forces_on_flow_angle:
             # q*cos(tau) and q*sin(tau) without more trigonometry.
@@ -521,7 +513,6 @@ class StripModel:
         all_attached = np.count_nonzero(attached) == attached.size  # cheaper than .all()
         normal = normal_circulatory + normal_apparent_mass                   # Eq. 25
         if not all_attached:
-            vel_n = vel_n_plunge + half_c_thetadot                           # Vn
             v_mid = np.sqrt(vel_x2 + vel_n * vel_n)                          # V-hat
             normal_separated = (v_mid * vel_n * self._separated_factor
                                 + 0.5 * normal_apparent_mass)
