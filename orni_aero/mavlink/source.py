@@ -519,10 +519,12 @@ class MavlinkSource:
         if self._parsed:
             return self._parsed.popleft()
         connection = self.connection
+        # Blocking, wait before reading: at the flap rate each datagram comes
+        # alone, and a read of an empty port costs a system call and, in
+        # pymavlink, an exception (a wait on a port with data returns at once).
+        if blocking and not connection.select(timeout):
+            return None
         data = connection.recv(READ_BYTES)
-        if not data and blocking:
-            connection.select(timeout)
-            data = connection.recv(READ_BYTES)
         if not data:
             return None
         received = time.time()  # when the bytes were read, before the parsing
