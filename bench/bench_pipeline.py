@@ -214,18 +214,21 @@ def run_topics(form: str, seconds: float) -> float:
         stop(process)
 
 
+def interleaved(forms, rounds: int):
+    """The forms, round after round, each round in the other order than the
+    last: a drift of the machine's speed within a round favours no form."""
+    for round_number in range(rounds):
+        yield from (forms if round_number % 2 == 0 else reversed(list(forms)))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
     results = {form: [] for form in "aebc"}
-    for round_number in range(args.rounds):
-        # Each round in the other order than the last: a drift of the
-        # machine's speed within a round favours no form.
-        order = list(results) if round_number % 2 == 0 else list(reversed(results))
-        for form in order:
-            results[form].append(run_link(form, args.seconds))
+    for form in interleaved(results, args.rounds):
+        results[form].append(run_link(form, args.seconds))
     names = {"a": "(a) aero_node, mavlink.url set", "e": "(a') the same, aero/wrench best-effort",
              "b": "(b) mavlink_bridge + aero_node", "c": "(c) naive pair (no model)"}
     print(f"live UDP link, {args.seconds:g} s of flight a run, medians of {args.rounds} "
@@ -243,9 +246,8 @@ def main() -> None:
     print("(a)/(c) round by round: " + " ".join(f"{r:.2f}" for r in paired)
           + f"   median {statistics.median(paired):.2f}   target <= 0.6")
     topics = {"node": [], "relay": []}
-    for _ in range(args.rounds):
-        for form in topics:
-            topics[form].append(run_topics(form, args.seconds / 2))
+    for form in interleaved(topics, args.rounds):
+        topics[form].append(run_topics(form, args.seconds / 2))
     node, relay = (statistics.median(topics[f]) for f in ("node", "relay"))
     print(f"fed by topics (flap 500 Hz, imu 100, velocity 50, airspeed 20): aero_node "
           f"{node:.3f} CPU s/s, naive relay {relay:.3f}: ratio {node / relay:.2f}   "

@@ -449,7 +449,8 @@ class StripModel:
         plunge_chordwise = hdot * sin_rel   # hdot*sin(theta - theta_a)
 
         # Relative angle of attack at 3/4 chord and its rate (Eq. 4).
-        alpha = (plunge_normal + K.three_quarters * c_thetadot) * inv_u + dtheta
+        three_quarter_c_thetadot = K.three_quarters * c_thetadot  # also in the stall test
+        alpha = (plunge_normal + three_quarter_c_thetadot) * inv_u + dtheta
         alphadot = ((flap_accel * self._neg_y) * cos_rel - plunge_chordwise * thetadot
                     + K.three_quarters * c_thetaddot) * inv_u + thetadot
 
@@ -476,7 +477,7 @@ class StripModel:
         # Attached or separated (Eqs. 23-24); the DeLaurier 1993 variant tests
         # alpha' + theta_bar instead of tau.
         stall_test = ((flow_angle if self._stall_on_flow_angle else alpha_total)
-                      - (0.75 / airspeed) * c_thetadot)
+                      - three_quarter_c_thetadot * inv_u)
         if p.xi > 0.0:
             delay = p.xi * np.sqrt(np.abs((0.5 * inv_u) * c * alphadot))
             attached = ((stall_test >= K.stall_min - delay)
