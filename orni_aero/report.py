@@ -10,6 +10,7 @@ import csv
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -58,33 +59,74 @@ def write_csv(path: str, header: Iterable[str], rows: Iterable[Iterable]) -> Non
         writer.writerows(rows)
 
 
+def output_target(path: str | os.PathLike) -> tuple[Path, bool]:
+    """Where an output named ``path`` is written, and whether it is written
+    through: a path that does not exist or is a regular file is replaced
+    whole (False); a symlink, by its target's rules (the link stays a link);
+    a character device or a FIFO (``/dev/stdout``, a pipe) is written
+    through (True), never replaced. Anything else (a folder, a block
+    device, a socket) is refused with InputError."""
+    try:
+        mode = os.stat(path).st_mode  # through symlinks
+    except FileNotFoundError:
+        # Nothing there, or a dangling symlink: its target is created.
+        return Path(os.path.realpath(path)), False
+    except OSError as exc:
+        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    if stat.S_ISREG(mode):
+        return Path(os.path.realpath(path)), False
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        # The path itself, not its resolution: /dev/stdout is a link to
+        # /proc/self/fd/1, whose "target" a pipe names but is no path.
+        return Path(path), True
+    kind = "a folder" if stat.S_ISDIR(mode) else "a block device" if stat.S_ISBLK(mode) \
+        else "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
+    raise InputError(f"{path}: is {kind}; an output is a file, a character device or a FIFO")
+
+
 class OutputFile:
     """An output written whole or not at all: into a temporary file in the
-    same folder (``temporary``), renamed onto ``path`` by :meth:`commit`, or
-    removed by :meth:`discard`; what stood at ``path`` before stays until the
-    rename, and a reader never sees half a file. Two writers of one path each
-    leave a whole file (the last rename wins)."""
+    folder of the file it replaces (``temporary``), renamed over it by
+    :meth:`commit`, or removed by :meth:`discard`; what stood there before
+    stays until the rename, and a reader never sees half a file. Two
+    writers of one path each leave a whole file (the last rename wins).
+
+    Only a regular file (or nothing) is replaced (:func:`output_target`): a
+    symlink's target is written and the link stays; a character device or
+    FIFO is written through (``temporary`` is the path itself, and a
+    failure cannot be taken back)."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
-        folder = self.path.parent
+        self.target, self.through = output_target(path)
+        if self.through:
+            self.temporary = str(self.path)
+            return
         try:
-            handle, name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part"
-                                            + self.path.suffix, dir=folder)
+            handle, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part"
+                                            + self.path.suffix, dir=self.target.parent)
         except OSError as exc:
             raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
         os.close(handle)
         self.temporary = name
 
     def commit(self) -> None:
+        if self.through:
+            return
         try:
-            os.chmod(self.temporary, 0o666 & ~_UMASK)  # mkstemp's 0600 is no output's
-            os.replace(self.temporary, self.path)
+            try:  # a file replaced keeps its mode; a new one has the umask's
+                mode = stat.S_IMODE(os.stat(self.target).st_mode)
+            except FileNotFoundError:
+                mode = 0o666 & ~_UMASK  # mkstemp's 0600 is no output's
+            os.chmod(self.temporary, mode)
+            os.replace(self.temporary, self.target)
         except OSError as exc:
             self.discard()
             raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
 
     def discard(self) -> None:
+        if self.through:
+            return
         with contextlib.suppress(FileNotFoundError):
             os.unlink(self.temporary)
 
@@ -149,7 +191,10 @@ def output_file(option: str, path: str | None, formats: tuple[str, ...] = ()) ->
                          + ", ".join("." + f for f in formats))
     if where.is_dir():
         raise InputError(f"{option} {path}: is a folder; expected a file name")
-    folder = where.parent
-    if not folder.is_dir():
-        raise InputError(f"{option} {path}: folder {folder} does not exist")
+    try:
+        target, through = output_target(path)
+    except InputError as exc:
+        raise InputError(f"{option} {exc}") from None
+    if not through and not target.parent.is_dir():
+        raise InputError(f"{option} {path}: folder {target.parent} does not exist")
     return path

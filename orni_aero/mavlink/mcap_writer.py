@@ -50,14 +50,21 @@ class McapWriter:
         self._chunk_indexes: list[bytes] = []
         self._counts: Counter = Counter()
         self._start = self._end = None
-        stream.write(MAGIC + _record(HEADER, _string(profile) + _string(library)))
+        #: Bytes written so far: the offsets of the index, counted rather than
+        #: asked of the stream (a pipe or a device has no position).
+        self._offset = 0
+        self._write(MAGIC + _record(HEADER, _string(profile) + _string(library)))
+
+    def _write(self, data: bytes) -> None:
+        self._stream.write(data)
+        self._offset += len(data)
 
     def schema(self, name: str, encoding: str, data: bytes) -> int:
         schema_id = len(self._schemas) + 1
         record = _record(SCHEMA, struct.pack("<H", schema_id) + _string(name)
                          + _string(encoding) + struct.pack("<I", len(data)) + data)
         self._schemas.append(record)
-        self._stream.write(record)
+        self._write(record)
         return schema_id
 
     def channel(self, topic: str, encoding: str, schema_id: int,
@@ -67,7 +74,7 @@ class McapWriter:
         record = _record(CHANNEL, struct.pack("<HH", channel_id, schema_id) + _string(topic)
                          + _string(encoding) + struct.pack("<I", len(entries)) + entries)
         self._channels.append(record)
-        self._stream.write(record)
+        self._write(record)
         return channel_id
 
     def message(self, channel_id: int, log_time: int, data: bytes) -> None:
@@ -95,14 +102,14 @@ class McapWriter:
         self._end = end if self._end is None else max(self._end, end)
         chunk = _record(CHUNK, struct.pack("<QQQI", start, end, len(body), zlib.crc32(body))
                         + _string("") + struct.pack("<Q", len(body)) + body)
-        chunk_offset = self._stream.tell()
-        self._stream.write(chunk)
-        index_offsets, index_start = [], self._stream.tell()
+        chunk_offset = self._offset
+        self._write(chunk)
+        index_offsets, index_start = [], self._offset
         for channel_id, packed in sorted(indexes.items()):
-            index_offsets.append((channel_id, self._stream.tell()))
-            self._stream.write(_record(MESSAGE_INDEX, struct.pack("<HI", channel_id, len(packed))
+            index_offsets.append((channel_id, self._offset))
+            self._write(_record(MESSAGE_INDEX, struct.pack("<HI", channel_id, len(packed))
                                        + bytes(packed)))
-        index_length = self._stream.tell() - index_start
+        index_length = self._offset - index_start
         offsets = b"".join(struct.pack("<HQ", c, o) for c, o in index_offsets)
         self._chunk_indexes.append(_record(CHUNK_INDEX, struct.pack(
             "<QQQQ", start, end, chunk_offset, len(chunk)) + struct.pack("<I", len(offsets))
@@ -113,9 +120,9 @@ class McapWriter:
     def finish(self) -> None:
         """The last chunk, the data end, the summary and the footer."""
         self._write_chunk()
-        stream = self._stream
-        stream.write(_record(DATA_END, struct.pack("<I", 0)))
-        summary_start = stream.tell()
+        write = self._write
+        write(_record(DATA_END, struct.pack("<I", 0)))
+        summary_start = self._offset
         counts = b"".join(struct.pack("<HQ", c, n) for c, n in sorted(self._counts.items()))
         statistics = _record(STATISTICS, struct.pack(
             "<QHIIIIQQ", sum(self._counts.values()), len(self._schemas), len(self._channels),
@@ -126,13 +133,13 @@ class McapWriter:
                                 (STATISTICS, [statistics]),
                                 (CHUNK_INDEX, self._chunk_indexes)):
             if records:
-                group_start = stream.tell()
-                stream.write(b"".join(records))
-                groups.append((opcode, group_start, stream.tell() - group_start))
-        summary_offset_start = stream.tell()
+                group_start = self._offset
+                write(b"".join(records))
+                groups.append((opcode, group_start, self._offset - group_start))
+        summary_offset_start = self._offset
         for opcode, group_start, length in groups:
-            stream.write(_record(SUMMARY_OFFSET, struct.pack("<BQQ", opcode, group_start,
+            write(_record(SUMMARY_OFFSET, struct.pack("<BQQ", opcode, group_start,
                                                              length)))
-        stream.write(_record(FOOTER, struct.pack("<QQI", summary_start, summary_offset_start,
+        write(_record(FOOTER, struct.pack("<QQI", summary_start, summary_offset_start,
                                                  0)))
-        stream.write(MAGIC)
+        write(MAGIC)

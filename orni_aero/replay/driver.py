@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from orni_aero.config import Config
+from orni_aero.errors import InputError
 from orni_aero.mavlink.sources import open_source
 from orni_aero.onboard.estimator import (
     INVALID_AIRSPEED,
@@ -115,10 +116,17 @@ class CsvStream:
         self._writer.writerow(COLUMNS)
 
     def add(self, values: ReplayRow) -> None:
-        self._writer.writerow([cell(v, 7) for v in values])
+        try:
+            self._writer.writerow([cell(v, 7) for v in values])
+        except OSError as exc:  # a full disk, /dev/full: the output's fault, not ours
+            raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
 
     def close(self, keep: bool) -> None:
-        self._file.close()
+        try:
+            self._file.close()
+        except OSError as exc:
+            self._output.discard()
+            raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
         if keep:
             self._output.commit()
         else:
@@ -205,7 +213,10 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
             stream = CsvStream(csv_path)
             sinks.append(stream)
         recorder = BagRecorder(bag, cfg) if bag else None
-        estimator, start, flap_range = _replay(source, cfg, progress, recorder, sinks)
+        try:
+            estimator, start, flap_range = _replay(source, cfg, progress, recorder, sinks)
+        except OSError as exc:  # an output on a full disk, a log on a failing one
+            raise InputError(f"{exc.filename or path}: {exc.strerror or exc}") from None
         _summarize(out, source, estimator, path, cfg, start, flap_range,
                    time.process_time() - started)
         done = out.summary["estimates"] > 0
@@ -270,6 +281,9 @@ def main_reason(source, estimator: AeroEstimator, cfg: Config) -> str:
     kind, n = refusals.most_common(1)[0]
     samples = estimator.counters.flap_samples
     if kind in (NO_AIRSPEED, INVALID_AIRSPEED) and not counts.events[AIRSPEED]:
+        problem = getattr(source, "input_problem", lambda name: None)("airspeed")
+        if problem:
+            return f"no airspeed: {problem}"
         return ("the log has no airspeed (VFR_HUD or AIRSPEED; ARSP or CTUN; "
                 "airspeed_validated; an airspeed topic): the model needs the true airspeed")
     if kind == NOT_LOCKED:
@@ -307,6 +321,7 @@ def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
         assumptions.append("no accelerometer in the log: no model check, no calibration")
     assumptions += getattr(source, "assumptions", [])
     warnings = []
+    warnings += getattr(source, "warnings", [])
     if getattr(source, "truncated", False):
         warnings.append(f"{path}: truncated (the recording was cut): read what it holds")
     low, high = flap_range
