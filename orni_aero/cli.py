@@ -15,6 +15,7 @@ import argparse
 import contextlib
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -336,6 +337,7 @@ def cmd_replay(args) -> int:
     output_file("--csv", args.csv)
     output_file("--plot", args.plot, PLOT_FORMATS)
     output_file("--bag", args.bag, ("mcap",))
+    refuse_bag_in_bag_folder("--bag", args.bag)
     refuse_overwriting_inputs({"--csv": args.csv, "--plot": args.plot, "--bag": args.bag},
                               [args.log, args.config])
     topics = {}
@@ -379,9 +381,26 @@ def cmd_replay(args) -> int:
     return 0
 
 
+def refuse_bag_in_bag_folder(option: str, path: str | None) -> None:
+    """A bag is written beside a rosbag2 bag folder, never into one: the
+    folder would then hold a file its metadata.yaml does not list."""
+    from orni_aero.mavlink.bag import inside_bag_folder
+    folder = inside_bag_folder(path) if path else None
+    if folder is not None:
+        raise InputError(f"{option} {path}: is inside the rosbag2 bag folder {folder}; "
+                         "write the bag elsewhere")
+
+
 def cmd_campaign(args, logs: list[str]) -> int:
     """Many logs: a process pool, one summary row per flight."""
-    from orni_aero.replay.campaign import SUMMARY_COLUMNS, jobs_default, run_campaign
+    from orni_aero.replay.campaign import (
+        SUMMARY_COLUMNS,
+        check_outputs,
+        jobs_default,
+        output_names,
+        run_campaign,
+        stopping_on_signals,
+    )
 
     _config(args)  # a bad configuration is refused once, before any worker starts
     if not logs:
@@ -390,17 +409,22 @@ def cmd_campaign(args, logs: list[str]) -> int:
         if getattr(args, option):
             raise InputError(f"--{option.replace('_', '-')}: one log only; a campaign writes "
                              "each log's CSV and plot (and bag, --bags) into --out DIR")
-    output_file("--summary", args.summary, ("csv",))
-    refuse_overwriting_inputs({"--summary": args.summary, "--out": args.out},
-                              [*logs, args.config])
+    if args.bags and not args.out:
+        raise InputError("--bags: needs --out DIR")
+    names = output_names(logs)
+    # Every output of every flight, before the first starts: none an input,
+    # none another's.
+    check_outputs(logs, names, args.out, args.bags, args.summary, args.config)
+    if args.bags:
+        refuse_bag_in_bag_folder("--out", str(Path(args.out) / "x.mcap"))
+    refuse_overwriting_inputs({"--out": args.out}, [*logs, args.config])
     if args.out:
         try:
             Path(args.out).mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError(f"--out {args.out}: cannot create: {exc.strerror or exc}") \
                 from None
-    if args.bags and not args.out:
-        raise InputError("--bags: needs --out DIR")
+    output_file("--summary", args.summary, ("csv",))  # its folder may be --out, made now
     jobs = args.jobs or jobs_default()
 
     def say(row):
@@ -408,22 +432,24 @@ def cmd_campaign(args, logs: list[str]) -> int:
             state = ("ok" if row["exit_status"] == 0 else f"exit {row['exit_status']}: "
                      f"{row['error']}")
             print(f"{row['log']}: {row['estimates'] or 0} estimates; {state}", flush=True)
-    rows, interrupted = run_campaign(logs, args.config, args.overrides, args.node, jobs,
-                                     args.out, args.bags, say)
-    if args.summary:
-        write_csv(args.summary, SUMMARY_COLUMNS,
-                  ([cell(r[c]) if not isinstance(r[c], str) else r[c] for c in SUMMARY_COLUMNS]
-                   for r in rows))
-    if args.json:
-        print_json({"flights": rows, "interrupted": interrupted})
-    else:
-        estimated = sum(r["exit_status"] == 0 for r in rows)
-        print(f"{len(rows)} of {len(logs)} flights replayed ({jobs} jobs): {estimated} "
-              f"estimated, {len(rows) - estimated} not" + (", interrupted" if interrupted
-                                                          else ""))
-        say_written(args.summary)
+    with stopping_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C, the summary of the rows done
+        rows, interrupted = run_campaign(logs, args.config, args.overrides, args.node, jobs,
+                                         args.out, args.bags, say, names)
+        if args.summary:
+            write_csv(args.summary, SUMMARY_COLUMNS,
+                      ([cell(r[c]) if not isinstance(r[c], str) else r[c]
+                        for c in SUMMARY_COLUMNS] for r in rows))
+        if args.json:
+            print_json({"flights": rows, "interrupted": bool(interrupted)})
+        else:
+            estimated = sum(r["exit_status"] == 0 for r in rows)
+            print(f"{len(rows)} of {len(logs)} flights replayed ({jobs} jobs): {estimated} "
+                  f"estimated, {len(rows) - estimated} not"
+                  + (f", interrupted ({signal.Signals(interrupted).name})" if interrupted
+                     else ""), flush=True)
+            say_written(args.summary)
     if interrupted:
-        return 130
+        return 128 + interrupted
     return 0 if all(r["exit_status"] == 0 for r in rows) else 1
 
 
@@ -466,13 +492,24 @@ def cmd_inspect(args) -> int:
     print(f"{args.log}: {report['kind']}, {report['duration_s']:.1f} s in "
           f"{report['time_segments']} segment(s), {report['bad_records']} bad records, "
           f"{report['time_outliers']} stamps out of line")
+    if report.get("vehicle_type"):
+        print(f"vehicle: {report['vehicle_type']} (HEARTBEAT)")
+    if report.get("topics"):
+        print("topics:")
+        for topic, kind in report["topics"].items():
+            print(f"  {topic:<24s} {kind or '(no schema)'}, "
+                  f"{report['topic_messages'].get(topic, 0)} messages")
+    for warning in report.get("warnings", []):
+        print(f"warning: {warning}")
     print("flap sources (a channel or value that changes):")
     if not report["flap_sources"]:
         print("  none")
     for c in report["flap_sources"]:
         state = "trackable" if c["trackable"] else "not trackable: " + "; ".join(c["why_not"])
+        drives = f" [{c['function']}]" if c.get("function") else ""
         print(f"  {c['flap_source']:<16s} {c['rate_hz']:7.1f} samples/s, "
-              f"{c['dominant_frequency_hz']:6.2f} Hz, {c['amplitude_deg']:5.1f} deg: {state}")
+              f"{c['dominant_frequency_hz']:6.2f} Hz, {c['amplitude_deg']:5.1f} deg{drives}: "
+              f"{state}")
     print("inputs:")
     for name, messages in report["inputs"].items():
         print(f"  {name:<14s} " + ", ".join(

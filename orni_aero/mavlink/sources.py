@@ -7,6 +7,7 @@ live link, each satisfying orni_aero.onboard.events.Source."""
 from __future__ import annotations
 
 import os
+import stat
 
 from orni_aero.config import Config
 from orni_aero.mavlink.bag import BagSource, is_bag
@@ -18,12 +19,26 @@ LIVE_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:", "se
                  "/dev/", "com")
 
 
+def is_device(path: str) -> bool:
+    """A path that is no file: a character device (a serial port, a
+    terminal), a FIFO or a socket: read, it never ends."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
+
+
 def open_source(path: str, cfg: Config, flap_source: str | None = None,
                 topics: dict[str, str] | None = None, live: bool = False):
     """The source of a log or bag (MavlinkSource, UlogSource, BagSource), by
     what the file is; with ``live``, a live MAVLink link too (the nodes'
     mavlink.url). Without, a live link is refused: a replay reads logs (a
     link never ends, and the replay would talk to the vehicle)."""
+    if not live and is_device(path):
+        raise SourceError(f"{path}: a device (a serial port: a live link), not a log; replay "
+                          "reads logs (.tlog, .bin, .ulg, a rosbag2 bag); for a live link run "
+                          "aero_node or mavlink_bridge with mavlink.url")
     if is_bag(path):
         return BagSource(path, cfg, topics)
     if topics:

@@ -10,9 +10,12 @@ KEPT_ROWS rows of a flight).
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import math
+import multiprocessing
 import os
+import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
@@ -24,7 +27,7 @@ from orni_aero.errors import InputError
 #: Files a campaign takes from a folder.
 LOG_SUFFIXES = (".tlog", ".bin", ".log", ".ulg", ".mcap", ".db3")
 #: The columns of the summary, one row per flight.
-SUMMARY_COLUMNS = ("log", "exit_status", "error", "duration_s", "estimates",
+SUMMARY_COLUMNS = ("log", "output_name", "exit_status", "error", "duration_s", "estimates",
                    "no_estimate_samples", "no_estimate_reasons", "frequency_min_hz",
                    "frequency_max_hz", "lift_to_weight_mean", "thrust_mean_n",
                    "power_mean_w", "stall_fraction_mean", "lift_factor", "drag_area_m2",
@@ -33,9 +36,21 @@ SUMMARY_COLUMNS = ("log", "exit_status", "error", "duration_s", "estimates",
 KEPT_ROWS = 20_000
 
 
+def _identity(path: str):
+    """What makes two spellings of a path one file: its device and inode
+    (``d.tlog``, ``./d.tlog``, a hard link and a symlink are one), else its
+    resolved path."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return Path(path).resolve()
+    return st.st_dev, st.st_ino
+
+
 def expand(paths: list[str]) -> list[str]:
     """Log paths from files, folders (their logs and bag folders, sorted) and
-    globs, each once, in order."""
+    globs, in order; a file reached twice (another spelling, a hard link, a
+    symlink) is one flight, kept under its first spelling."""
     out: list[str] = []
     for path in paths:
         matches = sorted(glob.glob(path)) if glob.has_magic(path) else [path]
@@ -50,15 +65,77 @@ def expand(paths: list[str]) -> list[str]:
             else:
                 out.append(match)
     seen = set()
-    return [p for p in out if not (p in seen or seen.add(p))]
+    return [p for p in out if not ((key := _identity(p)) in seen or seen.add(key))]
 
 
 def output_names(logs: list[str]) -> dict[str, str]:
-    """A name per log for its outputs: its stem, with its folder's name
-    before it where two logs share one."""
-    stems = [Path(log).stem for log in logs]
-    return {log: (f"{Path(log).parent.name}_{stem}" if stems.count(stem) > 1 else stem)
-            for log, stem in zip(logs, stems, strict=True)}
+    """A distinct name per log for its outputs: its stem; where that is
+    another log's too, its stem and suffix (``demo_tlog``, ``demo_bin``),
+    then as many of its folders before its stem as make it differ from every
+    other log's (``x_demo``, ``a_x_demo``). Raises InputError where no name
+    differs (``a_b/c.tlog`` and ``a/b_c.tlog``)."""
+    def candidates(log: str) -> list[str]:
+        path = Path(log).resolve()
+        parts = [part for part in path.parent.parts if part != path.anchor]
+        names = [path.stem]
+        for part in reversed(parts):
+            names.append(f"{part}_{names[-1]}")
+        suffix = path.suffix.lstrip(".")
+        with_suffix = [f"{path.stem}_{suffix}"] if suffix else []
+        return [names[0], *with_suffix, *names[1:], *(f"{names[-1]}_{suffix}"
+                                                      for _ in with_suffix)]
+    options = {log: candidates(log) for log in logs}
+    level = dict.fromkeys(logs, 0)
+    while True:
+        names = {log: options[log][level[log]] for log in logs}
+        users: dict[str, list[str]] = {}
+        for log, name in names.items():
+            users.setdefault(name, []).append(log)
+        clashes = [group for group in users.values() if len(group) > 1]
+        if not clashes:
+            return names
+        for group in clashes:
+            for log in group:
+                if level[log] + 1 == len(options[log]):
+                    raise InputError(f"{' and '.join(group)}: no output name tells these "
+                                     "logs apart; rename one")
+                level[log] += 1
+
+
+def flight_outputs(folder: str | Path, name: str, bag: bool) -> dict[str, str]:
+    """What a flight of a campaign writes into ``folder``: its CSV, plot and
+    (``bag``) MCAP bag, by kind."""
+    folder = Path(folder)
+    outputs = {"csv": str(folder / f"{name}.csv"), "plot": str(folder / f"{name}.png")}
+    if bag:
+        outputs["bag"] = str(folder / f"{name}.mcap")
+    return outputs
+
+
+def check_outputs(logs: list[str], names: dict[str, str], out: str | None, bag: bool,
+                  summary: str | None, config: str | None) -> None:
+    """Before the first flight starts: no output of any flight, nor the
+    summary, is an input (a log, a file inside a bag folder, the
+    configuration) or another output, under any name. Raises InputError."""
+    planned: dict[Path, str] = {}
+    if summary:
+        planned[Path(os.path.realpath(summary))] = f"--summary {summary}"
+    if out:
+        for log in logs:
+            for kind, path in flight_outputs(out, names[log], bag).items():
+                where = Path(os.path.realpath(path))
+                if where in planned:
+                    raise InputError(f"--out {out}: {path} ({kind} of {log}) is also "
+                                     f"{planned[where]}")
+                planned[where] = f"the {kind} of {log}"
+    inputs = [p for p in (*logs, config) if p and os.path.exists(p)]
+    for where, what in planned.items():
+        for source in inputs:
+            resolved = Path(source).resolve()
+            same = where == resolved or (where.exists() and os.path.samefile(where, source))
+            if same or (resolved.is_dir() and resolved in where.parents):
+                raise InputError(f"{what}: {where} is the input {source}; refusing to "
+                                 "overwrite it (choose another --out or --summary)")
 
 
 def replay_one(log: str, config: str | None, overrides: list[str], node: str,
@@ -68,17 +145,16 @@ def replay_one(log: str, config: str | None, overrides: list[str], node: str,
     from orni_aero.replay.driver import replay
 
     row = dict.fromkeys(SUMMARY_COLUMNS, "")
-    row["log"] = log
+    row["log"], row["output_name"] = log, name
     try:
         cfg = load_config(config, overrides, node)
-        folder = Path(out) if out else None
-        csv_path = str(folder / f"{name}.csv") if folder else None
-        bag_path = str(folder / f"{name}.mcap") if folder and bag else None
-        result = replay(log, cfg, csv_path=csv_path, bag=bag_path, keep_rows=KEPT_ROWS)
+        outputs = flight_outputs(out, name, bag) if out else {}
+        result = replay(log, cfg, csv_path=outputs.get("csv"), bag=outputs.get("bag"),
+                        keep_rows=KEPT_ROWS)
         summary = result.summary
-        if folder and summary["estimates"]:
+        if out and summary["estimates"]:
             from orni_aero.design.plots import plot_replay
-            plot_replay(result, str(folder / f"{name}.png"), f"Replay of {Path(log).name}",
+            plot_replay(result, outputs["plot"], f"Replay of {Path(log).name}",
                         weight_n(cfg))
         row.update(_flight_values(result))
         row["exit_status"] = 0 if summary["estimates"] else 1
@@ -117,17 +193,73 @@ def _flight_values(result) -> dict:
             "calibration_cycles": calibration["cycles"]}
 
 
+class Stopped(KeyboardInterrupt):
+    """A campaign told to stop by a signal (SIGTERM, SIGHUP), as Ctrl-C does."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+#: The signals that stop a campaign as Ctrl-C does: its rows so far are kept.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+@contextlib.contextmanager
+def stopping_on_signals():
+    """Within the block SIGTERM and SIGHUP raise :class:`Stopped` in the main
+    thread, once (one more while stopping is ignored: the summary of the
+    rows done is still written); the handlers before are restored after."""
+    stopping = []
+
+    def handler(signum, frame):
+        if not stopping:
+            stopping.append(signum)
+            raise Stopped(signum)
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, before in previous.items():
+            signal.signal(s, before)
+
+
+def _worker_start() -> None:
+    """In each worker: the main process decides when to stop (it ends the
+    workers); a worker told to end ends at once, whatever it inherited."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_DFL)
+
+
+def end_workers(pool: ProcessPoolExecutor) -> None:
+    """The flights in the air dropped, not waited for: the pool's workers
+    ended (Python 3.14's terminate_workers; before it, the worker processes
+    are this process's multiprocessing children)."""
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+        return
+    workers = multiprocessing.active_children()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.terminate()
+    for worker in workers:
+        worker.join(timeout=5.0)
+
+
 def run_campaign(logs: list[str], config: str | None, overrides: list[str], node: str,
-                 jobs: int, out: str | None, bag: bool, on_row=None) -> tuple[list[dict], bool]:
+                 jobs: int, out: str | None, bag: bool, on_row=None,
+                 names: dict[str, str] | None = None) -> tuple[list[dict], int]:
     """Every log's row, in the order of ``logs`` (``on_row(row)`` as each
-    completes), and whether the campaign was interrupted (Ctrl-C: the rows
-    done so far)."""
-    names = output_names(logs)
+    completes), and the signal that interrupted the campaign (0 if none;
+    SIGINT for Ctrl-C, SIGTERM, SIGHUP: the rows done so far)."""
+    names = names or output_names(logs)
     rows: dict[str, dict] = {}
-    interrupted = False
+    interrupted = 0
     # No max_tasks_per_child: Python 3.11's pool hangs when it replaces a
     # worker that retired (CPython gh-115634); memory is bounded without it.
-    pool = ProcessPoolExecutor(max_workers=jobs)
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_start)
     try:
         pending = {pool.submit(replay_one, log, config, overrides, node, out, names[log], bag): log
                    for log in logs}
@@ -138,18 +270,13 @@ def run_campaign(logs: list[str], config: str | None, overrides: list[str], node
                 rows[log] = future.result()
                 if on_row is not None:
                     on_row(rows[log])
-    except KeyboardInterrupt:
-        interrupted = True
-        # The flight in the air is dropped, not waited for: the workers go
-        # (Python 3.14 has terminate_workers(); until then its process list).
-        workers = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for worker in workers:
-            worker.terminate()
+    except KeyboardInterrupt as exc:
+        interrupted = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
+        end_workers(pool)
     finally:
         if not interrupted:
             pool.shutdown(wait=True)
-    return [rows[log] for log in logs if log in rows], interrupted
+    return [rows[log] for log in logs if log in rows], int(interrupted)
 
 
 def jobs_default() -> int:
