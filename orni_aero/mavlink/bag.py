@@ -17,6 +17,7 @@ deserializer.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -56,6 +57,34 @@ def is_bag(path: str) -> bool:
     """A rosbag2 bag: a .mcap or .db3 file, or a folder with metadata.yaml."""
     p = Path(path)
     return (p.suffix.lower() in BAG_SUFFIXES and p.is_file()) or (p / "metadata.yaml").is_file()
+
+
+def bag_files(folder: Path) -> tuple[list[Path], str]:
+    """The files of a bag folder as rosbag2 wrote them, in its order: those
+    its metadata.yaml lists (``relative_file_paths``, a split bag's
+    ``bag_2.mcap`` before ``bag_10.mcap``), never another file beside them;
+    and its storage (``mcap``, ``sqlite3``). Raises SourceError for a
+    metadata.yaml that says neither."""
+    import yaml
+    try:
+        info = yaml.safe_load((folder / "metadata.yaml").read_text())
+        info = info["rosbag2_bagfile_information"]
+        relative = info["relative_file_paths"]
+        if not isinstance(relative, list) or not all(isinstance(f, str) for f in relative):
+            raise TypeError("relative_file_paths is not a list of names")
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise SourceError(f"{folder}: its metadata.yaml is not rosbag2's (no "
+                          f"rosbag2_bagfile_information.relative_file_paths): "
+                          f"{_one_line(exc)}") from None
+    storage = str(info.get("storage_identifier", "")) or (
+        "mcap" if relative and relative[0].endswith(".mcap") else "sqlite3")
+    return [folder / f for f in relative], storage
+
+
+def inside_bag_folder(path: str) -> Path | None:
+    """The rosbag2 bag folder ``path`` would lie in (None if not in one)."""
+    folder = Path(os.path.realpath(path)).parent
+    return folder if (folder / "metadata.yaml").is_file() else None
 
 
 def topic_name(name: str) -> str:
@@ -116,9 +145,21 @@ class BagSource:
         self.report = McapReadReport()
         #: Whether the read ended before the file did (no footer).
         self.truncated = False
+        #: What a replay should be told of the bag (split files missing).
+        self.warnings: list[str] = []
         where = Path(path)
-        self._mcap_files = ([where] if where.is_file() and where.suffix.lower() == ".mcap"
-                            else sorted(where.glob("*.mcap")) if where.is_dir() else [])
+        if where.is_dir():
+            files, storage = bag_files(where)
+            missing = [f.name for f in files if not f.is_file()]
+            if missing:
+                self.warnings.append(f"{path}: its metadata.yaml lists {', '.join(missing)}, "
+                                     "which the folder does not hold: read without them")
+            files = [f for f in files if f.is_file()]
+            if not files:
+                raise SourceError(f"{path}: none of the files its metadata.yaml lists is there")
+            self._mcap_files = files if storage == "mcap" else []
+        else:
+            self._mcap_files = [where] if where.suffix.lower() == ".mcap" else []
         self._reader = None
         if not self._mcap_files:
             self._open_with_rosbags(path)
@@ -132,6 +173,11 @@ class BagSource:
             raise SourceError(f"{path}: cannot read as a rosbag2 bag: {_one_line(exc)}") \
                 from None
         self.report.channels = {c.topic: c.msgtype for c in self._reader.connections}
+        for c in self._reader.connections:
+            self.report.messages[c.topic] += c.msgcount
+        if self._reader.message_count:
+            self.report.first_ns, self.report.last_ns = (self._reader.start_time,
+                                                         self._reader.end_time)
         self._connections = [c for c in self._reader.connections
                              if c.topic in self._by_topic
                              and c.msgtype == INPUTS[self._by_topic[c.topic]]]
@@ -170,7 +216,7 @@ class BagSource:
                 raise SourceError(f"{path}: cannot read as a rosbag2 bag: {exc}") from None
             self.truncated |= self.report.truncated
             self.report.truncated = False
-        self.counts.bad_records += self.report.bad_chunks
+        self.counts.bad_records += self.report.bad_chunks + self.report.bad_records
 
     def stop(self) -> None:
         """Make :meth:`events` end at its next message."""
@@ -230,6 +276,9 @@ class BagSource:
         if self.truncated and not self.counts.messages:
             raise SourceError(f"{self.url}: truncated before its first complete chunk: no "
                               "message can be read")
+        problem = self.input_problem("flap_state")
+        if problem:
+            raise SourceError(f"{self.url}: no flap samples: {problem}")
         if self.report.channels.get(flap) == INPUTS["flap_state"]:
             raise SourceError(f"{self.url}: no flap samples: no joint '{self._joint}' in "
                               f"{flap} (inputs.flap_joint)")
@@ -239,6 +288,26 @@ class BagSource:
                           f"--topic flap_state=... airspeed=...); the bag has {have or 'nothing'}"
                           + (" (truncated: read up to where the recording was cut)"
                              if self.truncated else ""))
+
+
+    def input_problem(self, name: str) -> str | None:
+        """Why the bag's channel of input ``name`` gave nothing, where the
+        channel is there but cannot be read: no schema, another encoding,
+        another type (None where it is absent or fine)."""
+        topic = self._names[name]
+        if topic not in self.report.channels:
+            return None
+        schema = self.report.channels[topic]
+        encoding = self.report.encodings.get(topic, "cdr")
+        if not schema:
+            return (f"{topic} has no schema (schema id 0): its type is unknown, and "
+                    f"{INPUTS[name]} is needed")
+        if schema != INPUTS[name]:
+            return f"{topic} is {schema}, not {INPUTS[name]}"
+        if encoding != "cdr":
+            return (f"{topic} is encoded as {encoding!r}, not 'cdr' (rosbag2's); it cannot "
+                    "be read here")
+        return None
 
 
 def _one_line(exc: Exception) -> str:
