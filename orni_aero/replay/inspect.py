@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import shlex
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -43,6 +44,39 @@ INPUT_MESSAGES = {
 #: profile.
 PARAMETERS = re.compile(r"SERVO\d+_FUNCTION|SR\d_(RC_CHAN|EXTRA1|EXTRA2|RAW_SENS)|"
                         r"LOG_BITMASK|SCHED_LOOP_RATE|PWM_(MAIN|AUX)_FUNC\d+|SDLOG_PROFILE")
+#: ArduPilot's SERVOn_FUNCTION values (SRV_Channel::Aux_servo_function_t):
+#: what a servo channel drives, for a log whose flap source is not found.
+SERVO_FUNCTIONS = {
+    0: "disabled", 1: "RC pass-through", 2: "flap", 3: "auto flap", 4: "aileron",
+    6: "mount pan", 7: "mount tilt", 8: "mount roll", 10: "camera trigger",
+    16: "left spoiler", 17: "right spoiler", 19: "elevator", 21: "rudder",
+    24: "left flaperon", 25: "right flaperon", 26: "ground steering", 27: "parachute",
+    28: "gripper", 29: "landing gear", 30: "engine run enable", 31: "heli RSC",
+    **{33 + i: f"motor {1 + i}" for i in range(8)}, 41: "motor tilt",
+    **{51 + i: f"RC input {1 + i}" for i in range(16)}, 67: "ignition", 69: "starter",
+    70: "throttle", 73: "left throttle", 74: "right throttle", 75: "left tilt motor",
+    76: "right tilt motor", 77: "left elevon", 78: "right elevon", 79: "left V-tail",
+    80: "right V-tail", 81: "boost throttle", **{82 + i: f"motor {9 + i}" for i in range(4)},
+}
+
+
+def servo_function(parameters: dict, channel: int) -> str | None:
+    """What servo ``channel`` drives by the log's SERVOn_FUNCTION, e.g.
+    'SERVO3_FUNCTION=70, throttle' (None where the log does not say)."""
+    value = parameters.get(f"SERVO{channel}_FUNCTION")
+    if value is None:
+        return None
+    name = SERVO_FUNCTIONS.get(int(value), "a function not named here")
+    return f"SERVO{channel}_FUNCTION={int(value)}, {name}"
+
+
+def vehicle_type(msg) -> str | None:
+    """A HEARTBEAT's MAV_TYPE by its name (MAV_TYPE_FIXED_WING)."""
+    from pymavlink.dialects.v20 import common
+    entry = common.enums["MAV_TYPE"].get(getattr(msg, "type", -1))
+    return entry.name if entry is not None else None
+
+
 #: At most this many samples of each candidate are kept (evenly thinned).
 MAX_SAMPLES = 200_000
 
@@ -102,6 +136,7 @@ def _inspect_mavlink(path: str, cfg: Config) -> dict:
     types: Counter = Counter()
     raw: dict[str, tuple[FlapSourceKind, Series]] = {}  # each candidate's raw values
     parameters: dict[str, float] = {}
+    vehicle: list[str] = []  # the first vehicle HEARTBEAT's MAV_TYPE
     bad = 0
 
     def messages():
@@ -129,6 +164,9 @@ def _inspect_mavlink(path: str, cfg: Config) -> dict:
                 if value is not None:
                     spec = f"{kind.name}:{argument}"
                     raw.setdefault(spec, (kind, Series(spec)))[1].add(t, value)
+        if mtype == "HEARTBEAT" and not vehicle and getattr(msg, "type", None) != 6 \
+                and msg.get_srcSystem() not in (0, 255):  # 6: a ground station
+            vehicle.append(vehicle_type(msg) or f"MAV_TYPE {msg.type}")
         if mtype in ("PARAM_VALUE", "PARM"):
             name = msg.param_id if mtype == "PARAM_VALUE" else msg.Name
             name = name.decode(errors="replace") if isinstance(name, bytes) else str(name)
@@ -146,8 +184,10 @@ def _inspect_mavlink(path: str, cfg: Config) -> dict:
             if angle is not None:
                 angles.add(t, angle)
         series[spec] = angles
-    return _report(path, cfg, counts, types, bad, series, parameters,
-                   "DataFlash" if dataflash else "MAVLink telemetry")
+    report = _report(path, cfg, counts, types, bad, series, parameters,
+                     "DataFlash" if dataflash else "MAVLink telemetry",
+                     vehicle[0] if vehicle else None)
+    return report
 
 
 def _inspect_ulog(path: str, cfg: Config) -> dict:
@@ -200,12 +240,28 @@ def _inspect_bag(path: str, cfg: Config) -> dict:
     types = Counter({topic: n for topic, n in counts.by_type.items()})
     report = _report(path, cfg, counts, types, counts.bad_records,
                      {series.spec: series} if series.times else {}, {}, "rosbag2")
-    report["topics"] = dict(source.report.channels)
+    read = source.report
+    report["topics"] = dict(read.channels)
+    report["topic_messages"] = dict(read.messages)
+    report["span_s"] = read.span_s  # of every message, wanted or not
+    report["truncated"] = source.truncated
+    if not counts.messages:
+        report["duration_s"] = read.span_s
+    report["warnings"] = list(source.warnings)
+    if source.truncated:
+        report["warnings"].append("truncated: the recording was cut (no footer); what its "
+                                  "whole chunks hold was read")
+    for name in ("flap_state", "airspeed"):
+        problem = source.input_problem(name)
+        if problem:
+            report.setdefault("why_not", []).insert(0, problem)
+            report["estimable"] = False
     return report
 
 
 def _report(path: str, cfg: Config, counts: SourceCounts, types: Counter, bad: int,
-            series: dict[str, Series], parameters: dict, kind: str) -> dict:
+            series: dict[str, Series], parameters: dict, kind: str,
+            vehicle: str | None = None) -> dict:
     t = cfg.tracker
     per_cycle = 2 * (1 + t.harmonics)
     candidates = []
@@ -227,7 +283,12 @@ def _report(path: str, cfg: Config, counts: SourceCounts, types: Counter, bad: i
         if rate < needed:
             reasons.append(f"{rate:.1f} samples a second where {per_cycle} a cycle, "
                            f"{needed:.0f} Hz, are needed")
+        channel = s.spec.split(" ")[0].partition("servo:")[2]
+        flapping = (t.min_frequency_hz <= frequency <= t.max_frequency_hz
+                    and math.degrees(amplitude) >= t.min_amplitude_deg)
         candidates.append({"flap_source": s.spec, "samples": int(times.size),
+                           "function": servo_function(parameters, int(channel))
+                           if channel.isdigit() else None, "flapping": flapping,
                            "rate_hz": rate, "dominant_frequency_hz": frequency,
                            "amplitude_deg": math.degrees(amplitude),
                            "samples_per_cycle": rate / frequency if frequency > 0 else None,
@@ -244,37 +305,61 @@ def _report(path: str, cfg: Config, counts: SourceCounts, types: Counter, bad: i
               "time_segments": counts.segments, "time_jumps": counts.time_jumps,
               "time_reversals": counts.time_reversals, "time_outliers": counts.time_outliers,
               "bad_records": bad, "messages": dict(types.most_common()),
-              "flap_sources": candidates, "inputs": inputs, "parameters": parameters}
-    report.update(_suggestion(path, candidates, inputs, per_cycle))
+              "flap_sources": candidates, "inputs": inputs, "parameters": parameters,
+              "vehicle_type": vehicle}
+    report.update(_suggestion(path, candidates, inputs, per_cycle, vehicle,
+                              t.min_frequency_hz))
     return report
 
 
-def _suggestion(path: str, candidates: list, inputs: dict, per_cycle: int) -> dict:
+def _suggestion(path: str, candidates: list, inputs: dict, per_cycle: int,
+                vehicle: str | None, min_frequency_hz: float) -> dict:
     """The replay command line, or why this log cannot be estimated and what
-    to log next time."""
+    to log next time (faster logging only where a source does flap, or
+    where the log is too slow to tell)."""
     problems = []
     if "airspeed" not in inputs:
         problems.append("no airspeed: log VFR_HUD or AIRSPEED (ArduPilot: an airspeed sensor, "
                         "ARSP; PX4: airspeed_validated)")
     trackable = [c for c in candidates if c["trackable"]]
-    if not trackable:
-        if candidates:
-            best = candidates[0]
-            problems.append(f"no flap source the tracker can follow (best: {best['flap_source']}: "
-                            + "; ".join(best["why_not"]) + f"): log the flap source at "
-                            f"{per_cycle} or more samples a flap cycle (docs/aircraft.md)")
-        else:
-            problems.append("no flap source changes in this log: log the flapping servo's "
-                            "output (SERVO_OUTPUT_RAW / RCOU, actuator_outputs) or a hinge "
-                            "sensor as NAMED_VALUE_FLOAT (docs/aircraft.md)")
+    flapping = [c for c in candidates if c["flapping"]]
+    fastest = max((c["rate_hz"] for c in candidates), default=0.0)
+    aircraft = f" (the vehicle's HEARTBEAT: {vehicle})" if vehicle else ""
+    if trackable:
+        pass
+    elif flapping:
+        best = flapping[0]
+        problems.append(f"no flap source the tracker can follow (best: {best['flap_source']}: "
+                        + "; ".join(best["why_not"]) + f"): log the flap source at "
+                        f"{per_cycle} or more samples a flap cycle (docs/aircraft.md)")
+    elif candidates:
+        moving = ", ".join(f"{c['flap_source']} ({c['function'] + '; ' if c['function'] else ''}"
+                           f"{c['dominant_frequency_hz']:.2f} Hz, {c['amplitude_deg']:.1f} deg)"
+                           for c in candidates[:6])
+        problem = (f"nothing in this log flaps{aircraft}: the outputs that change ({moving}) "
+                   "move slowly or by little, as a fixed wing's controls do")
+        if fastest < per_cycle * min_frequency_hz:
+            problem += (f"; logged at {fastest:.1f} samples a second at most, the log could "
+                        f"not show a flap faster than {fastest / 2:.1f} Hz: if this aircraft "
+                        f"flaps, log its flap source at {per_cycle} or more samples a flap "
+                        "cycle (docs/aircraft.md)")
+        problems.append(problem)
+    else:
+        problems.append(f"no flap source changes in this log{aircraft}: log the flapping "
+                        "servo's output (SERVO_OUTPUT_RAW / RCOU, actuator_outputs) or a hinge "
+                        "sensor as NAMED_VALUE_FLOAT (docs/aircraft.md)")
     if problems:
         return {"estimable": False, "why_not": problems}
     best = trackable[0]
     spec = best["flap_source"].split(" (")[0]
-    command = ["orni-aero", "replay", path]
+    options = []
     if spec.startswith(tuple(f"{kind}:" for kind in FLAP_SOURCES)):
-        command += ["--flap-source", spec]
+        options += ["--flap-source", spec]
     if "mavlink.actuator_instance=" in best["flap_source"]:
         instance = best["flap_source"].split("=")[1].rstrip(")")
-        command += ["--set", f"mavlink.actuator_instance={instance}"]
-    return {"estimable": True, "suggested_command": " ".join(command)}
+        options += ["--set", f"mavlink.actuator_instance={instance}"]
+    # Quoted for a POSIX shell; a path that starts with a dash comes after
+    # "--", the end of the options.
+    command = ["orni-aero", "replay", *options, "--", path] if path.startswith("-") \
+        else ["orni-aero", "replay", path, *options]
+    return {"estimable": True, "suggested_command": shlex.join(command)}
