@@ -368,6 +368,8 @@ class AutopilotLink:
         self.clock = AutopilotClock()
         self.health = LinkHealth()
         self.target: tuple[int, int] | None = None
+        #: When the vehicle was first heard (wall-clock seconds; inf before).
+        self.target_since = math.inf
         self.acks: dict[str, int] = {}
         self.timesync_answers = 0
         self._next_heartbeat = self._next_timesync = self._next_tick = -math.inf
@@ -429,6 +431,8 @@ class AutopilotLink:
         self.health.heard(now)
         if mtype == "HEARTBEAT":
             if self.target is None or now - self._last_vehicle_heartbeat > RESTREAM_SILENCE_S:
+                if self.target is None:
+                    self.target_since = now
                 self.target = (msg.get_srcSystem(), msg.get_srcComponent())
                 self.streams.start()
                 self._next_tick = -math.inf  # the requests at the next read

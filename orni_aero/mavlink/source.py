@@ -26,8 +26,10 @@ never raised. Times are pymavlink's ``_timestamp``: the logging time in a
 
 from __future__ import annotations
 
+import errno
 import math
 import os
+import socket
 import time
 from collections import Counter, deque
 from collections.abc import Iterator
@@ -37,6 +39,7 @@ from orni_aero.aircraft import flap_decoder
 from orni_aero.config import Config, parse_flap_source, stream_rates
 from orni_aero.errors import InputError
 from orni_aero.flap_sources import FLAP_SOURCES, SERVO
+from orni_aero.mavlink.framing import Framer
 from orni_aero.mavlink.link import AutopilotLink, autopilot_time
 from orni_aero.onboard.events import (
     ACCEL,
@@ -192,7 +195,43 @@ def open_link(url: str):
 
     if url.startswith("tcp:"):
         return QuietTcp(url[4:], source_system=254, retries=0)
-    return mavutil.mavlink_connection(url, robust_parsing=True, source_system=254)
+    listening = listening_udp_port(url)
+    if listening is not None:
+        claim_udp_port(url, *listening)
+    connection = mavutil.mavlink_connection(url, robust_parsing=True, source_system=254)
+    if listening is not None:
+        # pymavlink binds with SO_REUSEADDR, which lets a second process bind
+        # the port and take every datagram from the first. Cleared, a later
+        # bind of the port fails (Linux checks the flag of the bound socket).
+        connection.port.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 0)
+    return connection
+
+
+def listening_udp_port(url: str) -> tuple[str, int] | None:
+    """(host, port) that a udpin (or udp) URL listens on; None for another."""
+    endpoint = _endpoint(url)
+    if endpoint is None or not url.startswith(("udpin:", "udp:")):
+        return None
+    try:
+        return endpoint[1], int(endpoint[2])
+    except ValueError:
+        return None
+
+
+def claim_udp_port(url: str, host: str, port: int) -> None:
+    """Refuse a udpin port that a socket of another process holds: a test
+    bind without SO_REUSEADDR fails where one is bound (a second aero_node or
+    mavlink_bridge, MAVProxy, a ground station)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise SourceError(f"{url}: UDP port {port} is in use by another process "
+                                  "(another aero_node or mavlink_bridge, a ground station): "
+                                  "two readers of one port starve each other; choose "
+                                  "another port or stop the other") from None
+            raise
 
 
 #: Servo messages are looked at for which channels carry values and change
@@ -202,8 +241,6 @@ SERVO_SCAN_EVERY = 10
 #: The most bytes taken from a live link's transport in one read (a UDP
 #: datagram whole; what a serial port or TCP stream holds).
 READ_BYTES = 65536
-#: Hosts that are this machine, for a UDP endpoint.
-LOCAL_HOSTS = ("127.", "localhost", "0.0.0.0", "::1", "[::1]")
 
 
 def _endpoint(url: str) -> tuple[str, str, str] | None:
@@ -215,16 +252,50 @@ def _endpoint(url: str) -> tuple[str, str, str] | None:
     return ("udp" if protocol.startswith("udp") else "tcp"), host, port
 
 
+def _addresses(host: str) -> set[str] | None:
+    """The IPv4 addresses a host name stands for (None: the wildcard, every
+    address of this machine; an empty set: a name that does not resolve)."""
+    host = host.strip("[]").lower()
+    if host in ("", "0.0.0.0", "*"):
+        return None
+    try:
+        return {info[4][0] for info in socket.getaddrinfo(host, None, socket.AF_INET)}
+    except (OSError, UnicodeError):
+        return set()
+
+
+def is_local_address(address: str) -> bool:
+    """Whether an IPv4 address is this machine's: a socket binds to it."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind((address, 0))
+        except OSError:
+            return False
+    return True
+
+
 def same_endpoint(link: str, forward: str) -> bool:
     """Whether ``forward`` reaches ``link`` itself: the same URL, or a UDP
-    port of this machine that the link listens on (udpin:0.0.0.0:14550 and
-    udpout:127.0.0.1:14550, the docs' two examples, are one socket)."""
+    port of this machine that the link listens on, however written
+    (``udpin:0.0.0.0:14550`` and ``udpout:127.0.0.1:14550``, the docs' two
+    examples, are one socket; so are ``LOCALHOST``, ``014550``, and this
+    machine's own non-loopback address)."""
     if link == forward:
         return True
     a, b = _endpoint(link), _endpoint(forward)
-    if a is None or b is None or a[0] != b[0] or a[2] != b[2]:
+    if a is None or b is None or a[0] != b[0]:
         return False
-    return a[1] == b[1] or (a[1].startswith(LOCAL_HOSTS) and b[1].startswith(LOCAL_HOSTS))
+    try:
+        if int(a[2]) != int(b[2]):
+            return False
+    except ValueError:
+        return a[2] == b[2] and a[1] == b[1]
+    here, there = _addresses(a[1]), _addresses(b[1])
+    if here is None and there is None:
+        return True
+    if here is None or there is None:  # one side is every address of this machine
+        return any(is_local_address(address) for address in (there if here is None else here))
+    return bool(here & there)
 
 
 def is_log(url: str) -> bool:
@@ -250,6 +321,43 @@ def open_log(path: str):
         return DFReader.DFReader_text(path)
     raise SourceError(f"{path}: not a DataFlash text log (a .log file starts with FMT "
                       "lines)")
+
+
+#: How long a message the node sent is remembered as its own [s], and how
+#: many at most.
+ECHO_WINDOW_S, ECHO_MEMORY = 2.0, 4096
+
+
+class SentMessages:
+    """The bytes of the messages the node sent lately: relayed from the
+    autopilot to the forward endpoint or back, and its own (HEARTBEAT,
+    requests). A message carries its sender's sequence number (and most an
+    autopilot time), so the same bytes again within ECHO_WINDOW_S are that
+    message come back, however it was addressed: an echo, dropped and
+    counted, never relayed again."""
+
+    def __init__(self):
+        self._sent: dict[bytes, float] = {}
+        self.echoes = 0
+
+    def add(self, buffer: bytes, now: float) -> None:
+        sent = self._sent
+        sent[buffer] = now
+        if len(sent) > ECHO_MEMORY:
+            del sent[next(iter(sent))]  # the oldest (a dict keeps its order)
+
+    def own(self, mavmsg, *_) -> None:
+        """pymavlink's send callback: a message the node itself sent."""
+        self.add(bytes(mavmsg.get_msgbuf()), time.monotonic())
+
+    def came_back(self, msg) -> bool:
+        if not self._sent:
+            return False
+        sent = self._sent.pop(bytes(msg.get_msgbuf()), None)
+        if sent is None or time.monotonic() - sent > ECHO_WINDOW_S:
+            return False
+        self.echoes += 1
+        return True
 
 
 class MavlinkSource:
@@ -288,6 +396,16 @@ class MavlinkSource:
             raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
         self._handlers = self._dataflash_handlers() if self._dataflash else self._mavlink_handlers()
+        #: What the node sent lately (relayed either way, or its own): a
+        #: message seen again is an echo, however it came back.
+        self.sent = SentMessages()
+        #: Messages parsed from the link's last read and not yet returned.
+        self._parsed: deque = deque()
+        self._framer = Framer()
+        self._datagrams = False
+        #: Bad records of the live link, and echoes, in time: their rates.
+        self.bad_rate = RateMeter(window_s=PROBLEM_WINDOW_S)
+        self.echo_rate = RateMeter(window_s=PROBLEM_WINDOW_S)
         # A live link: the autopilot's clock, the streams asked of it, the
         # link's health, and the receive rate of each message of the vehicle.
         self.link: AutopilotLink | None = None
@@ -299,16 +417,11 @@ class MavlinkSource:
             self.link = AutopilotLink(stream_rates(mav.stream_rates),
                                       self._flap.stream_message(self.flap_arg),
                                       mav.request_streams)
-            self.link.connected(self.connection)
+            self._connected()
         #: mavlink.forward_url: a ground station or MAVROS sharing the link.
         self.forward = None
         self.forward_url = mav.forward_url
         self.forwarded = [0, 0]  # messages to the endpoint, and from it
-        #: The latest messages forwarded (their bytes), and the ones that came back.
-        self._recently_forwarded: deque[bytes] = deque(maxlen=64)
-        #: Messages parsed from the link's last read and not yet returned.
-        self._parsed: deque = deque()
-        self.forward_echoes = 0
         if not self.log and mav.forward_url != "-":
             if same_endpoint(url, mav.forward_url):
                 raise SourceError(f"mavlink.forward_url: {mav.forward_url} is the link "
@@ -485,15 +598,16 @@ class MavlinkSource:
                 self._lost(f"cannot reopen: {exc}", now)
                 return None
             self._reconnect_delay = RECONNECT_MIN_S
-            link.connected(self.connection)
+            self._connected()
         link.tick(now)
         if self.forward is not None:
             self._from_forward()
         try:
             msg = self._receive(0.1 if self.forward is None else 0.01, blocking)
-            if msg is not None and self.forward is not None and msg.get_type() != "BAD_DATA":
-                if self._came_back(msg):
-                    return None  # our own forwarding, looped back by the network
+            if msg is not None and self.sent.came_back(msg):
+                self.echo_rate.note(now)
+                return None  # what the node sent, looped back by the network
+            if msg is not None and self.forward is not None:
                 self._to_forward(msg)
             return msg
         except LinkLostError as exc:
@@ -530,13 +644,27 @@ class MavlinkSource:
         received = time.time()  # when the bytes were read, before the parsing
         if connection.first_byte:  # MAVLink 1 or 2, from the first frame (it may
             connection.auto_mavlink_version(data)  # replace connection.mav)
-        messages = connection.mav.parse_buffer(data)
+        framer = self._framer
+        bad = framer.bad
+        messages = framer.feed(connection.mav, data, self._datagrams)
+        if framer.bad != bad:
+            self.counts.bad_records += framer.bad - bad
+            self.bad_rate.note(received)
         if not messages:
             return None
         for msg in messages:
             msg._timestamp = received
         self._parsed.extend(messages[1:])
         return messages[0]
+
+    def _connected(self) -> None:
+        """A (re)opened live link: its own sends remembered (an echo of them
+        is dropped), its framing fresh, the autopilot asked again."""
+        from pymavlink import mavutil
+        self.connection.mav.set_send_callback(self.sent.own)
+        self._datagrams = isinstance(self.connection, mavutil.mavudp)
+        self._framer = Framer()
+        self.link.connected(self.connection)
 
     def _to_forward(self, msg) -> None:
         """Every message of the link, as its bytes, to the endpoint."""
@@ -546,21 +674,11 @@ class MavlinkSource:
             self.forwarded[0] += 1
         except OSError:  # the endpoint's trouble is not the link's
             return
-        self._recently_forwarded.append(buffer)
-
-    def _came_back(self, msg) -> bool:
-        """A message whose bytes we forwarded a moment ago: the endpoint (or
-        what lies behind it) sends back what it gets. A message carries its
-        sender's sequence number, so the same bytes twice in a short window
-        are one message seen again, never forwarded (or read) twice."""
-        buffer = bytes(msg.get_msgbuf())
-        if buffer in self._recently_forwarded:
-            self.forward_echoes += 1
-            return True
-        return False
+        self.sent.add(buffer, time.monotonic())
 
     def _from_forward(self) -> None:
-        """What the endpoint sent, as its bytes, to the autopilot."""
+        """What the endpoint sent, as its bytes, to the autopilot; never a
+        message the node itself sent (an echo is dropped, counted)."""
         for _ in range(100):  # a bounded share of each turn
             try:
                 msg = self.forward.recv_msg()
@@ -568,12 +686,22 @@ class MavlinkSource:
                 return
             if msg is None:
                 return
-            if msg.get_type() != "BAD_DATA":
-                try:
-                    self.connection.write(msg.get_msgbuf())
-                    self.forwarded[1] += 1
-                except OSError:
-                    return
+            if msg.get_type() == "BAD_DATA":
+                continue
+            if self.sent.came_back(msg):
+                self.echo_rate.note(time.time())
+                continue
+            buffer = bytes(msg.get_msgbuf())
+            try:
+                self.connection.write(buffer)
+                self.forwarded[1] += 1
+            except OSError:
+                return
+            self.sent.add(buffer, time.monotonic())
+
+    @property
+    def forward_echoes(self) -> int:
+        return self.sent.echoes
 
     def _lost(self, why: str, now: float) -> None:
         """The link failed: close it, and try again after the backoff."""
@@ -752,6 +880,50 @@ def paced(source, events: Iterator[Event], rate: float, longest_wait_s: float
 SOURCE_STATUS = "mavlink"
 
 
+#: The window over which a live link's bad records and echoes are rated [s],
+#: and the rate of either that is a problem [Hz].
+PROBLEM_WINDOW_S, PROBLEM_RATE_HZ = 5.0, 1.0
+#: Seconds after the vehicle is first heard by which a command should have
+#: been answered (a stream request acknowledged, a TIMESYNC answered).
+ANSWER_WITHIN_S = 5.0
+#: A stream the autopilot accepted that comes at less than this share of
+#: the rate asked has collapsed.
+COLLAPSED_SHARE = 0.5
+
+
+def link_problems(source, now: float) -> list[tuple[int, str]]:
+    """What is wrong with a live link beyond silence, as (level, text):
+    garbage on it, messages the node sent coming back (a forwarding loop),
+    a stream at a fraction of its rate, an autopilot that answers none of
+    the node's commands (one that enforces MAVLink 2 signing rejects them
+    all). ``now``: wall-clock seconds."""
+    link = source.link
+    problems = []
+    bad = source.bad_rate.rate(now)
+    if bad > PROBLEM_RATE_HZ:
+        problems.append((1, f"the link carries garbage: {bad:.0f} bad records a second "
+                            "(another sender on the port, a wrong baud rate, radio noise)"))
+    echoes = source.echo_rate.rate(now)
+    if echoes > PROBLEM_RATE_HZ:
+        problems.append((2, f"{echoes:.0f} messages a second that the node sent come back "
+                            f"(mavlink.forward_url {source.forward_url} loops to the link?): "
+                            "dropped, but the loop costs the link its rate"))
+    for request in link.streams.requests:
+        meter = source.rates.get(request.message)
+        if request.state == "accepted" and meter is not None and \
+                meter.rate(now) < COLLAPSED_SHARE * request.rate_hz:
+            problems.append((1, f"{request.message} at {meter.rate(now):.0f} Hz of the "
+                                f"{request.rate_hz:g} Hz asked"))
+    heard_for = now - link.target_since
+    if link.request_streams and heard_for > ANSWER_WITHIN_S and not link.acks \
+            and not link.timesync_answers:
+        problems.append((1, f"the autopilot answered none of the node's commands in "
+                            f"{heard_for:.0f} s (no stream request acknowledged, no TIMESYNC "
+                            "answered): does it reject them, e.g. enforcing MAVLink 2 "
+                            "signing?"))
+    return problems
+
+
 def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
     """(level, message, values) of a source: for a log, what was read; for a
     live link, its state, the rate of each message of the vehicle, the
@@ -764,6 +936,10 @@ def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
             (1, "no messages yet")
     else:
         level, message = link.health.level(now)
+        problems = link_problems(source, now)
+        if problems:
+            level = max(level, *(problem_level for problem_level, _ in problems))
+            message = "; ".join([message, *(text for _, text in problems)])
     values = {"messages": str(c.messages), "bad records": str(c.bad_records),
               "undecodable records": str(c.undecodable),
               "messages from other systems": str(c.other_system),
@@ -786,10 +962,11 @@ def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
                    for name, meter in sorted(source.rates.items())})
     values.update(link.streams.summary())
     values.update({f"COMMAND_ACK {result}": str(n) for result, n in link.acks.items()})
+    values["bad records a second"] = f"{source.bad_rate.rate(now):.1f}"
+    values["messages sent that came back (dropped)"] = str(source.forward_echoes)
     if source.forward is not None:
         values[f"forwarded to / from {source.forward_url}"] = \
             f"{source.forwarded[0]} / {source.forwarded[1]}"
-        values["forwarded messages that came back (dropped)"] = str(source.forward_echoes)
     return level, message, values
 
 

@@ -54,7 +54,13 @@ from orni_aero.cdr import (
     wrench_packer,
 )
 from orni_aero.config import Config
-from orni_aero.mavlink.source import SOURCE_STATUS, end_of_log, paced, source_status
+from orni_aero.mavlink.source import (
+    SOURCE_STATUS,
+    end_of_log,
+    link_problems,
+    paced,
+    source_status,
+)
 from orni_aero.mavlink.sources import open_source
 from orni_aero.nodes.input_thread import InputThread
 from orni_aero.nodes.mavlink_io import (
@@ -66,7 +72,12 @@ from orni_aero.nodes.mavlink_io import (
 )
 from orni_aero.nodes.parameters import declare_config, watch_config
 from orni_aero.nodes.run import run_node
-from orni_aero.onboard.diagnostics import estimator_statuses, named, with_estimate_policy
+from orni_aero.onboard.diagnostics import (
+    estimator_statuses,
+    named,
+    with_estimate_policy,
+    with_input_problems,
+)
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.events import feed
 from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
@@ -521,7 +532,10 @@ class AeroNode(Node):
                                             self.missing_joint,
                                             self.stamps if self.source is None else None)
         if self.source is not None:
-            level, message, values = source_status(self.source, time.time())
+            wall = time.time()
+            if self.source.link is not None:
+                statuses = with_input_problems(statuses, link_problems(self.source, wall))
+            level, message, values = source_status(self.source, wall)
             if self.source.link is not None:
                 self._log_link(self.source.link.health.state, level, message)
             statuses.append((SOURCE_STATUS, level, message, values))

@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 # Diagnostic levels, as diagnostic_msgs/DiagnosticStatus has them.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 INPUTS = "inputs"
+#: The inputs status's message when nothing is wrong.
+FRESH = "all inputs fresh"
 
 #: (name, level, message, values)
 Status = tuple[str, int, str, dict[str, str]]
@@ -89,8 +91,25 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
     if imu_fresh and not climb_fresh and level == OK:
         problems.append("no fresh climb rate: level flight assumed (angle of attack = "
                         "attitude pitch)")
-    message = "; ".join(problems) if problems else "all inputs fresh"
+    message = "; ".join(problems) if problems else FRESH
     return (INPUTS, level, message, values)
+
+
+def with_input_problems(statuses: list[Status], problems: list[tuple[int, str]]
+                        ) -> list[Status]:
+    """The statuses with the inputs status also saying what is wrong with
+    the link the inputs come through (``problems``: (level, text), e.g. a
+    live link that carries garbage)."""
+    if not problems:
+        return statuses
+    out = []
+    for name, level, message, values in statuses:
+        if name == INPUTS:
+            texts = [text for _, text in problems]
+            level = max(level, *(problem_level for problem_level, _ in problems))
+            message = "; ".join(texts if message == FRESH else [message, *texts])
+        out.append((name, level, message, values))
+    return out
 
 
 #: The tracker fits the fundamental and tracker.harmonics harmonics: the
