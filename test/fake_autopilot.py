@@ -162,12 +162,16 @@ class FakeAutopilot:
     def __init__(self, transport, latency_s: float = 0.003, latency_jitter_s: float = 0.002,
                  sample_jitter: float = 0.05, noise_deg: float = 0.5,
                  reboot_at_s: float | None = None, reboot_silence_s: float = 1.0,
-                 answer_interval: bool = True, answer_timesync: bool = True, seed: int = 0):
+                 answer_interval: bool = True, answer_timesync: bool = True,
+                 answer_commands: bool = True, seed: int = 0):
         self.transport = transport
         self.latency_s, self.latency_jitter_s = latency_s, latency_jitter_s
         self.sample_jitter, self.noise = sample_jitter, math.radians(noise_deg)
         self.reboot_at_s, self.reboot_silence_s = reboot_at_s, reboot_silence_s
         self.answer_interval, self.answer_timesync = answer_interval, answer_timesync
+        #: False: commands are dropped unanswered (as an autopilot that
+        #: enforces MAVLink 2 signing drops unsigned ones).
+        self.answer_commands = answer_commands
         self.rng = random.Random(seed)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
         self.parser = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -295,6 +299,8 @@ class FakeAutopilot:
         self.heard[(msg.get_srcSystem(), mtype)] += 1
         if mtype == "HEARTBEAT":
             self.heartbeats_heard += 1
+        elif mtype in ("COMMAND_LONG", "REQUEST_DATA_STREAM") and not self.answer_commands:
+            pass
         elif mtype == "COMMAND_LONG" and msg.command == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL:
             name = IDS.get(int(msg.param1))
             if not self.answer_interval:

@@ -416,3 +416,26 @@ def test_a_forward_url_that_is_the_link_itself_ends_aero_node_with_the_reason(do
                                              "-p", "mavlink.forward_url:=udpout:127.0.0.1:14577"])
     assert node.process.wait(30) == 2
     assert "is the link udpin:0.0.0.0:14577 itself" in node.output()
+
+
+def test_a_second_aero_node_on_a_udpin_port_fails_at_start_naming_it(domain):
+    """Two aero_nodes on one udpin port: the second would take every datagram
+    and starve the first; it ends at start (exit 2) with the port named."""
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    url = f"mavlink.url:=udpin:127.0.0.1:{port}"
+    first = NodeProcess("aero_node", domain, ["-p", url])
+    try:
+        deadline = time.monotonic() + 30
+        while "estimating" not in first.output() and first.alive() \
+                and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert first.alive(), first.output()
+        second = NodeProcess("aero_node", domain, ["-p", url, "-r", "__node:=aero_node_2"])
+        assert second.process.wait(30) == 2
+        assert f"UDP port {port} is in use by another process" in second.output()
+        assert first.alive()
+    finally:
+        first.stop()
