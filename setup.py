@@ -30,9 +30,9 @@ setup(
     entry_points={
         "console_scripts": [
             "orni-aero = orni_aero.cli:main",
-            "aero_node = orni_aero.nodes.aero_node:main",
-            "optimizer_node = orni_aero.nodes.optimizer_node:main",
-            "mavlink_bridge = orni_aero.nodes.mavlink_bridge:main",
+            "aero_node = orni_aero.nodes.executables:aero_node",
+            "optimizer_node = orni_aero.nodes.executables:optimizer_node",
+            "mavlink_bridge = orni_aero.nodes.executables:mavlink_bridge",
         ],
     },
 )

@@ -6,6 +6,7 @@ parameter or source ends the process with status 2 and the reason."""
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
@@ -17,10 +18,20 @@ from orni_aero.errors import InputError
 
 def run_node(name: str, make_node: Callable, spin: Callable, args=None) -> int:
     """Create the node, ``spin(node)``, then ``node.close()`` (if it has one),
-    destroy it and shut rclpy down."""
-    rclpy.init(args=args)
+    destroy it and shut rclpy down.
+
+    On Ctrl-C (or SIGTERM) rclpy's signal handler shuts the context down
+    from the signal, wherever the node is: a parameter being declared, a
+    publisher or the executor's wait set being made then fail with an
+    RCLError ("the given context is not valid"). That is the shutdown asked
+    for, and ends the node as Ctrl-C does (status 0); an RCLError while the
+    context is still valid is a real one, and raised."""
+    # Until rclpy's handler is in, Ctrl-C is a KeyboardInterrupt (also where
+    # SIGINT came ignored, as in a shell's background job).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     node = None
     try:
+        rclpy.init(args=args)
         node = make_node()
         spin(node)
     except InputError as exc:
@@ -28,6 +39,9 @@ def run_node(name: str, make_node: Callable, spin: Callable, args=None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:  # rclpy's RCLError is one
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             close = getattr(node, "close", None)
