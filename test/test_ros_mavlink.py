@@ -113,10 +113,15 @@ def test_aero_node_reading_a_log_itself_gives_every_estimate_of_the_offline_repl
     assert offline.summary["estimates"] > 1000
     ok = [i for i in range(len(rows["time_s"])) if rows["status"][i] == "ok"]
     assert len(wrench) == len(ok) == offline.summary["estimates"], node.output()
-    for (_, msg), i in zip(wrench, ok, strict=True):
+    # Each message against the offline row of its stamp (paired by stamp, not
+    # by order: a lost or reordered message fails the count alone).
+    import numpy as np
+    times = np.array([rows["time_s"][i] for i in ok])
+    for _, msg in wrench:
         t = msg.header.stamp.sec - start + 1e-9 * msg.header.stamp.nanosec
-        assert t == pytest.approx(rows["time_s"][i], abs=1e-6)
-        assert msg.wrench.force.z == pytest.approx(rows["lift_n"][i], rel=1e-9)
+        j = int(np.argmin(np.abs(times - t)))
+        assert times[j] == pytest.approx(t, abs=1e-6)
+        assert msg.wrench.force.z == pytest.approx(rows["lift_n"][ok[j]], rel=1e-9)
     last_offline = [v for v in rows["lift_mean_n"] if math.isfinite(v)][-1]
     assert mean[-1][1].wrench.force.z == pytest.approx(last_offline, rel=0.01)
     clock_times = [m.clock.sec + 1e-9 * m.clock.nanosec - start for _, m in clock]
