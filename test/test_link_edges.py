@@ -105,8 +105,9 @@ def test_the_forwarder_never_echoes_what_comes_back():
     time.sleep(4.0)
     now = time.time()
     level, message, _ = source_status(source, now)
-    reader.stop()
     fake.stop()
+    time.sleep(0.3)  # the last messages read
+    reader.stop()
     echo.kill()
     echo.wait()
     assert source.forwarded[0] > 500
@@ -116,7 +117,8 @@ def test_the_forwarder_never_echoes_what_comes_back():
     assert source.forwarded[1] == 0  # nothing the endpoint sent was its own
     assert level == 2 and "that the node sent come back" in message
     # The flap stream kept its rate: the loop cost the link nothing.
-    assert source.rates["SERVO_OUTPUT_RAW"].rate(now) > 150
+    assert source.counts.by_type["SERVO_OUTPUT_RAW"] >= 0.97 * len(fake.flap_samples)
+    assert len(fake.flap_samples) > 400
 
 
 def this_hosts_address() -> str | None:

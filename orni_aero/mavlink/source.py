@@ -886,8 +886,8 @@ PROBLEM_WINDOW_S, PROBLEM_RATE_HZ = 5.0, 1.0
 #: Seconds after the vehicle is first heard by which a command should have
 #: been answered (a stream request acknowledged, a TIMESYNC answered).
 ANSWER_WITHIN_S = 5.0
-#: A stream the autopilot accepted that comes at less than this share of
-#: the rate asked has collapsed.
+#: A stream that comes at less than this share of the rate asked, while
+#: echoes come back, has collapsed under the loop.
 COLLAPSED_SHARE = 0.5
 
 
@@ -905,15 +905,13 @@ def link_problems(source, now: float) -> list[tuple[int, str]]:
                             "(another sender on the port, a wrong baud rate, radio noise)"))
     echoes = source.echo_rate.rate(now)
     if echoes > PROBLEM_RATE_HZ:
+        # A loop: said as an ERROR with what it costs the streams asked for.
+        slow = [f"{r.message} at {source.rates[r.message].rate(now):.0f} of {r.rate_hz:g} Hz"
+                for r in link.streams.requests if r.message in source.rates
+                and source.rates[r.message].rate(now) < COLLAPSED_SHARE * r.rate_hz]
         problems.append((2, f"{echoes:.0f} messages a second that the node sent come back "
                             f"(mavlink.forward_url {source.forward_url} loops to the link?): "
-                            "dropped, but the loop costs the link its rate"))
-    for request in link.streams.requests:
-        meter = source.rates.get(request.message)
-        if request.state == "accepted" and meter is not None and \
-                meter.rate(now) < COLLAPSED_SHARE * request.rate_hz:
-            problems.append((1, f"{request.message} at {meter.rate(now):.0f} Hz of the "
-                                f"{request.rate_hz:g} Hz asked"))
+                            "dropped" + (f"; {', '.join(slow)}" if slow else "")))
     heard_for = now - link.target_since
     if link.request_streams and heard_for > ANSWER_WITHIN_S and not link.acks \
             and not link.timesync_answers:
