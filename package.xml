@@ -14,7 +14,8 @@
        PteraSoftware's authors, travel with their own licence. -->
   <license file="orni_aero/validation/data/yeo2011/LICENSE-PteraSoftware.txt">MIT</license>
 
-  <buildtool_depend>ament_python</buildtool_depend>
+  <!-- The build type is ament_python (<export> below): no buildtool_depend,
+       since ament_python is no rosdep key and `rosdep install` would fail. -->
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

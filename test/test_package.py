@@ -132,6 +132,22 @@ def test_package_xml_is_format_3_with_the_runtime_dependencies():
     assert "MIT" in (ROOT / licenses["MIT"]).read_text()
 
 
+def test_every_dependency_of_package_xml_is_a_rosdep_key_or_a_jazzy_package():
+    """`rosdep install --from-paths src` resolves every key: each is a key of
+    rosdistro's rosdep files or a package released into Jazzy (a copy of
+    those keys, with their commit, in test/data); a buildtool_depend on
+    ament_python (a build type, not a key) would make it fail."""
+    import yaml
+    known = yaml.safe_load((ROOT / "test/data/rosdistro_jazzy_keys.yaml").read_text())
+    root = ET.parse(ROOT / "package.xml").getroot()
+    keys = [e.text for e in root if e.tag.endswith("depend")]
+    assert keys and "ament_python" not in keys
+    unknown = [key for key in keys if key not in known]
+    assert not unknown, f"not in rosdistro (check it, then add to test/data): {unknown}"
+    assert set(known.values()) <= {"rosdep/base.yaml", "rosdep/python.yaml",
+                                   "jazzy/distribution.yaml"}
+
+
 def test_every_source_file_carries_its_copyright_and_licence():
     """ament_copyright's rule, checked here (ruff stands in for ament_lint's
     linters, which are not on PyPI: docs/development.md)."""
