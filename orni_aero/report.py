@@ -84,6 +84,12 @@ def output_target(path: str | os.PathLike) -> tuple[Path, bool]:
     raise InputError(f"{path}: is {kind}; an output is a file, a character device or a FIFO")
 
 
+def cannot_write(path, exc: OSError) -> InputError:
+    """The InputError of an output that could not be written (bad input:
+    the path, the disk, the device; exit 2)."""
+    return InputError(f"{path}: cannot write: {exc.strerror or exc}")
+
+
 class OutputFile:
     """An output written whole or not at all: into a temporary file in the
     folder of the file it replaces (``temporary``), renamed over it by
@@ -106,7 +112,7 @@ class OutputFile:
             handle, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part"
                                             + self.path.suffix, dir=self.target.parent)
         except OSError as exc:
-            raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+            raise cannot_write(path, exc) from None
         os.close(handle)
         self.temporary = name
 
@@ -122,7 +128,21 @@ class OutputFile:
             os.replace(self.temporary, self.target)
         except OSError as exc:
             self.discard()
-            raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
+            raise cannot_write(self.path, exc) from None
+
+    def close(self, closing, keep: bool) -> None:
+        """``closing()`` (a writer's last bytes, the file's close), then the
+        file renamed into place (``keep``) or removed. An OSError of the
+        closing (a full disk, /dev/full) is InputError, and leaves nothing."""
+        try:
+            closing()
+        except OSError as exc:
+            self.discard()
+            raise cannot_write(self.path, exc) from None
+        if keep:
+            self.commit()
+        else:
+            self.discard()
 
     def discard(self) -> None:
         if self.through:
@@ -151,7 +171,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
         yield output.temporary
     except OSError as exc:
         output.discard()
-        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        raise cannot_write(path, exc) from None
     except BaseException:
         output.discard()
         raise

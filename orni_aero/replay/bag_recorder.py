@@ -31,7 +31,6 @@ from orni_aero.cdr import (
     wrench_packer,
 )
 from orni_aero.config import Config
-from orni_aero.errors import InputError
 from orni_aero.mavlink.bag import INPUTS, OUTPUTS, RECORDED_NODE, offered_qos, topic_name, typestore
 from orni_aero.mavlink.mcap_writer import McapWriter
 from orni_aero.mavlink.source import SourceError
@@ -192,19 +191,13 @@ class BagRecorder:
     def close(self, keep: bool = True) -> None:
         """Finish the MCAP file (its summary and index) and rename it into
         place; or, with ``keep`` false (the replay failed), remove it."""
-        try:
+        def closing():
             try:
                 if keep:
                     self._writer.finish()
             finally:
                 self._file.close()
-        except OSError as exc:  # a full disk, /dev/full: the output's fault
-            self._output.discard()
-            raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
-        if keep:
-            self._output.commit()
-        else:
-            self._output.discard()
+        self._output.close(closing, keep)
 
 
 # --- reading -----------------------------------------------------------------------

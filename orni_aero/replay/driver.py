@@ -30,7 +30,7 @@ from orni_aero.onboard.estimator import (
 )
 from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP, feed
 from orni_aero.replay.bag_recorder import BagRecorder
-from orni_aero.report import OutputFile, cell, write_csv
+from orni_aero.report import OutputFile, cannot_write, cell, write_csv
 
 
 class ReplayRow(NamedTuple):
@@ -119,18 +119,10 @@ class CsvStream:
         try:
             self._writer.writerow([cell(v, 7) for v in values])
         except OSError as exc:  # a full disk, /dev/full: the output's fault, not ours
-            raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
+            raise cannot_write(self.path, exc) from None
 
     def close(self, keep: bool) -> None:
-        try:
-            self._file.close()
-        except OSError as exc:
-            self._output.discard()
-            raise InputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
-        if keep:
-            self._output.commit()
-        else:
-            self._output.discard()
+        self._output.close(self._file.close, keep)
 
 
 class Extremes:
