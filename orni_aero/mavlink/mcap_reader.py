@@ -19,8 +19,9 @@ Why not rosbags' or the `mcap` package's readers: rosbags needs the footer and
 summary of a whole file and parses every channel's schema before the first
 message. The `mcap` package's ``StreamReader`` does read a cut file record by
 record, but decodes every record (schemas and indexes included) into Python
-objects: on the demo bag it is about 5 times slower than this reader, for
-nothing the replay uses; and its decompression is not bounded.
+objects: on the demo bag (23 522 records) it takes 0.20-0.22 s where this
+reader gives the flap topic's 4 000 messages in 0.07 s, for nothing the
+replay uses; and its decompression is not bounded.
 """
 
 from __future__ import annotations
