@@ -42,39 +42,42 @@ class Framer:
         if self._tail:
             tail, self._tail = self._tail, b""
             if datagram:
-                messages, starts_frame, rest = self._frames(mav, data)
+                messages, starts_frame, rest, bad = self._frames(mav, data)
                 if starts_frame:  # the tail before was no frame's start
-                    self.bad += 1
+                    self.bad += 1 + bad
                     self._tail = rest
                     return messages
             data = tail + data
-        messages, _, self._tail = self._frames(mav, data)
+        messages, _, self._tail, bad = self._frames(mav, data)
+        self.bad += bad
         return messages
 
-    def _frames(self, mav, data: bytes) -> tuple[list, bool, bytes]:
-        """(messages, whether data starts with one, the unfinished tail)."""
+    @staticmethod
+    def _frames(mav, data: bytes) -> tuple[list, bool, bytes, int]:
+        """(messages, whether data starts with one, the unfinished tail, the
+        bad records) of ``data``."""
         out, decode, i, n = [], mav.decode, 0, len(data)
-        starts_frame = False
+        starts_frame, bad = False, 0
         while i < n:
             start = data[i]
             if start != MAGIC_V2 and start != MAGIC_V1:
                 found = _MAGIC.search(data, i + 1)
                 i = found.start() if found else n
-                self.bad += 1
+                bad += 1
                 continue
             if n - i < 3:
-                return out, starts_frame, data[i:]
+                return out, starts_frame, data[i:], bad
             if start == MAGIC_V2:
                 flags = data[i + 2]
                 if flags & ~IFLAG_SIGNED:  # an incompatibility flag nobody defines
-                    self.bad += 1
+                    bad += 1
                     i += 1
                     continue
                 size = data[i + 1] + OVERHEAD_V2 + (SIGNATURE if flags & IFLAG_SIGNED else 0)
             else:
                 size = data[i + 1] + OVERHEAD_V1
             if n - i < size:
-                return out, starts_frame, data[i:]
+                return out, starts_frame, data[i:], bad
             try:
                 msg = decode(bytearray(data[i:i + size]))
             except Exception:  # pymavlink's MAVError, and what a bad payload raises
@@ -82,11 +85,11 @@ class Framer:
             # An unknown message id has no checksum that can be checked:
             # garbage passes as one, so it is no frame to skip over.
             if msg is None or msg.get_type().startswith("UNKNOWN_"):
-                self.bad += 1
+                bad += 1
                 i += 1
                 continue
             if i == 0:
                 starts_frame = True
             out.append(msg)
             i += size
-        return out, starts_frame, b""
+        return out, starts_frame, b"", bad

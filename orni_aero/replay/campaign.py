@@ -194,22 +194,23 @@ def _flight_values(result) -> dict:
 
 
 class Stopped(KeyboardInterrupt):
-    """A campaign told to stop by a signal (SIGTERM, SIGHUP), as Ctrl-C does."""
+    """A campaign told to stop by a signal (SIGINT: Ctrl-C, SIGTERM, SIGHUP)."""
 
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
 
 
-#: The signals that stop a campaign as Ctrl-C does: its rows so far are kept.
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+#: The signals that stop a campaign: its rows so far are kept.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @contextlib.contextmanager
 def stopping_on_signals():
-    """Within the block SIGTERM and SIGHUP raise :class:`Stopped` in the main
-    thread, once (one more while stopping is ignored: the summary of the
-    rows done is still written); the handlers before are restored after."""
+    """Within the block SIGINT, SIGTERM and SIGHUP raise :class:`Stopped` in
+    the main thread, once (one more while stopping is ignored: the summary
+    of the rows done is still written), also where SIGINT came ignored (a
+    shell's background job); the handlers before are restored after."""
     stopping = []
 
     def handler(signum, frame):
@@ -226,10 +227,11 @@ def stopping_on_signals():
 
 def _worker_start() -> None:
     """In each worker: the main process decides when to stop (it ends the
-    workers); a worker told to end ends at once, whatever it inherited."""
+    workers: Ctrl-C at a terminal reaches them too, and is ignored); a
+    worker told to end ends at once, whatever it inherited."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for s in STOP_SIGNALS:
-        signal.signal(s, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
 
 
 def end_workers(pool: ProcessPoolExecutor) -> None:
