@@ -99,11 +99,20 @@ def test_a_symlinked_output_writes_its_target_and_stays_a_link(command, tmp_path
     assert proc.returncode == 0, proc.stderr
     assert link.is_symlink() and os.readlink(link) == str(target)
     assert target.is_file() and target.stat().st_size > 0
-    first = target.read_bytes()
-    proc = run_cli(*arguments(short_log, link))  # and again, over the target that exists
-    assert proc.returncode == 0 and link.is_symlink()
-    assert target.stat().st_size == len(first)
     assert not [p for p in target.parent.iterdir() if p.name.startswith(".")]  # no temporary
+
+
+def test_a_symlinked_output_over_an_existing_target_keeps_the_link_and_its_mode(tmp_path,
+                                                                                short_log):
+    target = tmp_path / "real.csv"
+    target.write_text("old\n")
+    target.chmod(0o640)
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    proc = run_cli("replay", short_log, "--csv", link)
+    assert proc.returncode == 0, proc.stderr
+    assert link.is_symlink() and target.read_text().startswith("time_s,")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640  # the file replaced keeps its mode
 
 
 @pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS))
