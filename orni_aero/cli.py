@@ -337,7 +337,8 @@ def cmd_replay(args) -> int:
     output_file("--csv", args.csv)
     output_file("--plot", args.plot, PLOT_FORMATS)
     output_file("--bag", args.bag, ("mcap",))
-    refuse_bag_in_bag_folder("--bag", args.bag)
+    if args.bag:
+        refuse_bag_in_bag_folder(f"--bag {args.bag}", Path(args.bag).resolve().parent)
     refuse_overwriting_inputs({"--csv": args.csv, "--plot": args.plot, "--bag": args.bag},
                               [args.log, args.config])
     topics = {}
@@ -381,14 +382,13 @@ def cmd_replay(args) -> int:
     return 0
 
 
-def refuse_bag_in_bag_folder(option: str, path: str | None) -> None:
+def refuse_bag_in_bag_folder(option: str, folder: str | Path) -> None:
     """A bag is written beside a rosbag2 bag folder, never into one: the
     folder would then hold a file its metadata.yaml does not list."""
-    from orni_aero.mavlink.bag import inside_bag_folder
-    folder = inside_bag_folder(path) if path else None
-    if folder is not None:
-        raise InputError(f"{option} {path}: is inside the rosbag2 bag folder {folder}; "
-                         "write the bag elsewhere")
+    from orni_aero.mavlink.bag import is_bag_folder
+    if is_bag_folder(folder):
+        raise InputError(f"{option}: the bag is inside the rosbag2 bag folder "
+                         f"{os.path.realpath(folder)}; write it elsewhere")
 
 
 def cmd_campaign(args, logs: list[str]) -> int:
@@ -416,8 +416,7 @@ def cmd_campaign(args, logs: list[str]) -> int:
     # none another's.
     check_outputs(logs, names, args.out, args.bags, args.summary, args.config)
     if args.bags:
-        refuse_bag_in_bag_folder("--out", str(Path(args.out) / "x.mcap"))
-    refuse_overwriting_inputs({"--out": args.out}, [*logs, args.config])
+        refuse_bag_in_bag_folder(f"--out {args.out}", args.out)
     if args.out:
         try:
             Path(args.out).mkdir(parents=True, exist_ok=True)

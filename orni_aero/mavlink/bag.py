@@ -17,7 +17,6 @@ deserializer.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -56,7 +55,7 @@ OUTPUTS = {o.topic: o.type for o in OUTPUT_TABLE if o.in_bag}
 def is_bag(path: str) -> bool:
     """A rosbag2 bag: a .mcap or .db3 file, or a folder with metadata.yaml."""
     p = Path(path)
-    return (p.suffix.lower() in BAG_SUFFIXES and p.is_file()) or (p / "metadata.yaml").is_file()
+    return (p.suffix.lower() in BAG_SUFFIXES and p.is_file()) or is_bag_folder(p)
 
 
 def bag_files(folder: Path) -> tuple[list[Path], str]:
@@ -81,10 +80,9 @@ def bag_files(folder: Path) -> tuple[list[Path], str]:
     return [folder / f for f in relative], storage
 
 
-def inside_bag_folder(path: str) -> Path | None:
-    """The rosbag2 bag folder ``path`` would lie in (None if not in one)."""
-    folder = Path(os.path.realpath(path)).parent
-    return folder if (folder / "metadata.yaml").is_file() else None
+def is_bag_folder(folder: str | Path) -> bool:
+    """A rosbag2 bag folder: one with a metadata.yaml."""
+    return (Path(folder) / "metadata.yaml").is_file()
 
 
 def topic_name(name: str) -> str:

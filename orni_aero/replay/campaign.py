@@ -23,6 +23,7 @@ import numpy as np
 
 from orni_aero.aircraft import weight_n
 from orni_aero.errors import InputError
+from orni_aero.report import refuse_overwriting_inputs
 
 #: Files a campaign takes from a folder.
 LOG_SUFFIXES = (".tlog", ".bin", ".log", ".ulg", ".mcap", ".db3")
@@ -115,27 +116,20 @@ def flight_outputs(folder: str | Path, name: str, bag: bool) -> dict[str, str]:
 def check_outputs(logs: list[str], names: dict[str, str], out: str | None, bag: bool,
                   summary: str | None, config: str | None) -> None:
     """Before the first flight starts: no output of any flight, nor the
-    summary, is an input (a log, a file inside a bag folder, the
-    configuration) or another output, under any name. Raises InputError."""
-    planned: dict[Path, str] = {}
-    if summary:
-        planned[Path(os.path.realpath(summary))] = f"--summary {summary}"
-    if out:
-        for log in logs:
-            for kind, path in flight_outputs(out, names[log], bag).items():
-                where = Path(os.path.realpath(path))
-                if where in planned:
-                    raise InputError(f"--out {out}: {path} ({kind} of {log}) is also "
-                                     f"{planned[where]}")
-                planned[where] = f"the {kind} of {log}"
-    inputs = [p for p in (*logs, config) if p and os.path.exists(p)]
-    for where, what in planned.items():
-        for source in inputs:
-            resolved = Path(source).resolve()
-            same = where == resolved or (where.exists() and os.path.samefile(where, source))
-            if same or (resolved.is_dir() and resolved in where.parents):
-                raise InputError(f"{what}: {where} is the input {source}; refusing to "
-                                 "overwrite it (choose another --out or --summary)")
+    summary, is another output, or an input (a log, a file inside a bag
+    folder, the configuration) under any name (report's
+    refuse_overwriting_inputs). Raises InputError."""
+    planned = {f"--summary {summary}": summary} if summary else {}
+    for log in logs if out else []:
+        for kind, path in flight_outputs(out, names[log], bag).items():
+            planned[f"the {kind} of {log}"] = path
+    seen: dict[str, str] = {}
+    for what, path in planned.items():
+        where = os.path.realpath(path)
+        if where in seen:
+            raise InputError(f"{what}: {path} is also {seen[where]}")
+        seen[where] = what
+    refuse_overwriting_inputs(planned | {"--out": out}, [*logs, config])
 
 
 def replay_one(log: str, config: str | None, overrides: list[str], node: str,
