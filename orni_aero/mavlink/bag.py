@@ -63,7 +63,7 @@ def bag_files(folder: Path) -> tuple[list[Path], str]:
     its metadata.yaml lists (``relative_file_paths``, a split bag's
     ``bag_2.mcap`` before ``bag_10.mcap``), never another file beside them;
     and its storage (``mcap``, ``sqlite3``). Raises SourceError for a
-    metadata.yaml that says neither."""
+    metadata.yaml that is not rosbag2's (no list of files)."""
     import yaml
     try:
         info = yaml.safe_load((folder / "metadata.yaml").read_text())
