@@ -20,6 +20,7 @@ from test_autopilot_link import Reader, free_udp_port
 from orni_aero.config import load_config
 from orni_aero.mavlink.source import (
     MavlinkSource,
+    SentMessages,
     SourceError,
     link_problems,
     same_endpoint,
@@ -119,6 +120,28 @@ def test_the_forwarder_never_echoes_what_comes_back():
     # The flap stream kept its rate: the loop cost the link nothing.
     assert source.counts.by_type["SERVO_OUTPUT_RAW"] >= 0.97 * len(fake.flap_samples)
     assert len(fake.flap_samples) > 400
+
+
+def test_the_same_bytes_sent_twice_come_back_as_two_echoes():
+    """Two COMMAND_ACKs with the same bytes (the sequence number wrapped, or
+    a sender that restarts it) both out at once: both copies that come back
+    are echoes (the same bytes seen on the link meanwhile take none of them),
+    and a third is the endpoint's own."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+    def ack():  # a new sender each time: sequence number 0, the same bytes
+        mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        buffer = mav.command_ack_encode(511, 0).pack(mav)
+        return buffer, mav.parse_buffer(buffer)[0]
+
+    sent = SentMessages()
+    (buffer, msg), (again, _) = ack(), ack()
+    assert buffer == again
+    sent.add(buffer, time.monotonic())
+    sent.add(again, time.monotonic())
+    assert sent.came_back(msg, keep=True)  # the autopilot's second copy, on the link
+    assert [sent.came_back(msg) for _ in range(3)] == [True, True, False]
+    assert sent.echoes == 3
 
 
 def this_hosts_address() -> str | None:

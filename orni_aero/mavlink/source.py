@@ -334,15 +334,25 @@ class SentMessages:
     requests). A message carries its sender's sequence number (and most an
     autopilot time), so the same bytes again within ECHO_WINDOW_S are that
     message come back, however it was addressed: an echo, dropped and
-    counted, never relayed again."""
+    counted, never relayed again.
+
+    The same bytes can be sent twice while the first is still out (two
+    COMMAND_ACKs of one command whose sequence numbers wrapped to the same
+    value): each copy sent is one echo expected from the endpoint, so the
+    second copy that comes back is an echo too, not the endpoint's own
+    message. On the link, a message seen again is dropped but not counted
+    off (``keep``): the autopilot sending those bytes twice is the same
+    bytes on the same socket as its first copy looping back, and the
+    endpoint's echo of that first copy is still to come."""
 
     def __init__(self):
-        self._sent: dict[bytes, float] = {}
+        self._sent: dict[bytes, list] = {}  # bytes -> [copies out, last sent]
         self.echoes = 0
 
     def add(self, buffer: bytes, now: float) -> None:
         sent = self._sent
-        sent[buffer] = now
+        out = sent.pop(buffer, None)  # re-inserted: the dict's order is the age
+        sent[buffer] = [out[0] + 1, now] if out else [1, now]
         if len(sent) > ECHO_MEMORY:
             del sent[next(iter(sent))]  # the oldest (a dict keeps its order)
 
@@ -350,11 +360,20 @@ class SentMessages:
         """pymavlink's send callback: a message the node itself sent."""
         self.add(bytes(mavmsg.get_msgbuf()), time.monotonic())
 
-    def came_back(self, msg) -> bool:
+    def came_back(self, msg, keep: bool = False) -> bool:
+        """Whether ``msg`` is a message the node sent, come back; unless
+        ``keep``, one copy of it is no longer expected."""
         if not self._sent:
             return False
-        sent = self._sent.pop(bytes(msg.get_msgbuf()), None)
-        if sent is None or time.monotonic() - sent > ECHO_WINDOW_S:
+        buffer = bytes(msg.get_msgbuf())
+        out = self._sent.get(buffer)
+        if out is None:
+            return False
+        if not keep and out[0] > 1:
+            out[0] -= 1
+        elif not keep:
+            del self._sent[buffer]
+        if time.monotonic() - out[1] > ECHO_WINDOW_S:
             return False
         self.echoes += 1
         return True
@@ -604,7 +623,7 @@ class MavlinkSource:
             self._from_forward()
         try:
             msg = self._receive(0.1 if self.forward is None else 0.01, blocking)
-            if msg is not None and self.sent.came_back(msg):
+            if msg is not None and self.sent.came_back(msg, keep=True):
                 self.echo_rate.note(now)
                 return None  # what the node sent, looped back by the network
             if msg is not None and self.forward is not None:
