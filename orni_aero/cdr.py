@@ -82,6 +82,16 @@ def joint_position(buffer: bytes, joint: bytes) -> JointSample | None:
     return JointSample(sec, nanosec, position)
 
 
+def header_stamp(buffer: bytes) -> tuple[int, int]:
+    """(sec, nanosec) of a serialized stamped message (its header comes
+    first), little-endian XCDR1."""
+    try:
+        sec, nanosec = _STAMP.unpack_from(buffer, _HEADER)[:2]
+    except struct.error as exc:
+        raise ValueError(f"truncated message: {exc}") from None
+    return sec, nanosec
+
+
 #: The doubles of the messages read raw after their header: TwistStamped's
 #: twist (linear x, y, z, angular x, y, z); Imu's orientation (x, y, z, w),
 #: its covariance, angular velocity, covariance, linear acceleration,

@@ -19,6 +19,7 @@ from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import load_config
 from orni_aero.mavlink.source import (
+    SEQUENCE_WRAP,
     MavlinkSource,
     SentMessages,
     SourceError,
@@ -122,26 +123,49 @@ def test_the_forwarder_never_echoes_what_comes_back():
     assert len(fake.flap_samples) > 400
 
 
+def command_ack():
+    """A COMMAND_ACK from a new sender (sequence number 0): the same bytes
+    every time, and the message parsed from them."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    buffer = mav.command_ack_encode(511, 0).pack(mav)
+    return buffer, mav.parse_buffer(buffer)[0]
+
+
 def test_the_same_bytes_sent_twice_come_back_as_two_echoes():
     """Two COMMAND_ACKs with the same bytes (the sequence number wrapped, or
     a sender that restarts it) both out at once: both copies that come back
-    are echoes (the same bytes seen on the link meanwhile take none of them),
-    and a third is the endpoint's own."""
-    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
-
-    def ack():  # a new sender each time: sequence number 0, the same bytes
-        mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-        buffer = mav.command_ack_encode(511, 0).pack(mav)
-        return buffer, mav.parse_buffer(buffer)[0]
-
+    from the endpoint are echoes (the same bytes seen on the link meanwhile
+    take none of them), and a third is the endpoint's own."""
     sent = SentMessages()
-    (buffer, msg), (again, _) = ack(), ack()
+    (buffer, msg), (again, _) = command_ack(), command_ack()
     assert buffer == again
     sent.add(buffer, time.monotonic())
     sent.add(again, time.monotonic())
-    assert sent.came_back(msg, keep=True)  # the autopilot's second copy, on the link
-    assert [sent.came_back(msg) for _ in range(3)] == [True, True, False]
+    assert sent.on_link(msg)  # a loop brought it back onto the link
+    assert [sent.from_endpoint(msg) for _ in range(3)] == [True, True, False]
     assert sent.echoes == 3
+
+
+def test_the_same_bytes_on_the_link_after_a_sequence_wrap_are_a_new_message():
+    """An autopilot's message whose bytes repeat once its sequence number has
+    wrapped (a HEARTBEAT's content never changes) is relayed again: with
+    SEQUENCE_WRAP messages read since it was sent it is no echo; within a
+    few it is."""
+    buffer, msg = command_ack()
+    _, unrelated = heartbeat()
+    for between, echo in ((3, True), (SEQUENCE_WRAP, False)):
+        sent = SentMessages()
+        sent.add(buffer, time.monotonic())
+        assert not any(sent.on_link(unrelated) for _ in range(between))
+        assert sent.on_link(msg) is echo
+
+
+def heartbeat():
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    buffer = mav.heartbeat_encode(10, 3, 0, 0, 4).pack(mav)
+    return buffer, mav.parse_buffer(buffer)[0]
 
 
 def this_hosts_address() -> str | None:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 def flight_path_angle(climb_rate: float, airspeed: float) -> float:
     """gamma [rad] from the climb rate [m/s, up positive] and the true
@@ -56,3 +58,11 @@ def pitch_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     pitch is minus that rotation."""
     sin_rotation_y = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
     return -math.asin(sin_rotation_y)
+
+
+def euler_of_quaternion(w, x, y, z):
+    """(roll, pitch, yaw) [rad] of unit quaternions (ZYX, aerospace)."""
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw

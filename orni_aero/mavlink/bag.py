@@ -20,20 +20,11 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
-from orni_aero.aero.frames import pitch_from_quaternion
 from orni_aero.config import Config
 from orni_aero.mavlink.mcap_reader import McapChannel, McapError, McapReadReport, read_messages
 from orni_aero.mavlink.source import SourceCounts, SourceError
-from orni_aero.onboard.events import (
-    ACCEL,
-    AIRSPEED,
-    ATTITUDE,
-    CLIMB,
-    FLAP,
-    PRESSURE,
-    TEMPERATURE,
-    Event,
-)
+from orni_aero.onboard.events import FLAP, Event
+from orni_aero.onboard.inputs import INPUT_TOPICS, inputs_of_topic
 from orni_aero.onboard.outputs import OUTPUTS as OUTPUT_TABLE
 from orni_aero.timing import NANOSECONDS
 
@@ -41,13 +32,9 @@ BAG_SUFFIXES = (".mcap", ".db3")
 #: The node a replay's bag records the outputs of (names and hardware id of
 #: its diagnostics, as a live aero_node in the root namespace has them).
 RECORDED_NODE = "aero_node"
-#: aero_node's input topics (names as in a bag: absolute, no namespace) and types.
-INPUTS = {"flap_state": "sensor_msgs/msg/JointState",
-          "airspeed": "geometry_msgs/msg/TwistStamped",
-          "velocity": "geometry_msgs/msg/TwistStamped",
-          "imu": "sensor_msgs/msg/Imu",
-          "air_pressure": "sensor_msgs/msg/FluidPressure",
-          "air_temperature": "sensor_msgs/msg/Temperature"}
+#: aero_node's input topics and their types (the inputs' table; in a bag
+#: they are absolute, no namespace).
+INPUTS = INPUT_TOPICS
 #: aero_node's outputs that a bag records (onboard/outputs.py), and their types.
 OUTPUTS = {o.topic: o.type for o in OUTPUT_TABLE if o.in_bag}
 
@@ -139,6 +126,7 @@ class BagSource:
             raise SourceError(f"--topic {', '.join(sorted(unknown))}: not an input; inputs are "
                               + ", ".join(INPUTS))
         self._by_topic = {self._names[name]: name for name in INPUTS}
+        self._carried = {name: inputs_of_topic(name) for name in INPUTS}
         self._store = typestore()
         self.report = McapReadReport()
         #: Whether the read ended before the file did (no footer).
@@ -245,27 +233,13 @@ class BagSource:
 
     def _events(self, name: str, msg) -> Iterator[Event]:
         """A message as input events, stamped with its header (as aero_node
-        takes them)."""
+        takes them): those of the inputs' table its topic carries."""
         stamp = msg.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
-        if name == "flap_state":
-            if self._joint in msg.name:
-                yield Event(t, FLAP, float(msg.position[list(msg.name).index(self._joint)]))
-        elif name == "airspeed":
-            yield Event(t, AIRSPEED, float(msg.twist.linear.x))
-        elif name == "velocity":
-            yield Event(t, CLIMB, float(msg.twist.linear.z))
-        elif name == "imu":
-            if msg.orientation_covariance[0] != -1.0:
-                q = msg.orientation
-                yield Event(t, ATTITUDE, (0.0, pitch_from_quaternion(q.x, q.y, q.z, q.w), 0.0))
-            if msg.linear_acceleration_covariance[0] != -1.0:
-                a = msg.linear_acceleration
-                yield Event(t, ACCEL, (float(a.x), float(a.y), float(a.z)))
-        elif name == "air_pressure":
-            yield Event(t, PRESSURE, float(msg.fluid_pressure))
-        elif name == "air_temperature":
-            yield Event(t, TEMPERATURE, float(msg.temperature))
+        for carried in self._carried[name]:
+            value = carried.from_message(msg, self._joint)
+            if value is not None:
+                yield Event(t, carried.kind, value)
 
     def check_flap_source(self) -> None:
         if self.counts.events[FLAP]:

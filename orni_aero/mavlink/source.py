@@ -41,23 +41,15 @@ from orni_aero.errors import InputError
 from orni_aero.flap_sources import FLAP_SOURCES, SERVO
 from orni_aero.mavlink.framing import Framer
 from orni_aero.mavlink.link import AutopilotLink, autopilot_time
-from orni_aero.onboard.events import (
-    ACCEL,
-    AIRSPEED,
-    ATTITUDE,
-    CLIMB,
-    FLAP,
-    PRESSURE,
-    TEMPERATURE,
-    Event,
-)
+from orni_aero.onboard.events import AIRSPEED, FLAP, Event
+from orni_aero.onboard.inputs import carriers
 from orni_aero.timing import RateMeter
 
-MILLI_G = 9.80665e-3  # m/s^2 per mG
 LOG_SUFFIXES = (".tlog", ".bin", ".log")
-#: Message types that carry vehicle telemetry (for choosing the vehicle).
-VEHICLE_TYPES = {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED_PRESSURE",
-                 "NAMED_VALUE_FLOAT", "RPM", "AIRSPEED", "ESC_TELEMETRY_1_TO_4"}
+#: Message types that carry vehicle telemetry (for choosing the vehicle): a
+#: HEARTBEAT, and every message of an input or of a kind of flap source.
+VEHICLE_TYPES = {"HEARTBEAT", *carriers("mavlink"),
+                 *(message for kind in FLAP_SOURCES.values() for message in kind.messages)}
 MAV_TYPE_GCS = 6
 
 
@@ -328,6 +320,11 @@ def open_log(path: str):
 ECHO_WINDOW_S, ECHO_MEMORY = 2.0, 4096
 
 
+#: A sender's MAVLink sequence number wraps after this many messages: the
+#: same bytes from it again need at least this many of its messages between.
+SEQUENCE_WRAP = 256
+
+
 class SentMessages:
     """The bytes of the messages the node sent lately: relayed from the
     autopilot to the forward endpoint or back, and its own (HEARTBEAT,
@@ -336,23 +333,25 @@ class SentMessages:
     message come back, however it was addressed: an echo, dropped and
     counted, never relayed again.
 
-    The same bytes can be sent twice while the first is still out (two
-    COMMAND_ACKs of one command whose sequence numbers wrapped to the same
-    value): each copy sent is one echo expected from the endpoint, so the
-    second copy that comes back is an echo too, not the endpoint's own
-    message. On the link, a message seen again is dropped but not counted
-    off (``keep``): the autopilot sending those bytes twice is the same
-    bytes on the same socket as its first copy looping back, and the
-    endpoint's echo of that first copy is still to come."""
+    From the endpoint, each copy sent is one echo expected: the same bytes
+    sent twice while the first is still out (two COMMAND_ACKs whose
+    sequence numbers wrapped to the same value) come back as two echoes,
+    and a third copy is the endpoint's own message. On the link, a message
+    with the bytes of one sent is an echo only while fewer than
+    SEQUENCE_WRAP messages have come in since: an autopilot's HEARTBEAT
+    (whose content never changes) has the same bytes again once its
+    sequence number has wrapped, and that is a new message; a loop brings
+    the copy back within a few messages."""
 
     def __init__(self):
-        self._sent: dict[bytes, list] = {}  # bytes -> [copies out, last sent]
+        self._sent: dict[bytes, list] = {}  # bytes -> [copies out, last sent, on_link count]
         self.echoes = 0
+        self._from_link = 0  # messages that came in on the link
 
     def add(self, buffer: bytes, now: float) -> None:
         sent = self._sent
         out = sent.pop(buffer, None)  # re-inserted: the dict's order is the age
-        sent[buffer] = [out[0] + 1, now] if out else [1, now]
+        sent[buffer] = [(out[0] + 1) if out else 1, now, self._from_link]
         if len(sent) > ECHO_MEMORY:
             del sent[next(iter(sent))]  # the oldest (a dict keeps its order)
 
@@ -360,21 +359,35 @@ class SentMessages:
         """pymavlink's send callback: a message the node itself sent."""
         self.add(bytes(mavmsg.get_msgbuf()), time.monotonic())
 
-    def came_back(self, msg, keep: bool = False) -> bool:
-        """Whether ``msg`` is a message the node sent, come back; unless
-        ``keep``, one copy of it is no longer expected."""
+    def _out(self, msg) -> tuple[bytes, list | None]:
         if not self._sent:
-            return False
+            return b"", None
         buffer = bytes(msg.get_msgbuf())
         out = self._sent.get(buffer)
+        if out is not None and time.monotonic() - out[1] > ECHO_WINDOW_S:
+            return buffer, None
+        return buffer, out
+
+    def on_link(self, msg) -> bool:
+        """Whether a message read from the link is one the node sent, come
+        back (the sent copy stays expected from the endpoint)."""
+        self._from_link += 1
+        _, out = self._out(msg)
+        if out is None or self._from_link - out[2] > SEQUENCE_WRAP:
+            return False
+        self.echoes += 1
+        return True
+
+    def from_endpoint(self, msg) -> bool:
+        """Whether a message from the forward endpoint is one the node sent,
+        come back; one copy of it is then no longer expected."""
+        buffer, out = self._out(msg)
         if out is None:
             return False
-        if not keep and out[0] > 1:
+        if out[0] > 1:
             out[0] -= 1
-        elif not keep:
+        else:
             del self._sent[buffer]
-        if time.monotonic() - out[1] > ECHO_WINDOW_S:
-            return False
         self.echoes += 1
         return True
 
@@ -414,7 +427,7 @@ class MavlinkSource:
         except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
             raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
-        self._handlers = self._dataflash_handlers() if self._dataflash else self._mavlink_handlers()
+        self._handlers = self._input_handlers("dataflash" if self._dataflash else "mavlink")
         #: What the node sent lately (relayed either way, or its own): a
         #: message seen again is an echo, however it came back.
         self.sent = SentMessages()
@@ -481,79 +494,37 @@ class MavlinkSource:
             return handler
         return {mtype: handler_of(raw_value) for mtype, raw_value in raw_values.items()}
 
-    def _ranked(self, kind: str, rank: int, value_of):
-        """A handler for one of several messages that carry the same input:
-        it gives events only while no message of a better (lower) rank has
-        been seen, so that one source of each input is used."""
+    def _carried(self, carried: list) -> callable:
+        """A handler for one message type of the inputs' table
+        (``onboard/inputs.py``): an event for each input it carries. Of an
+        input that several messages carry (ranked), only the best one seen
+        so far gives events, so that one source of each input is used."""
+        best = self._best_rank
+
         def handler(m, t):
-            best = self._best_rank.get(kind, rank)
-            if rank > best:
-                return []
-            self._best_rank[kind] = rank
-            value = value_of(m)
-            return [] if value is None else [Event(t, kind, value)]
+            events = []
+            for kind, carrier in carried:
+                rank = carrier.rank
+                if rank is not None:
+                    if rank > best.get(kind, rank):
+                        continue
+                    best[kind] = rank
+                value = carrier.value(m)
+                if value is not None:
+                    events.append(Event(t, kind, value))
+            return events
         return handler
 
-    def _mavlink_handlers(self) -> dict:
-        """MAVLink message type -> function(msg, t) returning events.
-
-        Climb rate: VFR_HUD.climb, else LOCAL_POSITION_NED.vz or
-        GLOBAL_POSITION_INT.vz (both down positive, the latter in cm/s).
-        Specific force: SCALED_IMU, else SCALED_IMU2 (mG) or HIGHRES_IMU
-        (m/s^2), all FRD, turned to REP 103's FLU."""
-        def frd(scale):
-            return lambda m: (scale * m.xacc, -scale * m.yacc, -scale * m.zacc)
-
-        def with_climb(m, t):
-            events = [Event(t, AIRSPEED, m.airspeed)]
-            return events + self._ranked(CLIMB, 0, lambda m: float(m.climb))(m, t)
-        handlers = {
-            "ATTITUDE": lambda m, t: [Event(t, ATTITUDE, (m.roll, m.pitch, m.yaw))],
-            "VFR_HUD": with_climb,
-            "LOCAL_POSITION_NED": self._ranked(CLIMB, 1, lambda m: -float(m.vz)),
-            "GLOBAL_POSITION_INT": self._ranked(CLIMB, 2, lambda m: -0.01 * m.vz),
-            "SCALED_IMU": self._ranked(ACCEL, 0, frd(MILLI_G)),
-            "SCALED_IMU2": self._ranked(ACCEL, 1, frd(MILLI_G)),
-            "HIGHRES_IMU": self._ranked(ACCEL, 2, frd(1.0)),
-            "AIRSPEED": lambda m, t: [Event(t, AIRSPEED, m.airspeed)],
-            "SCALED_PRESSURE": lambda m, t: [Event(t, PRESSURE, 100.0 * m.press_abs),
-                                             Event(t, TEMPERATURE, 0.01 * m.temperature)],
-        }
-        return handlers | self._flap_handlers(self._flap.mavlink(self.flap_arg))
-
-    def _dataflash_handlers(self) -> dict:
-        def airspeed(field_name):
-            def handler(m, t):
-                value = getattr(m, field_name, None)
-                return [Event(t, AIRSPEED, float(value))] if value is not None else []
-            return handler
-        def first_instance(value_of):
-            """Instance 0 of a sensor with several (field I or C)."""
-            def value(m):
-                instance = getattr(m, "I", getattr(m, "C", 0))
-                return value_of(m) if instance == 0 else None
-            return value
-
-        def baro(m, t):
-            events = [Event(t, PRESSURE, float(m.Press)), Event(t, TEMPERATURE, float(m.Temp))]
-            if hasattr(m, "CRt"):
-                events += self._ranked(CLIMB, 1, first_instance(lambda m: float(m.CRt)))(m, t)
-            return events
-        # Climb rate: the EKF's down velocity XKF1.VD, else BARO.CRt.
-        # Specific force: IMU.AccX/Y/Z (m/s^2, FRD), instance 0.
-        handlers = {
-            "ATT": lambda m, t: [Event(t, ATTITUDE, (math.radians(m.Roll), math.radians(m.Pitch),
-                                                   math.radians(m.Yaw)))],
-            "ARSP": airspeed("Airspeed"),
-            "CTUN": airspeed("As"),
-            "BARO": baro,
-            "XKF1": self._ranked(CLIMB, 0, first_instance(lambda m: -float(m.VD))),
-            "IMU": self._ranked(ACCEL, 0, first_instance(
-                lambda m: (float(m.AccX), -float(m.AccY), -float(m.AccZ)))),
-        }
-        if self._flap.dataflash is None:
+    def _input_handlers(self, which: str) -> dict:
+        """MAVLink message (``mavlink``) or DataFlash record (``dataflash``)
+        type -> function(msg, t) returning events: the inputs' table's
+        carriers, and the flap source's messages."""
+        flap = getattr(self._flap, which)
+        if flap is None:
             raise SourceError(f"{self.url}: {self._flap.dataflash_missing}")
-        return handlers | self._flap_handlers(self._flap.dataflash(self.flap_arg))
+        handlers = {message: self._carried(carried)
+                    for message, carried in carriers(which).items()}
+        return handlers | self._flap_handlers(flap(self.flap_arg))
 
     # -- reading -------------------------------------------------------------------
 
@@ -623,7 +594,7 @@ class MavlinkSource:
             self._from_forward()
         try:
             msg = self._receive(0.1 if self.forward is None else 0.01, blocking)
-            if msg is not None and self.sent.came_back(msg, keep=True):
+            if msg is not None and self.sent.on_link(msg):
                 self.echo_rate.note(now)
                 return None  # what the node sent, looped back by the network
             if msg is not None and self.forward is not None:
@@ -707,7 +678,7 @@ class MavlinkSource:
                 return
             if msg.get_type() == "BAD_DATA":
                 continue
-            if self.sent.came_back(msg):
+            if self.sent.from_endpoint(msg):
                 self.echo_rate.note(time.time())
                 continue
             buffer = bytes(msg.get_msgbuf())

@@ -32,32 +32,17 @@ from orni_aero.aircraft import servo_calibration
 from orni_aero.config import Config, parse_flap_source
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.mavlink.source import SourceCounts, SourceError
-from orni_aero.onboard.events import (
-    ACCEL,
-    AIRSPEED,
-    ATTITUDE,
-    CLIMB,
-    FLAP,
-    PRESSURE,
-    TEMPERATURE,
-    Event,
-)
+from orni_aero.onboard.events import FLAP, Event
+from orni_aero.onboard.inputs import ulog_carriers
 
 ULOG_SUFFIX = ".ulg"
-TOPICS = ("actuator_outputs", "airspeed_validated", "vehicle_attitude",
-          "vehicle_local_position", "vehicle_air_data", "sensor_combined")
+#: The topics read: the flap source's, then those of the inputs' table.
+TOPICS = (*dict.fromkeys(kind.ulog_topic for kind in FLAP_SOURCES.values() if kind.ulog_topic),
+          *ulog_carriers())
 
 
 def is_ulog(path: str) -> bool:
     return path.lower().endswith(ULOG_SUFFIX)
-
-
-def euler_of_quaternion(w, x, y, z):
-    """(roll, pitch, yaw) [rad] of unit quaternions (ZYX, aerospace)."""
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class UlogSource:
@@ -127,41 +112,21 @@ class UlogSource:
             ok = (pwm > 0) & np.isfinite(pwm)
             out.append((d["timestamp"][ok] * 1e-6, FLAP,
                         self._calibration.angle(pwm[ok]).tolist()))
+        carried = ulog_carriers()
         for name, data in first.items():
             d, t = data.data, data.data["timestamp"] * 1e-6
-            try:
-                out += self._inputs_of(name, d, t)
+            try:  # a topic's inputs, all or none of them
+                out += [(t, kind, values) for kind, values in
+                        ((kind, carrier.values(d)) for kind, carrier in carried.get(name, ()))
+                        if values is not None]
             except KeyError as exc:
                 field = exc.args[0]
-                if name == "airspeed_validated":
+                if any(carrier.required for _, carrier in carried[name]):
                     raise SourceError(f"{self.url}: ULog topic {name} has no field {field} "
                                       "(the true airspeed the model needs)") from None
                 self.assumptions.append(f"ULog topic {name} has no field {field}: read "
                                         "without it")
         return out
-
-    @staticmethod
-    def _inputs_of(name: str, d: dict, t: np.ndarray) -> list[tuple[np.ndarray, str, list]]:
-        """The inputs one topic's fields give (KeyError: a field missing)."""
-        if name == "airspeed_validated":
-            return [(t, AIRSPEED, d["true_airspeed_m_s"].astype(float).tolist())]
-        if name == "vehicle_attitude":
-            roll, pitch, yaw = euler_of_quaternion(*(d[f"q[{i}]"].astype(float)
-                                                     for i in range(4)))
-            return [(t, ATTITUDE, list(zip(roll.tolist(), pitch.tolist(), yaw.tolist(),
-                                           strict=True)))]
-        if name == "vehicle_local_position":
-            return [(t, CLIMB, (-d["vz"].astype(float)).tolist())]
-        if name == "vehicle_air_data":
-            out = [(t, PRESSURE, d["baro_pressure_pa"].astype(float).tolist())]
-            if "baro_temp_celcius" in d:  # PX4's spelling
-                out.append((t, TEMPERATURE, d["baro_temp_celcius"].astype(float).tolist()))
-            return out
-        if name == "sensor_combined":
-            x, y, z = (d[f"accelerometer_m_s2[{i}]"].astype(float) for i in range(3))
-            return [(t, ACCEL, list(zip(x.tolist(), (-y).tolist(), (-z).tolist(),
-                                        strict=True)))]
-        return []
 
     def _actuator_instance(self, actuators: list):
         """The actuator_outputs instance of the flap channel:

@@ -19,16 +19,16 @@ estimates are being made; ``/diagnostics`` at ``diagnostics.rate_hz``.
 from __future__ import annotations
 
 import gc
-import importlib
 import math
 import sys
 import threading
 import time
+from functools import partial
 
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, TwistStamped, WrenchStamped
+from geometry_msgs.msg import Point, WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -40,19 +40,10 @@ from rclpy.qos import (
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
-from orni_aero.aero.frames import pitch_from_quaternion
-from orni_aero.cdr import (
-    IMU_DOUBLES,
-    TWIST_DOUBLES,
-    float64_cdr,
-    joint_position,
-    stamped_doubles,
-    wrench_packer,
-)
+from orni_aero.cdr import float64_cdr, header_stamp, wrench_packer
 from orni_aero.config import Config
 from orni_aero.mavlink.source import (
     SOURCE_STATUS,
@@ -67,6 +58,7 @@ from orni_aero.nodes.mavlink_io import (
     ClockPublisher,
     InputPublishers,
     LinkLogger,
+    message_class,
     to_stamp,
     wait_for_subscribers,
 )
@@ -79,7 +71,8 @@ from orni_aero.onboard.diagnostics import (
     with_input_problems,
 )
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
-from orni_aero.onboard.events import feed
+from orni_aero.onboard.events import FLAP
+from orni_aero.onboard.inputs import INPUT_TOPICS, cdr_ok, inputs_of_topic
 from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
 from orni_aero.onboard.outputs import OUTPUTS, PER_SAMPLE
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
@@ -161,31 +154,25 @@ class AeroNode(Node):
     # -- inputs: topics, or MAVLink read here ---------------------------------
 
     def _subscribe_inputs(self) -> None:
-        """The input topics, sensor-data QoS with a deeper queue (a burst of
-        flap samples while the machine is busy is kept, not dropped)."""
+        """The input topics of the inputs' table (``onboard/inputs.py``),
+        sensor-data QoS with a deeper queue (a burst of flap samples while the
+        machine is busy is kept, not dropped). On the input thread they are
+        read serialized: no Python message built per sample."""
         sensor = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_DEPTH,
                             reliability=ReliabilityPolicy.BEST_EFFORT,
                             durability=DurabilityPolicy.VOLATILE)
-        inputs = [(TwistStamped, "airspeed", self.on_airspeed),
-                  (TwistStamped, "velocity", self.on_velocity),
-                  (Imu, "imu", self.on_imu),
-                  (FluidPressure, "air_pressure", self.on_pressure),
-                  (Temperature, "air_temperature", self.on_temperature)]
+        topics = [(message_class(msg_type), topic, inputs_of_topic(topic))
+                  for topic, msg_type in INPUT_TOPICS.items()]
         if self.cfg.inputs.input_thread:
-            # Read serialized (no Python message built per sample): the flap
-            # samples, the airspeed and climb rate, the imu.
-            raw = [(JointState, "flap_state", self.on_flap_serialized, True),
-                   (TwistStamped, "airspeed", self.on_airspeed_serialized, True),
-                   (TwistStamped, "velocity", self.on_velocity_serialized, True),
-                   (Imu, "imu", self.on_imu_serialized, True)]
-            self.input_thread = InputThread(self, raw + inputs[3:], sensor,
-                                            min_interval_s=self.cfg.inputs.wakeup_interval_s)
+            self.input_thread = InputThread(
+                self, [(msg_type, topic, partial(self._on_serialized, msg_type, carried), True)
+                       for msg_type, topic, carried in topics],
+                sensor, min_interval_s=self.cfg.inputs.wakeup_interval_s)
         else:
             overriding = QoSOverridingOptions.with_default_policies()
-            for msg_type, topic, callback in [(JointState, "flap_state", self.on_flap),
-                                              *inputs]:
-                self.create_subscription(msg_type, topic, callback, sensor,
-                                         qos_overriding_options=overriding)
+            for msg_type, topic, carried in topics:
+                self.create_subscription(msg_type, topic, partial(self._on_message, carried),
+                                         sensor, qos_overriding_options=overriding)
 
     def _read_mavlink(self) -> None:
         """mavlink.url set: the MAVLink source (a live link with its autopilot
@@ -231,7 +218,7 @@ class AeroNode(Node):
                     if source.counts.segments != segment:  # another piece of the log
                         segment = source.counts.segments
                         self.estimator.start_afresh()
-                    result = feed(self.estimator, event)
+                    result = self.estimator.feed(event)
                 if isinstance(result, Estimate):
                     self._publish_instant(result, *seconds_stamp(event.time))
         except Exception as exc:  # never let a bad record end the node silently
@@ -296,116 +283,46 @@ class AeroNode(Node):
             return True
         return self.stamps.accepts(t, stamp_seconds(*clock.now().seconds_nanoseconds()))
 
-    def _time_of(self, header) -> float | None:
-        """The message's time, or None where its stamp is refused."""
-        return self._time_of_stamp(header.stamp.sec, header.stamp.nanosec)
-
-    def _time_of_stamp(self, sec: int, nanosec: int) -> float | None:
-        t = stamp_seconds(*self._stamp_or_now(sec, nanosec))
-        return t if self._accepted(t) else None
-
-    def on_flap(self, msg: JointState) -> None:
-        try:
-            index = msg.name.index(self.cfg.inputs.flap_joint)
-            angle = float(msg.position[index])
-        except (ValueError, IndexError):
-            self.missing_joint += 1
+    def _on_serialized(self, msg_type, carried, buffer: bytes) -> None:
+        """A serialized input message: its values read from the CDR bytes
+        (``orni_aero.cdr``), or by rclpy where they are not plain
+        little-endian CDR."""
+        if not cdr_ok(buffer):
+            self._on_message(carried, deserialize_message(buffer, msg_type))
             return
-        self._flap_sample(msg.header.stamp.sec, msg.header.stamp.nanosec, angle)
-
-    def on_flap_serialized(self, buffer: bytes) -> None:
+        joint = self._flap_joint
         try:
-            sample = joint_position(buffer, self._flap_joint)
-        except ValueError:  # cut short: no flap joint to be read
-            self.missing_joint += 1
-            return
-        if sample is None:  # not plain little-endian CDR: let rclpy read it
-            self.on_flap(deserialize_message(buffer, JointState))
-        elif sample.position is None:
-            self.missing_joint += 1
-        else:
-            self._flap_sample(sample.sec, sample.nanosec, sample.position)
+            values = [(i.kind, i.from_cdr(buffer, joint)) for i in carried]
+        except ValueError:  # cut short
+            if carried[0].kind != FLAP:
+                raise
+            values = [(FLAP, None)]  # no flap joint to be read
+        self._deliver(*header_stamp(buffer), values)
 
-    def _flap_sample(self, sec: int, nanosec: int, angle: float) -> None:
+    def _on_message(self, carried, msg) -> None:
+        joint = self.cfg.inputs.flap_joint
+        self._deliver(msg.header.stamp.sec, msg.header.stamp.nanosec,
+                      [(i.kind, i.from_message(msg, joint)) for i in carried])
+
+    def _deliver(self, sec: int, nanosec: int, values: list) -> None:
+        """The values one message carries (None: not given), to the
+        estimator at the message's stamp (its receive time where unset),
+        where the stamp is accepted; a flap sample's estimate published at
+        that stamp."""
+        present = [(kind, value) for kind, value in values if value is not None]
+        if not present:
+            if values[0][0] == FLAP:
+                self.missing_joint += 1
+            return
         sec, nanosec = self._stamp_or_now(sec, nanosec)
         t = stamp_seconds(sec, nanosec)
         if not self._accepted(t):
             return
         with self._lock:
-            result = self.estimator.flap_sample(t, angle)
+            for kind, value in present:
+                result = self.estimator.sample(kind, t, value)
         if isinstance(result, Estimate):
             self._publish_instant(result, sec, nanosec)
-
-    def _twist_serialized(self, buffer: bytes, component: int, on_message, sample: str) -> None:
-        """A serialized TwistStamped: twist.linear's ``component`` to the
-        estimator's ``sample`` method at the message's stamp."""
-        read = stamped_doubles(buffer, TWIST_DOUBLES)
-        if read is None:  # not plain little-endian CDR: let rclpy read it
-            on_message(deserialize_message(buffer, TwistStamped))
-            return
-        t = self._time_of_stamp(read[0], read[1])
-        if t is not None:
-            with self._lock:
-                getattr(self.estimator, sample)(t, read[2][component])
-
-    def on_airspeed_serialized(self, buffer: bytes) -> None:
-        self._twist_serialized(buffer, 0, self.on_airspeed, "airspeed_sample")
-
-    def on_velocity_serialized(self, buffer: bytes) -> None:
-        self._twist_serialized(buffer, 2, self.on_velocity, "velocity_sample")  # climb: z
-
-    def on_imu_serialized(self, buffer: bytes) -> None:
-        read = stamped_doubles(buffer, IMU_DOUBLES)
-        if read is None:
-            self.on_imu(deserialize_message(buffer, Imu))
-            return
-        t = self._time_of_stamp(read[0], read[1])
-        if t is None:
-            return
-        v = read[2]  # orientation 0-3, its covariance 4-12, rate 13-15, ..., accel 25-27
-        with self._lock:
-            if v[4] != -1.0:
-                self.estimator.pitch_sample(t, pitch_from_quaternion(v[0], v[1], v[2], v[3]))
-            if v[28] != -1.0:
-                self.estimator.accel_sample(t, v[25], v[26], v[27])
-
-    def on_airspeed(self, msg: TwistStamped) -> None:
-        t = self._time_of(msg.header)
-        if t is not None:
-            with self._lock:
-                self.estimator.airspeed_sample(t, float(msg.twist.linear.x))
-
-    def on_velocity(self, msg: TwistStamped) -> None:
-        t = self._time_of(msg.header)
-        if t is not None:
-            with self._lock:
-                self.estimator.velocity_sample(t, float(msg.twist.linear.z))
-
-    def on_imu(self, msg: Imu) -> None:
-        """Orientation and specific force, each where the message has it
-        (sensor_msgs/Imu: a covariance of -1 marks a field as not given)."""
-        t = self._time_of(msg.header)
-        if t is None:
-            return
-        with self._lock:
-            if msg.orientation_covariance[0] != -1.0:
-                q = msg.orientation
-                self.estimator.pitch_sample(t, pitch_from_quaternion(q.x, q.y, q.z, q.w))
-            if msg.linear_acceleration_covariance[0] != -1.0:
-                a = msg.linear_acceleration
-                self.estimator.accel_sample(t, float(a.x), float(a.y), float(a.z))
-
-    def on_pressure(self, msg: FluidPressure) -> None:
-        t = self._time_of(msg.header)
-        if t is not None:
-            with self._lock:
-                self.estimator.air_data_sample(t, pressure_pa=float(msg.fluid_pressure))
-
-    def on_temperature(self, msg: Temperature) -> None:
-        t = self._time_of(msg.header)
-        if t is not None:
-            with self._lock:
-                self.estimator.air_data_sample(t, temperature_c=float(msg.temperature))
 
     # -- outputs --------------------------------------------------------------------
 
@@ -545,13 +462,6 @@ class AeroNode(Node):
             status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
             array.status.append(status)
         self.pub_diagnostics.publish(array)
-
-
-def message_class(name: str):
-    """The message class of a type named as rosbag2 names it
-    (``geometry_msgs/msg/WrenchStamped``)."""
-    package, _, message = name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), message)
 
 
 def _spin(node: AeroNode) -> None:

@@ -7,17 +7,16 @@ lines the link's state changes are logged with."""
 
 from __future__ import annotations
 
+import importlib
 import time
 
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import FluidPressure, Imu, JointState, Temperature
 
-from orni_aero.aero.frames import quaternion_rep103
-from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP, PRESSURE, TEMPERATURE
+from orni_aero.onboard.events import FLAP
+from orni_aero.onboard.inputs import INPUT_OF_KIND, INPUT_TOPICS, INPUTS, Names
 from orni_aero.timing import seconds_stamp
 
 #: How long a log replay waits for a subscriber before it starts [s].
@@ -40,34 +39,28 @@ def to_stamp(t: float) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-#: Input topics and their message types, by the kind of event each carries
-#: (the imu carries the attitude and the specific force, each in a message
-#: of its own).
-INPUT_TOPICS = {FLAP: ("flap_state", JointState), AIRSPEED: ("airspeed", TwistStamped),
-                CLIMB: ("velocity", TwistStamped), ATTITUDE: ("imu", Imu),
-                ACCEL: ("imu", Imu), PRESSURE: ("air_pressure", FluidPressure),
-                TEMPERATURE: ("air_temperature", Temperature)}
+def message_class(name: str):
+    """The message class of a type named as rosbag2 names it
+    (``geometry_msgs/msg/WrenchStamped``)."""
+    package, _, message = name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), message)
 
 
 class InputPublishers:
-    """aero_node's input topics, published from events: ``flap_state``,
-    ``airspeed``, ``velocity`` (the climb rate as twist.linear.z, local level
-    ENU), ``imu`` (REP 103 orientation from the attitude; the specific force,
-    FLU), ``air_pressure``, ``air_temperature``. ``min_interval_s`` > 0
+    """aero_node's input topics, published from events: a message of the
+    inputs' table (``onboard/inputs.py``) for each, packed into its CDR bytes
+    there (what a replay's bag records too). ``min_interval_s`` > 0
     publishes each kind at most that often (a bag of the inputs, not every
     sample)."""
 
     def __init__(self, node: Node, frame_id: str, joint: str, qos, min_interval_s: float = 0.0):
-        publishers = {}
-        self._publishers = {}
-        for kind, (topic, msg_type) in INPUT_TOPICS.items():
-            if topic not in publishers:
-                publishers[topic] = node.create_publisher(msg_type, topic, qos)
-            self._publishers[kind] = publishers[topic]
-        self.flap = self._publishers[FLAP]
-        self._frame_id, self._joint = frame_id, joint
+        publishers = {topic: node.create_publisher(message_class(msg_type), topic, qos)
+                      for topic, msg_type in INPUT_TOPICS.items()}
+        names = Names(joint.encode(), frame_id.encode())
+        self._publish = {i.kind: (publishers[i.topic].publish, i.packer(names)) for i in INPUTS}
+        self.flap = publishers[INPUT_OF_KIND[FLAP].topic]
         self._min_interval = min_interval_s
-        self._last = dict.fromkeys(INPUT_TOPICS, -float("inf"))
+        self._last = dict.fromkeys(self._publish, -float("inf"))
 
     def publish(self, kind: str, value, t: float) -> None:
         """One event at time ``t`` [s], as its message."""
@@ -75,39 +68,8 @@ class InputPublishers:
             if t - self._last[kind] < self._min_interval:
                 return
             self._last[kind] = t
-        stamp = to_stamp(t)
-        if kind == FLAP:
-            msg = JointState(name=[self._joint], position=[float(value)])
-        elif kind == AIRSPEED:
-            msg = TwistStamped()
-            msg.header.frame_id = self._frame_id
-            msg.twist.linear.x = float(value)
-        elif kind == CLIMB:  # a local level ENU frame, as MAVROS's velocity_local
-            msg = TwistStamped()
-            msg.header.frame_id = "map"
-            msg.twist.linear.z = float(value)
-        elif kind == ACCEL:  # specific force alone: the orientation is not given
-            msg = Imu()
-            msg.header.frame_id = self._frame_id
-            a = msg.linear_acceleration
-            a.x, a.y, a.z = (float(v) for v in value)
-            msg.orientation_covariance[0] = -1.0
-            msg.angular_velocity_covariance[0] = -1.0
-        elif kind == ATTITUDE:
-            msg = Imu()
-            msg.header.frame_id = self._frame_id
-            q = quaternion_rep103(*value)
-            msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = q
-            msg.angular_velocity_covariance[0] = -1.0  # not given
-            msg.linear_acceleration_covariance[0] = -1.0
-        elif kind == PRESSURE:
-            msg = FluidPressure(fluid_pressure=float(value))
-        elif kind == TEMPERATURE:
-            msg = Temperature(temperature=float(value))
-        else:
-            return
-        msg.header.stamp = stamp
-        self._publishers[kind].publish(msg)
+        publish, pack = self._publish[kind]
+        publish(pack(*seconds_stamp(t), value))
 
 
 class LinkLogger:

@@ -38,6 +38,8 @@ from orni_aero.aircraft import (
 )
 from orni_aero.config import MAX_AIRSPEED, MIN_AIRSPEED, Config, ConfigError, stream_rates
 from orni_aero.onboard.calibration import Calibration, CalibrationState, CycleAverage
+from orni_aero.onboard.events import FLAP, Event
+from orni_aero.onboard.inputs import INPUTS
 from orni_aero.onboard.tracker import (
     FlapEstimate,
     FlapTracker,
@@ -346,6 +348,10 @@ class AeroEstimator:
         self.tracker: FlapTracker | None = None
         self.calibration: Calibration | None = None
         self._calibration_settings: tuple | None = None
+        #: Each input kind's method and its value as the method's arguments
+        #: (the inputs' table, onboard/inputs.py), looked up once.
+        self._inputs = {i.kind: (getattr(self, i.estimator_method), i.arguments)
+                        for i in INPUTS}
         self.configure(cfg)
 
     def configure(self, cfg: Config) -> None:
@@ -403,6 +409,20 @@ class AeroEstimator:
         self.counters, self.tracker.restarts = counters, restarts
 
     # -- inputs -------------------------------------------------------------
+
+    def feed(self, event: Event) -> Estimate | Refusal | None:
+        """One input event (what every source yields): a flap sample's
+        estimate or refusal, None for the other inputs (kept for the next)."""
+        return self.sample(event.kind, event.time, event.value)
+
+    def sample(self, kind: str, time: float, value) -> Estimate | Refusal | None:
+        """An input of ``kind`` (``onboard/events.py``) at ``time`` [s], to its
+        method below."""
+        if kind == FLAP:  # the per-sample path: no table lookup
+            return self.flap_sample(time, value)
+        method, arguments = self._inputs[kind]
+        method(time, *arguments(value))
+        return None
 
     def airspeed_sample(self, time: float, airspeed: float) -> bool:
         """The true airspeed [m/s]; valid from MIN_AIRSPEED to MAX_AIRSPEED

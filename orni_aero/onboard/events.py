@@ -1,17 +1,17 @@
 # Copyright 2026 orni_aero developers
 # SPDX-License-Identifier: Apache-2.0
 """The estimator's input events: what every source (a MAVLink link or log, a
-PX4 log, a rosbag2 bag) yields, and :func:`feed`, the one place an event
-becomes an estimator call (``orni-aero replay`` and aero_node reading
-MAVLink itself both go through it). No ROS here."""
+PX4 log, a rosbag2 bag) yields, and the protocol every source satisfies.
+``AeroEstimator.feed`` is the one place an event becomes an estimator call
+(``orni-aero replay`` and aero_node reading MAVLink itself both go through
+it); the inputs' table (``onboard/inputs.py``) says what carries each kind.
+Nothing of ours is imported here, so that a source loads no model."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
-
-from orni_aero.onboard.estimator import AeroEstimator, Estimate, Refusal
 
 #: The kinds of event, and their values: the flap angle [rad, tip up]; the
 #: true airspeed [m/s]; the attitude (roll, pitch, yaw) [rad] as MAVLink's
@@ -62,24 +62,3 @@ class Source(Protocol):
 
     def check_flap_source(self) -> None:
         """Raise SourceError saying why, where no flap sample was read."""
-
-
-def feed(estimator: AeroEstimator, event: Event) -> Estimate | Refusal | None:
-    """Give one event to the estimator: a flap sample's estimate or refusal,
-    None for the other inputs (which the estimator keeps for the next)."""
-    t, kind, value = event.time, event.kind, event.value
-    if kind == FLAP:
-        return estimator.flap_sample(t, value)
-    if kind == AIRSPEED:
-        estimator.airspeed_sample(t, value)
-    elif kind == ATTITUDE:
-        estimator.pitch_sample(t, value[1])
-    elif kind == CLIMB:
-        estimator.velocity_sample(t, value)
-    elif kind == ACCEL:
-        estimator.accel_sample(t, *value)
-    elif kind == PRESSURE:
-        estimator.air_data_sample(t, pressure_pa=value)
-    elif kind == TEMPERATURE:
-        estimator.air_data_sample(t, temperature_c=value)
-    return None

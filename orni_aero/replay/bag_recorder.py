@@ -21,29 +21,17 @@ import math
 from collections import Counter
 from pathlib import Path
 
-from orni_aero.aero.frames import quaternion_rep103
 from orni_aero.cdr import (
     float64_cdr,
-    imu_cdr,
-    joint_state_packer,
-    scalar_cdr,
-    twist_cdr,
     wrench_packer,
 )
 from orni_aero.config import Config
 from orni_aero.mavlink.bag import INPUTS, OUTPUTS, RECORDED_NODE, offered_qos, topic_name, typestore
 from orni_aero.mavlink.mcap_writer import McapWriter
 from orni_aero.mavlink.source import SourceError
-from orni_aero.onboard.events import (
-    ACCEL,
-    AIRSPEED,
-    ATTITUDE,
-    CLIMB,
-    FLAP,
-    PRESSURE,
-    TEMPERATURE,
-    Event,
-)
+from orni_aero.onboard.events import Event
+from orni_aero.onboard.inputs import INPUTS as INPUT_TABLE
+from orni_aero.onboard.inputs import Names
 from orni_aero.report import OutputFile
 from orni_aero.timing import NANOSECONDS, seconds_stamp
 
@@ -80,7 +68,8 @@ class BagRecorder:
         self._cfg = cfg
         self._joint = cfg.inputs.flap_joint.encode()
         self._frame = cfg.inputs.frame_id.encode()
-        self._flap_state = joint_state_packer(self._joint)
+        names = Names(self._joint, self._frame)
+        self._inputs = {i.kind: (i.topic, i.packer(names)) for i in INPUT_TABLE}
         self._body_wrench = wrench_packer(self._frame)
         self._wind_wrench = wrench_packer(cfg.inputs.wind_frame_id.encode())
         self._mean_period = 1.0 / cfg.diagnostics.mean_rate_hz
@@ -114,25 +103,11 @@ class BagRecorder:
     # -- what aero_node receives ----------------------------------------------
 
     def input(self, event: Event) -> None:
-        """One input event, as mavlink_bridge publishes it."""
-        kind, value = event.kind, event.value
+        """One input event, as mavlink_bridge publishes it (the inputs'
+        table's message for its kind)."""
         sec, nanosec = self._stamp(event.time)
-        t = sec * NANOSECONDS + nanosec  # the log time of the message [ns]
-        if kind == FLAP:
-            self._write("flap_state", t, self._flap_state(sec, nanosec, value))
-        elif kind == AIRSPEED:
-            self._write("airspeed", t, twist_cdr(sec, nanosec, self._frame, (value, 0.0, 0.0)))
-        elif kind == CLIMB:  # a local level ENU frame
-            self._write("velocity", t, twist_cdr(sec, nanosec, b"map", (0.0, 0.0, value)))
-        elif kind == ATTITUDE:
-            self._write("imu", t, imu_cdr(sec, nanosec, self._frame,
-                                          orientation=quaternion_rep103(*value)))
-        elif kind == ACCEL:
-            self._write("imu", t, imu_cdr(sec, nanosec, self._frame, acceleration=value))
-        elif kind == PRESSURE:
-            self._write("air_pressure", t, scalar_cdr(sec, nanosec, value))
-        elif kind == TEMPERATURE:
-            self._write("air_temperature", t, scalar_cdr(sec, nanosec, value))
+        topic, pack = self._inputs[event.kind]
+        self._write(topic, sec * NANOSECONDS + nanosec, pack(sec, nanosec, event.value))
 
     # -- what aero_node publishes ----------------------------------------------
 

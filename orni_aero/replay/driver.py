@@ -28,7 +28,7 @@ from orni_aero.onboard.estimator import (
     AeroEstimator,
     Estimate,
 )
-from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP, feed
+from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP
 from orni_aero.replay.bag_recorder import BagRecorder
 from orni_aero.report import OutputFile, cannot_write, cell, write_csv
 
@@ -243,7 +243,7 @@ def _replay(source, cfg: Config, progress: bool, recorder, sinks):
             estimator.start_afresh()
         if recorder is not None:
             recorder.input(event)
-        result = feed(estimator, event)
+        result = estimator.feed(event)
         if kind == FLAP:
             if value < flap_range[0]:
                 flap_range[0] = value
