@@ -27,7 +27,6 @@ from orni_aero.aero.model import (
 )
 from orni_aero.aero.wing import Wing, make_wing
 from orni_aero.config import Config, ConfigError, harmonic_triples
-from orni_aero.flap_sources import Crank, FlapSourceKind, PwmCalibration
 
 #: The smallest Reynolds number of a strip, rho*U*c/mu: Hoerner's friction
 #: law (Eq. 36), 0.89/(log10 Re)^2.58, grows without bound as Re falls to 1.
@@ -158,44 +157,3 @@ def performance(cfg: Config, result: CycleResult, airspeed: float,
     out["body_drag_n"] = drag
     out["thrust_to_drag"] = result.thrust / drag if drag > 0 else float("nan")
     return out
-
-
-# --- the flap source's calibration: raw values to flap angles -------------------------
-
-
-def servo_calibration(cfg: Config) -> PwmCalibration:
-    """mavlink.servo_*: the servo's PWM to flap angle line [us -> rad]."""
-    mav = cfg.mavlink
-    return PwmCalibration.through(
-        (mav.servo_pwm_min_us, mav.servo_pwm_max_us),
-        (math.radians(mav.servo_angle_min_deg), math.radians(mav.servo_angle_max_deg)))
-
-
-def crank(cfg: Config) -> Crank:
-    """mavlink.gear_ratio and crank_*: a crank of its own (it integrates)."""
-    mav = cfg.mavlink
-    return Crank(mav.gear_ratio, math.radians(mav.crank_amplitude_deg),
-                 math.radians(mav.crank_mean_deg))
-
-
-def flap_decoder(cfg: Config, kind: FlapSourceKind):
-    """(time [s], raw value) -> flap angle [rad] or None, for a source of
-    this kind: each call makes a new one (a crank integrates its phase)."""
-    if kind.unit == "pwm_us":
-        calibration = servo_calibration(cfg)
-        return lambda t, pwm: calibration.angle(pwm)
-    if kind.unit == "rpm":
-        return crank(cfg).angle
-    return lambda t, angle: angle
-
-
-def flap_encoder(cfg: Config, kind: FlapSourceKind):
-    """(flap angle [rad], flap frequency [Hz]) -> the raw value a source of
-    this kind would carry (synthetic logs)."""
-    if kind.unit == "pwm_us":
-        calibration = servo_calibration(cfg)
-        return lambda angle, frequency: calibration.pwm(angle)
-    if kind.unit == "rpm":
-        motor = crank(cfg)
-        return lambda angle, frequency: motor.rpm(frequency)
-    return lambda angle, frequency: angle

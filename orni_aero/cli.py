@@ -34,6 +34,7 @@ from orni_aero.config import (
 from orni_aero.design.sweep import MAX_SWEEP_POINTS
 from orni_aero.errors import InputError
 from orni_aero.flap_sources import FLAP_SOURCE_FORMS
+from orni_aero.onboard.inputs import INPUT_TOPICS
 from orni_aero.report import (
     PLOT_FORMATS,
     cell,
@@ -647,8 +648,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag", metavar="OUT.mcap", help="also write aero_node's inputs and "
                    "outputs as a rosbag2 MCAP file, in log time")
     p.add_argument("--topic", action="append", default=[], metavar="INPUT=TOPIC",
-                   help="a bag's topic for an input (flap_state, airspeed, velocity, imu, "
-                   "air_pressure, air_temperature)")
+                   help=f"a bag's topic for an input ({', '.join(INPUT_TOPICS)})")
     p.add_argument("--jobs", type=bounded(int, 1, 256), metavar="N",
                    help="a campaign: logs replayed at once (default: the cores)")
     p.add_argument("--summary", metavar="FILE.csv", help="a campaign: one row per flight")

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from orni_aero.aircraft import flap_decoder, flap_encoder
 from orni_aero.config import ConfigError, load_config, parse_flap_source
+from orni_aero.flap_angles import flap_decoder, flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCE_FORMS, FLAP_SOURCES, parse
 from orni_aero.mavlink.link import AUTOPILOT_TIME, DATA_STREAM_OF
 

@@ -194,3 +194,24 @@ def test_the_readme_topic_table_is_the_outputs_table():
         if len(cells) > 4 and cells[3].strip().startswith("out"):
             listed |= set(re.findall(r"`([^`]+)`", cells[1]))
     assert listed == {o.topic for o in OUTPUTS}
+
+
+def test_the_readme_topic_table_lists_every_input_of_the_table():
+    """Every input topic of the inputs' table (onboard/inputs.py: aero_node's
+    subscriptions, the bridge's publishers, the bag) is in the README's topic
+    table as an input with its type, and nothing else is in."""
+    import re
+
+    from orni_aero.onboard.inputs import INPUT_TOPICS
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    listed = {}
+    for line in readme.splitlines():
+        cells = line.split("|")
+        if len(cells) > 4 and cells[3].strip().startswith("in"):
+            topics = re.findall(r"`([^`]+)`", cells[1])
+            types = [t.strip() for t in cells[2].split(",")]
+            for topic, msg_type in zip(topics, types * len(topics) if len(types) == 1
+                                       else types, strict=True):
+                listed[topic] = msg_type
+    assert {t: m.rpartition("/")[2] for t, m in listed.items()} == \
+        {t: m.rpartition("/")[2] for t, m in INPUT_TOPICS.items()}

@@ -35,9 +35,9 @@ from collections import Counter, deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from orni_aero.aircraft import flap_decoder
 from orni_aero.config import Config, parse_flap_source, stream_rates
 from orni_aero.errors import InputError
+from orni_aero.flap_angles import flap_decoder
 from orni_aero.flap_sources import FLAP_SOURCES, SERVO
 from orni_aero.mavlink.framing import Framer
 from orni_aero.mavlink.link import AutopilotLink, autopilot_time

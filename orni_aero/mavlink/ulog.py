@@ -28,8 +28,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from orni_aero.aircraft import servo_calibration
 from orni_aero.config import Config, parse_flap_source
+from orni_aero.flap_angles import servo_calibration
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.mavlink.source import SourceCounts, SourceError
 from orni_aero.onboard.events import FLAP, Event

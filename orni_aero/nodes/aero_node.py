@@ -19,7 +19,6 @@ estimates are being made; ``/diagnostics`` at ``diagnostics.rate_hz``.
 from __future__ import annotations
 
 import gc
-import math
 import sys
 import threading
 import time
@@ -28,7 +27,7 @@ from functools import partial
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, WrenchStamped
+from geometry_msgs.msg import Point
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -40,10 +39,10 @@ from rclpy.qos import (
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import ColorRGBA, Float64
+from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from orni_aero.cdr import float64_cdr, header_stamp, wrench_packer
+from orni_aero.cdr import header_stamp
 from orni_aero.config import Config
 from orni_aero.mavlink.source import (
     SOURCE_STATUS,
@@ -74,7 +73,7 @@ from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.inputs import INPUT_TOPICS, cdr_ok, inputs_of_topic
 from orni_aero.onboard.markers import TRIANGLE_CORNERS, StripGeometry
-from orni_aero.onboard.outputs import OUTPUTS, PER_SAMPLE
+from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -131,15 +130,10 @@ class AeroNode(Node):
                 qos_overriding_options=overriding)
             for o in OUTPUTS}
         pub = self.publishers_by_topic
-        self.pub_wrench, self.pub_wind_wrench = pub["aero/wrench"], pub["aero/wind_wrench"]
-        self.pub_power, self.pub_stall = pub["aero/power"], pub["aero/stall_fraction"]
-        self.pub_wrench_mean = pub["aero/wrench_mean"]
-        self.pub_wind_wrench_mean = pub["aero/wind_wrench_mean"]
-        self.pub_measured_mean = pub["aero/measured_wrench_mean"]
-        self.pub_power_mean, self.pub_efficiency = pub["aero/power_mean"], pub["aero/efficiency"]
-        self.pub_lift_to_weight = pub["aero/lift_to_weight"]
-        self.pub_frequency, self.pub_strips = pub["aero/flap_frequency"], pub["aero/strips"]
-        self.pub_diagnostics = pub["/diagnostics"]
+        self._per_sample_outputs = [(pub[o.topic], o) for o in OUTPUTS if o.rate == PER_SAMPLE]
+        self._mean_outputs = [(pub[o.topic], o) for o in OUTPUTS
+                              if o.rate == MEANS and o.value is not None]
+        self.pub_strips, self.pub_diagnostics = pub["aero/strips"], pub["/diagnostics"]
         self._look_up_subscribers()
         self._apply_to_outputs(self.cfg)
         self._timers = []
@@ -196,7 +190,7 @@ class AeroNode(Node):
     def _read(self) -> None:
         source, mav = self.source, self.cfg.mavlink
         if source.log:
-            wait_for_subscribers([self.pub_wrench, self.pub_wind_wrench])
+            wait_for_subscribers([p for p, _ in self._per_sample_outputs])
             self._look_up_subscribers()
         events = source.events(blocking=True)
         if source.log:
@@ -255,8 +249,11 @@ class AeroNode(Node):
         """What the per-sample path keeps of the configuration: the flap joint
         as the bytes it is matched against, the frame, the strip markers."""
         self._flap_joint = cfg.inputs.flap_joint.encode()
-        self._pack_body = wrench_packer(cfg.inputs.frame_id.encode())
-        self._pack_wind = wrench_packer(cfg.inputs.wind_frame_id.encode())
+        pack = packers(cfg.inputs.frame_id, cfg.inputs.wind_frame_id)
+        self._per_sample = [(publisher.publish, o.value, pack[o.topic])
+                            for publisher, o in self._per_sample_outputs]
+        self._means = [(publisher.publish, o.value, pack[o.topic])
+                       for publisher, o in self._mean_outputs]
         self._build_markers()
 
     # -- inputs ----------------------------------------------------------------
@@ -326,64 +323,41 @@ class AeroNode(Node):
 
     # -- outputs --------------------------------------------------------------------
 
-    @staticmethod
-    def _wrench(stamp, frame_id: str, x: float, z: float) -> WrenchStamped:
-        msg = WrenchStamped()
-        msg.header.stamp = stamp
-        msg.header.frame_id = frame_id
-        msg.wrench.force.x = x
-        msg.wrench.force.z = z
-        return msg
-
     def _publish_instant(self, est: Estimate, sec: int, nanosec: int) -> None:
         # The per-sample messages are packed straight into CDR bytes
-        # (orni_aero.cdr), which rclpy publishes as they are: no Python
-        # message filled in and converted to C at 500 Hz. A topic nobody
-        # subscribes to is skipped (its publish would still serialize and
-        # write, and with volatile durability no subscriber could ever get
-        # that sample); who subscribes is looked up at the means' rate, not
-        # at every sample.
-        now = est.instant_forces
-        wrench, wind, power, stall = self._subscribed
-        if wrench:
-            self.pub_wrench.publish(self._pack_body(sec, nanosec, now.body_x, now.body_z))
-        if wind:
-            self.pub_wind_wrench.publish(self._pack_wind(sec, nanosec, now.thrust, now.lift))
-        if power:
-            self.pub_power.publish(float64_cdr(est.instant.power_mech))
-        if stall:
-            self.pub_stall.publish(float64_cdr(est.instant.stall_fraction))
+        # (onboard/outputs.packers), which rclpy publishes as they are: no
+        # Python message filled in and converted to C at 500 Hz. A topic
+        # nobody subscribes to is skipped (its publish would still serialize
+        # and write, and with volatile durability no subscriber could ever
+        # get that sample); who subscribes is looked up at the means' rate,
+        # not at every sample.
+        for (publish, value_of, pack), subscribed in zip(self._per_sample, self._subscribed,
+                                                         strict=True):
+            if subscribed:
+                value = value_of(est)
+                if value is not None:
+                    publish(pack(sec, nanosec, value))
         self._published = (est, sec, nanosec)
 
     def _look_up_subscribers(self) -> None:
         """Which per-sample outputs have a subscriber (at the means' rate)."""
-        self._subscribed = tuple(publisher.get_subscription_count() > 0 for publisher in (
-            self.pub_wrench, self.pub_wind_wrench, self.pub_power, self.pub_stall))
+        self._subscribed = tuple(publisher.get_subscription_count() > 0
+                                 for publisher, _ in self._per_sample_outputs)
 
     def publish_means(self) -> None:
+        """The cycle means of the latest estimate, at its stamp (the
+        outputs' table), and the strip markers where someone subscribes."""
         self._look_up_subscribers()
         published = self._published
         if published is None or not self.estimator.estimating(self._now()):
             return
         est, sec, nanosec = published
-        stamp = Time(sec=sec, nanosec=nanosec)
-        cycle = est.cycle
-        inputs = self.cfg.inputs
-        mean = est.mean_forces
-        self.pub_wrench_mean.publish(self._wrench(stamp, inputs.frame_id, mean.body_x,
-                                                  mean.body_z))
-        self.pub_wind_wrench_mean.publish(self._wrench(stamp, inputs.wind_frame_id, mean.thrust,
-                                                       mean.lift))
-        if est.measured_mean is not None:
-            self.pub_measured_mean.publish(self._wrench(stamp, inputs.frame_id,
-                                                        *est.measured_mean))
-        self.pub_power_mean.publish(Float64(data=cycle.power_mech))
-        if math.isfinite(cycle.efficiency):
-            self.pub_efficiency.publish(Float64(data=cycle.efficiency))
-        self.pub_lift_to_weight.publish(Float64(data=est.lift_to_weight))
-        self.pub_frequency.publish(Float64(data=est.flap.frequency_hz))
+        for publish, value_of, pack in self._means:
+            value = value_of(est)
+            if value is not None:
+                publish(pack(sec, nanosec, value))
         if self.pub_strips.get_subscription_count():  # the costliest message here
-            self.pub_strips.publish(self._markers(est, stamp))
+            self.pub_strips.publish(self._markers(est, Time(sec=sec, nanosec=nanosec)))
 
     def _build_markers(self) -> None:
         """The strip markers for this wing, built once per configuration and

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from orni_aero.onboard.tracker import TrackerState
+from orni_aero.onboard.tracker import TrackerState, samples_a_cycle
 
 if TYPE_CHECKING:
     from orni_aero.onboard.estimator import EstimatorSnapshot
@@ -127,7 +127,7 @@ def flap_rate_check(snapshot: EstimatorSnapshot) -> tuple[int, str | None, float
     flap = snapshot.last_flap_estimate
     locked = flap is not None and flap.state is TrackerState.LOCKED
     frequency = flap.frequency_hz if locked else snapshot.cfg.kinematics.frequency_hz
-    per_cycle = 2 * (1 + snapshot.cfg.tracker.harmonics)
+    per_cycle = samples_a_cycle(snapshot.cfg.tracker.harmonics)
     needed = per_cycle * frequency
     rate = snapshot.rates["flap"]
     if rate == 0.0 or math.isinf(snapshot.flap.age(snapshot.now)):

@@ -346,6 +346,15 @@ def ulog_carriers() -> dict[str, list[tuple[str, UlogCarrier]]]:
     return out
 
 
+def carriers_of(kind: str) -> str:
+    """Where an input of ``kind`` is read from, for a message that says it
+    is missing: its MAVLink messages; DataFlash records; ULog topic; topic."""
+    i = INPUT_OF_KIND[kind]
+    return "; ".join(part for part in (
+        " or ".join(c.message for c in i.mavlink), " or ".join(c.message for c in i.dataflash),
+        i.ulog.topic if i.ulog else "", f"the {i.topic} topic") if part)
+
+
 def cdr_ok(buffer: bytes) -> bool:
     """Plain little-endian CDR (XCDR1, what rmw_fastrtps sends): read here;
     any other encoding goes through rclpy's deserializer."""

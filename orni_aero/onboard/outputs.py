@@ -1,13 +1,20 @@
 # Copyright 2026 orni_aero developers
 # SPDX-License-Identifier: Apache-2.0
-"""aero_node's outputs, in one table: its publishers, the bag a replay
-records and the README's topic table are read from (or checked against)
-this, so that they cannot drift. No ROS here: types are named as rosbag2
-names them."""
+"""aero_node's outputs, in one table: each with its value in an estimate
+(and so the condition under which it is published: a value of None is not
+published) and its frame. aero_node's publishers, the bag a replay records
+and the README's topic table are read from (or checked against) this, so
+that they cannot drift. No ROS here: types are named as rosbag2 names them,
+and a value becomes its message's CDR bytes here (:func:`packers`)."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
+
+from orni_aero.cdr import float64_cdr, wrench_packer
 
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 FLOAT64 = "std_msgs/msg/Float64"
@@ -17,6 +24,9 @@ DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
 #: at diagnostics.mean_rate_hz while estimates are made, at
 #: diagnostics.rate_hz.
 PER_SAMPLE, MEANS, STATUS = "per sample", "means", "status"
+#: The frame of a wrench: body axes (inputs.frame_id), wind axes
+#: (inputs.wind_frame_id).
+BODY, WIND = "body", "wind"
 
 
 @dataclass(frozen=True)
@@ -24,23 +34,54 @@ class Output:
     topic: str
     type: str
     rate: str
+    #: Its value in an Estimate: a wrench's (force x, force z), a Float64's
+    #: float; None: not published for this estimate. None for the outputs
+    #: not made of one estimate's values (the markers, the diagnostics).
+    value: Callable[[Any], Any] | None = None
+    #: A wrench's frame (BODY or WIND).
+    frame: str | None = None
     #: Recorded in a replay's bag (the strip markers are not: RViz's view of
     #: the flow, hundreds of points a message, nothing a plot reads).
     in_bag: bool = True
 
 
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
 OUTPUTS = (
-    Output("aero/wrench", WRENCH, PER_SAMPLE),
-    Output("aero/wind_wrench", WRENCH, PER_SAMPLE),
-    Output("aero/power", FLOAT64, PER_SAMPLE),
-    Output("aero/stall_fraction", FLOAT64, PER_SAMPLE),
-    Output("aero/wrench_mean", WRENCH, MEANS),
-    Output("aero/wind_wrench_mean", WRENCH, MEANS),
-    Output("aero/measured_wrench_mean", WRENCH, MEANS),
-    Output("aero/power_mean", FLOAT64, MEANS),
-    Output("aero/efficiency", FLOAT64, MEANS),
-    Output("aero/lift_to_weight", FLOAT64, MEANS),
-    Output("aero/flap_frequency", FLOAT64, MEANS),
+    Output("aero/wrench", WRENCH, PER_SAMPLE,
+           lambda e: (e.instant_forces.body_x, e.instant_forces.body_z), BODY),
+    Output("aero/wind_wrench", WRENCH, PER_SAMPLE,
+           lambda e: (e.instant_forces.thrust, e.instant_forces.lift), WIND),
+    Output("aero/power", FLOAT64, PER_SAMPLE, lambda e: e.instant.power_mech),
+    Output("aero/stall_fraction", FLOAT64, PER_SAMPLE, lambda e: e.instant.stall_fraction),
+    Output("aero/wrench_mean", WRENCH, MEANS,
+           lambda e: (e.mean_forces.body_x, e.mean_forces.body_z), BODY),
+    Output("aero/wind_wrench_mean", WRENCH, MEANS,
+           lambda e: (e.mean_forces.thrust, e.mean_forces.lift), WIND),
+    # Only where the IMU gives whole cycles of specific force.
+    Output("aero/measured_wrench_mean", WRENCH, MEANS, lambda e: e.measured_mean, BODY),
+    Output("aero/power_mean", FLOAT64, MEANS, lambda e: e.cycle.power_mech),
+    # Undefined where the cycle gives no thrust power to divide.
+    Output("aero/efficiency", FLOAT64, MEANS, lambda e: _finite(e.cycle.efficiency)),
+    Output("aero/lift_to_weight", FLOAT64, MEANS, lambda e: e.lift_to_weight),
+    Output("aero/flap_frequency", FLOAT64, MEANS, lambda e: e.flap.frequency_hz),
     Output("aero/strips", MARKERS, MEANS, in_bag=False),
     Output("/diagnostics", DIAGNOSTICS, STATUS),
 )
+
+
+def packers(body_frame: str, wind_frame: str) -> dict[str, Callable[[int, int, Any], bytes]]:
+    """Topic -> function(sec, nanosec, value) -> the message's CDR bytes, for
+    each output made of an estimate's values (a Float64 has no stamp)."""
+    wrench = {BODY: wrench_packer(body_frame.encode()), WIND: wrench_packer(wind_frame.encode())}
+    out = {}
+    for o in OUTPUTS:
+        if o.type == WRENCH:
+            pack = wrench[o.frame]
+            out[o.topic] = lambda sec, nanosec, value, pack=pack: pack(sec, nanosec, *value)
+        elif o.type == FLOAT64:
+            out[o.topic] = lambda sec, nanosec, value: float64_cdr(value)
+    return out
+

@@ -207,6 +207,14 @@ def fit_stroke(times: np.ndarray, angles: np.ndarray, omega_guess: float,
                      int(residual.size))
 
 
+def samples_a_cycle(harmonics: int) -> int:
+    """The flap samples a cycle the tracker needs: it fits the fundamental
+    and ``harmonics`` harmonics, and the highest, k = 1 + harmonics, needs
+    2k samples a cycle (Nyquist; at 2k it still locks, test_estimator).
+    The flap-rate diagnostics, a replay's refusals and ``inspect`` use it."""
+    return 2 * (1 + harmonics)
+
+
 class TrackerState(Enum):
     ACQUIRING = "acquiring"
     TRACKING = "tracking"  # filter running, frequency not yet certain enough

@@ -21,10 +21,6 @@ import math
 from collections import Counter
 from pathlib import Path
 
-from orni_aero.cdr import (
-    float64_cdr,
-    wrench_packer,
-)
 from orni_aero.config import Config
 from orni_aero.mavlink.bag import INPUTS, OUTPUTS, RECORDED_NODE, offered_qos, topic_name, typestore
 from orni_aero.mavlink.mcap_writer import McapWriter
@@ -32,6 +28,8 @@ from orni_aero.mavlink.source import SourceError
 from orni_aero.onboard.events import Event
 from orni_aero.onboard.inputs import INPUTS as INPUT_TABLE
 from orni_aero.onboard.inputs import Names
+from orni_aero.onboard.outputs import MEANS, PER_SAMPLE, packers
+from orni_aero.onboard.outputs import OUTPUTS as OUTPUT_TABLE
 from orni_aero.report import OutputFile
 from orni_aero.timing import NANOSECONDS, seconds_stamp
 
@@ -70,8 +68,10 @@ class BagRecorder:
         self._frame = cfg.inputs.frame_id.encode()
         names = Names(self._joint, self._frame)
         self._inputs = {i.kind: (i.topic, i.packer(names)) for i in INPUT_TABLE}
-        self._body_wrench = wrench_packer(self._frame)
-        self._wind_wrench = wrench_packer(cfg.inputs.wind_frame_id.encode())
+        self._pack = packers(cfg.inputs.frame_id, cfg.inputs.wind_frame_id)
+        recorded = [o for o in OUTPUT_TABLE if o.in_bag and o.value is not None]
+        self._per_sample = [o for o in recorded if o.rate == PER_SAMPLE]
+        self._means = [o for o in recorded if o.rate == MEANS]
         self._mean_period = 1.0 / cfg.diagnostics.mean_rate_hz
         self._diagnostics_period = 1.0 / cfg.diagnostics.rate_hz
         self._next_mean = self._next_diagnostics = -math.inf
@@ -118,36 +118,21 @@ class BagRecorder:
         sec, nanosec = self._stamp(t)
         time_ns = sec * NANOSECONDS + nanosec
         if estimate is not None:
-            now = estimate.instant_forces
-            self._write("aero/wrench", time_ns, self._body_wrench(sec, nanosec, now.body_x,
-                                                                 now.body_z))
-            self._write("aero/wind_wrench", time_ns, self._wind_wrench(sec, nanosec, now.thrust,
-                                                                      now.lift))
-            self._write("aero/power", time_ns, float64_cdr(estimate.instant.power_mech))
-            self._write("aero/stall_fraction", time_ns,
-                        float64_cdr(estimate.instant.stall_fraction))
+            self._write_values(self._per_sample, estimate, time_ns, sec, nanosec)
             if t >= self._next_mean:
                 self._next_mean = t + self._mean_period
-                self._means(time_ns, sec, nanosec, estimate)
+                self._write_values(self._means, estimate, time_ns, sec, nanosec)
         if t >= self._next_diagnostics:
             self._next_diagnostics = t + self._diagnostics_period
             self._diagnostics(t, time_ns, estimator)
 
-    def _means(self, t: int, sec: int, nanosec: int, estimate) -> None:
-        """The cycle means, at log time ``t`` [ns], as aero_node's timer sends them."""
-        mean, cycle = estimate.mean_forces, estimate.cycle
-        self._write("aero/wrench_mean", t, self._body_wrench(sec, nanosec, mean.body_x,
-                                                             mean.body_z))
-        self._write("aero/wind_wrench_mean", t, self._wind_wrench(sec, nanosec, mean.thrust,
-                                                                  mean.lift))
-        if estimate.measured_mean is not None:
-            self._write("aero/measured_wrench_mean", t, self._body_wrench(
-                sec, nanosec, *estimate.measured_mean))
-        self._write("aero/power_mean", t, float64_cdr(cycle.power_mech))
-        if math.isfinite(cycle.efficiency):
-            self._write("aero/efficiency", t, float64_cdr(cycle.efficiency))
-        self._write("aero/lift_to_weight", t, float64_cdr(estimate.lift_to_weight))
-        self._write("aero/flap_frequency", t, float64_cdr(estimate.flap.frequency_hz))
+    def _write_values(self, outputs, estimate, time_ns: int, sec: int, nanosec: int) -> None:
+        """The outputs' values in an estimate (the outputs' table), as
+        aero_node publishes them."""
+        for o in outputs:
+            value = o.value(estimate)
+            if value is not None:
+                self._write(o.topic, time_ns, self._pack[o.topic](sec, nanosec, value))
 
     def _diagnostics(self, t: float, time_ns: int, estimator) -> None:
         from orni_aero.onboard.diagnostics import estimator_statuses, named, with_estimate_policy

@@ -29,6 +29,8 @@ from orni_aero.onboard.estimator import (
     Estimate,
 )
 from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP
+from orni_aero.onboard.inputs import carriers_of
+from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.replay.bag_recorder import BagRecorder
 from orni_aero.report import OutputFile, cannot_write, cell, write_csv
 
@@ -276,11 +278,11 @@ def main_reason(source, estimator: AeroEstimator, cfg: Config) -> str:
         problem = getattr(source, "input_problem", lambda name: None)("airspeed")
         if problem:
             return f"no airspeed: {problem}"
-        return ("the log has no airspeed (VFR_HUD or AIRSPEED; ARSP or CTUN; "
-                "airspeed_validated; an airspeed topic): the model needs the true airspeed")
+        return (f"the log has no airspeed ({carriers_of(AIRSPEED)}): the model needs the "
+                "true airspeed")
     if kind == NOT_LOCKED:
         rate = counts.events[FLAP] / counts.duration_s if counts.duration_s > 0 else 0.0
-        per_cycle = 2 * (1 + cfg.tracker.harmonics)
+        per_cycle = samples_a_cycle(cfg.tracker.harmonics)
         frequency = cfg.kinematics.frequency_hz or cfg.tracker.max_frequency_hz
         needed = per_cycle * frequency
         if rate < needed:

@@ -20,12 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from orni_aero.aircraft import flap_decoder, servo_calibration
 from orni_aero.config import Config
+from orni_aero.flap_angles import flap_decoder, servo_calibration
 from orni_aero.flap_sources import FLAP_SOURCES, SERVO, FlapSourceKind
 from orni_aero.mavlink.bag import BagSource, is_bag
 from orni_aero.mavlink.source import SourceCounts, SourceError, is_log, open_log
 from orni_aero.mavlink.ulog import is_ulog
+from orni_aero.onboard.tracker import samples_a_cycle
 
 #: Inputs by MAVLink message / DataFlash record / ULog topic (what
 #: MavlinkSource, UlogSource read).
@@ -263,7 +264,7 @@ def _report(path: str, cfg: Config, counts: SourceCounts, types: Counter, bad: i
             series: dict[str, Series], parameters: dict, kind: str,
             vehicle: str | None = None) -> dict:
     t = cfg.tracker
-    per_cycle = 2 * (1 + t.harmonics)
+    per_cycle = samples_a_cycle(t.harmonics)
     candidates = []
     for s in series.values():
         times, values = np.asarray(s.times), np.asarray(s.values)

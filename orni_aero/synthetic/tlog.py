@@ -18,8 +18,9 @@ import struct
 
 import numpy as np
 
-from orni_aero.aircraft import flap_encoder, kinematics_from_config, model_from_config
+from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import Config, harmonic_triples, parse_flap_source
+from orni_aero.flap_angles import flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.onboard.inputs import MILLI_G
 from orni_aero.report import atomic_path
