@@ -24,7 +24,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The last build that landed before this stop's work.
-BASE = "4f11002"
+BASE = "1d02931"
 
 PROBE = r"""
 import json, math, statistics, sys, time

@@ -500,6 +500,13 @@ class MavlinkSource:
         input that several messages carry (ranked), only the best one seen
         so far gives events, so that one source of each input is used."""
         best = self._best_rank
+        if len(carried) == 1 and carried[0][1].rank is None:  # the usual: one input, as is
+            kind, value_of = carried[0][0], carried[0][1].value
+
+            def alone(m, t):
+                value = value_of(m)
+                return [] if value is None else [Event(t, kind, value)]
+            return alone
 
         def handler(m, t):
             events = []

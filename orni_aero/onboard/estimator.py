@@ -348,10 +348,6 @@ class AeroEstimator:
         self.tracker: FlapTracker | None = None
         self.calibration: Calibration | None = None
         self._calibration_settings: tuple | None = None
-        #: Each input kind's method and its value as the method's arguments
-        #: (the inputs' table, onboard/inputs.py), looked up once.
-        self._inputs = {i.kind: (getattr(self, i.estimator_method), i.arguments)
-                        for i in INPUTS}
         self.configure(cfg)
 
     def configure(self, cfg: Config) -> None:
@@ -413,15 +409,20 @@ class AeroEstimator:
     def feed(self, event: Event) -> Estimate | Refusal | None:
         """One input event (what every source yields): a flap sample's
         estimate or refusal, None for the other inputs (kept for the next)."""
-        return self.sample(event.kind, event.time, event.value)
+        kind = event.kind
+        if kind == FLAP:  # the per-sample path: no table lookup
+            return self.flap_sample(event.time, event.value)
+        method, arguments = _INPUT_METHODS[kind]
+        method(self, event.time, *arguments(event.value))
+        return None
 
     def sample(self, kind: str, time: float, value) -> Estimate | Refusal | None:
         """An input of ``kind`` (``onboard/events.py``) at ``time`` [s], to its
         method below."""
-        if kind == FLAP:  # the per-sample path: no table lookup
+        if kind == FLAP:
             return self.flap_sample(time, value)
-        method, arguments = self._inputs[kind]
-        method(time, *arguments(value))
+        method, arguments = _INPUT_METHODS[kind]
+        method(self, time, *arguments(value))
         return None
 
     def airspeed_sample(self, time: float, airspeed: float) -> bool:
@@ -798,3 +799,8 @@ class AeroEstimator:
         return (self.last_estimate is not None and self.last_refusal is None
                 and now - self.flap.time <= self._flap_error_timeout)
 
+
+#: Each input kind's AeroEstimator method and its value as the method's
+#: arguments after the time (the inputs' table, onboard/inputs.py).
+_INPUT_METHODS = {i.kind: (getattr(AeroEstimator, i.estimator_method), i.arguments)
+                  for i in INPUTS}
