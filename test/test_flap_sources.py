@@ -5,8 +5,12 @@ messages and the documentation: every kind's spec, encoder and decoder round
 trip through real MAVLink bytes, its messages are ones the link can ask for
 and time, and docs/mavlink.md has a row for each."""
 
+import json
 import math
 import re
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -112,3 +116,60 @@ def test_a_fourth_kind_is_one_entry(monkeypatch):
     assert parse_flap_source("tacho:WING") == ("tacho", "WING")
     assert load_config(overrides=["mavlink.flap_source=tacho:WING"]).mavlink.flap_source \
         == "tacho:WING"
+
+
+FOURTH_KIND = textwrap.dedent("""
+    import json, sys
+    from types import MappingProxyType
+    from orni_aero import flap_sources as fs
+    # A fourth kind, added to the table alone (before anything reads it): the
+    # index N of MAVLink's DEBUG message, its value the angle [rad].
+    DEBUG = fs.FlapSourceKind(
+        name="debug", form="debug:N (N 1-9, a DEBUG message's index)", channels=9,
+        unit="rad",
+        messages=MappingProxyType({"DEBUG": fs.FlapMessage(fs.MAV_DATA_STREAM_EXTRA3,
+                                                           ("time_boot_ms", 1e-3, 0))}),
+        mavlink=lambda n: {"DEBUG": lambda m: float(m.value) if m.ind == n else None},
+        dataflash=None, dataflash_missing="a DataFlash log has no DEBUG; use servo:N",
+        ulog_topic=None, ulog_field=None, stream_message=lambda n: "DEBUG",
+        encode=lambda mav, t, angle, n: mav.debug_encode(int(t * 1000) & 0xFFFFFFFF, n,
+                                                         float(angle)),
+        all_in=lambda m, mtype: [(int(m.ind), float(m.value))] if mtype == "DEBUG" else [])
+    fs.FLAP_SOURCES = MappingProxyType(dict(fs.FLAP_SOURCES) | {"debug": DEBUG})
+    from orni_aero.config import load_config
+    from orni_aero.mavlink.source import SourceError
+    from orni_aero.replay.driver import replay
+    from orni_aero.replay.inspect import inspect
+    from orni_aero.synthetic.tlog import write_tlog
+    path = sys.argv[1]
+    cfg = load_config(overrides=["mavlink.flap_source=debug:3"])
+    write_tlog(path, cfg, flap_source="debug:3", flap_rate_hz=100.0)
+    result = replay(path, cfg)
+    try:
+        replay(path, cfg, flap_source="debug:4")
+        missing = None
+    except SourceError as exc:
+        missing = str(exc)
+    print(json.dumps({"summary": result.summary, "inspect": inspect(path, cfg),
+                      "missing": missing}))
+""")
+
+
+def test_a_fourth_kind_runs_through_a_synthetic_log_replay_and_inspect(tmp_path):
+    """The fourth kind, added to the table alone, in a fresh process: the
+    synthetic log carries it (its encoder), the replay reads it (its
+    messages, the vehicle chosen by them) and estimates from it, inspect
+    finds it trackable and suggests it, and a source of that kind that the
+    log lacks is named with the kind's messages."""
+    proc = subprocess.run([sys.executable, "-c", FOURTH_KIND, str(tmp_path / "debug.tlog")],
+                          capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    summary, report = out["summary"], out["inspect"]
+    assert summary["message_types"]["DEBUG"] == summary["flap_samples"] == 2000
+    assert summary["system_id"] == 1 and summary["estimates"] > 1800
+    best = report["flap_sources"][0]
+    assert best["flap_source"] == "debug:3" and best["trackable"]
+    assert report["suggested_command"].endswith("--flap-source debug:3")
+    assert "no flap samples for flap source debug:4 (DEBUG)" in out["missing"]

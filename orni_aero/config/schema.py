@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from orni_aero.errors import InputError
+from orni_aero.flap_sources import FLAP_SOURCE_FORMS
 from orni_aero.variants import VARIANT_NAMES
 
 
@@ -303,9 +304,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                    "udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600, or a "
                    ".tlog/.bin/.ulg file or a rosbag2 bag of the input topics",
                    max_chars=4096, read_only=True),
-        "flap_source": Key("servo:1", "where the flap angle comes from: servo:N "
-                           "(SERVO_OUTPUT_RAW/RCOU channel N), named:NAME "
-                           "(NAMED_VALUE_FLOAT, rad) or rpm:N (RPM/ESC_TELEMETRY, integrated)"),
+        "flap_source": Key("servo:1", "where the flap angle comes from: "
+                           + FLAP_SOURCE_FORMS),
         "actuator_instance": Key(-1, "PX4 logs: the actuator_outputs instance of a servo:N "
                                  "flap source (-1: the first whose channel N carries a "
                                  "value)", low=-1, high=15),

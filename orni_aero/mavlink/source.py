@@ -834,7 +834,9 @@ class MavlinkSource:
         if self.counts.events[FLAP]:
             return
         servo = "SERVO_OUTPUT_RAW" if not self._dataflash else "RCOU"
-        wanted = {"servo": servo, "named": "NAMED_VALUE_FLOAT", "rpm": "RPM or ESC telemetry"}
+        # The messages of the flap source's kind (flap_sources.py).
+        wanted = " or ".join(self._flap.dataflash(self.flap_arg) if self._dataflash
+                             else self._flap.messages)
         spec = f"{self.flap_kind}:{self.flap_arg}"
         servo_messages = self.counts.by_type[servo]
         if self.flap_kind == "servo" and servo_messages:
@@ -846,7 +848,7 @@ class MavlinkSource:
                    "(--flap-source servo:N)"
                    if carrying else "no channel carries a value"))
         raise SourceError(
-            f"{self.url}: no flap samples for flap source {spec} ({wanted[self.flap_kind]}); "
+            f"{self.url}: no flap samples for flap source {spec} ({wanted}); "
             f"the log has {self.describe_contents()}")
 
 

@@ -29,7 +29,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from orni_aero.config import Config, parse_flap_source
-from orni_aero.flap_angles import servo_calibration
+from orni_aero.flap_angles import flap_decoder
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.mavlink.source import SourceCounts, SourceError
 from orni_aero.onboard.events import FLAP, Event
@@ -57,8 +57,10 @@ class UlogSource:
         self.flap_kind, self.flap_arg = parse_flap_source(flap_source or mav.flap_source)
         self._flap = FLAP_SOURCES[self.flap_kind]
         if self._flap.ulog_topic is None:
-            raise SourceError(f"{path}: a PX4 log's flap source is actuator_outputs; use "
-                              "servo:N")
+            usable = " or ".join(f"{k.name}:{'N' if k.channels else 'NAME'} ({k.ulog_topic})"
+                                 for k in FLAP_SOURCES.values() if k.ulog_topic)
+            raise SourceError(f"{path}: a PX4 log carries no {self.flap_kind} flap source; "
+                              f"use {usable}")
         self.counts = SourceCounts(max_jump_s=mav.max_time_jump_s)
         if not os.path.isfile(path):
             raise SourceError(f"{path}: no such log file")
@@ -72,7 +74,7 @@ class UlogSource:
             self._ulog = ULog(path, list(TOPICS))
         except Exception as exc:  # pyulog raises many kinds for a corrupt file
             raise SourceError(f"{path}: not a readable ULog file: {exc}") from None
-        self._calibration = servo_calibration(cfg)
+        self._decode = flap_decoder(cfg, self._flap)  # the flap source's raw unit to angles
         self._stopped = False
         self._instance = mav.actuator_instance
         #: actuator_outputs instance -> the channels that carry a value.
@@ -108,10 +110,14 @@ class UlogSource:
         chosen = self._actuator_instance(actuators)
         if chosen is not None:
             d = chosen.data
-            pwm = d[self._flap.ulog_field(self.flap_arg)].astype(float)
-            ok = (pwm > 0) & np.isfinite(pwm)
-            out.append((d["timestamp"][ok] * 1e-6, FLAP,
-                        self._calibration.angle(pwm[ok]).tolist()))
+            raw = d[self._flap.ulog_field(self.flap_arg)].astype(float)
+            # A PWM of 0 is an output not set (PX4 and ArduPilot alike).
+            ok = np.isfinite(raw) & ((raw > 0) if self._flap.unit == "pwm_us" else True)
+            times = d["timestamp"][ok] * 1e-6
+            decoded = [(t, self._decode(t, r)) for t, r in zip(times.tolist(), raw[ok].tolist(),
+                                                              strict=True)]
+            decoded = [(t, angle) for t, angle in decoded if angle is not None]
+            out.append((np.array([t for t, _ in decoded]), FLAP, [a for _, a in decoded]))
         carried = ulog_carriers()
         for name, data in first.items():
             d, t = data.data, data.data["timestamp"] * 1e-6

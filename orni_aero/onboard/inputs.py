@@ -104,6 +104,9 @@ class Input:
     type: str
     #: What it is, for the README's table.
     description: str
+    #: Its name in ``inspect``'s list of inputs (None: the flap angle, whose
+    #: sources inspect lists apart).
+    label: str | None
     #: The AeroEstimator method a value goes to, and the value as the
     #: method's arguments after the time.
     estimator_method: str
@@ -262,10 +265,10 @@ def _ulog_field(name: str, scale: float = 1.0, optional: bool = False):
 
 INPUTS = (
     Input(FLAP, "flap_state", JOINT_STATE,
-          "the flap angle [rad, tip up]: `position` of joint `inputs.flap_joint`",
+          "the flap angle [rad, tip up]: `position` of joint `inputs.flap_joint`", None,
           "flap_sample", alone, _joint_position, _joint_position_cdr, _flap_packer),
     Input(AIRSPEED, "airspeed", TWIST,
-          "the true airspeed [m/s]: `twist.linear.x` (body frame)",
+          "the true airspeed [m/s]: `twist.linear.x` (body frame)", "airspeed",
           "airspeed_sample", alone,
           lambda msg, joint: float(msg.twist.linear.x), _twist_cdr_value(0), _airspeed_packer,
           mavlink=(Carrier("VFR_HUD", lambda m: m.airspeed),
@@ -274,7 +277,7 @@ INPUTS = (
           ulog=UlogCarrier("airspeed_validated", _ulog_field("true_airspeed_m_s"),
                            required=True)),
     Input(CLIMB, "velocity", TWIST,
-          "the climb rate [m/s, up]: `twist.linear.z` in a local level ENU frame",
+          "the climb rate [m/s, up]: `twist.linear.z` in a local level ENU frame", "climb rate",
           "velocity_sample", alone,
           lambda msg, joint: float(msg.twist.linear.z), _twist_cdr_value(2), _climb_packer,
           mavlink=(Carrier("VFR_HUD", lambda m: float(m.climb), 0),
@@ -286,6 +289,7 @@ INPUTS = (
           ulog=UlogCarrier("vehicle_local_position", _ulog_field("vz", -1.0))),
     Input(ATTITUDE, "imu", IMU,
           "the attitude's pitch: `orientation` (REP 103), where its covariance[0] is not -1",
+          "attitude",
           "pitch_sample", pitch_of, _imu_attitude, _imu_attitude_cdr, _attitude_packer,
           mavlink=(Carrier("ATTITUDE", lambda m: (m.roll, m.pitch, m.yaw)),),
           dataflash=(Carrier("ATT", lambda m: (math.radians(m.Roll), math.radians(m.Pitch),
@@ -293,7 +297,7 @@ INPUTS = (
           ulog=UlogCarrier("vehicle_attitude", _ulog_attitude)),
     Input(ACCEL, "imu", IMU,
           "the specific force [m/s^2, FLU]: `linear_acceleration`, where its covariance[0] "
-          "is not -1",
+          "is not -1", "accelerometer",
           "accel_sample", spread, _imu_accel, _imu_accel_cdr, _accel_packer,
           mavlink=(Carrier("SCALED_IMU", _frd(MILLI_G), 0),
                    Carrier("SCALED_IMU2", _frd(MILLI_G), 1),
@@ -302,14 +306,14 @@ INPUTS = (
               lambda m: (float(m.AccX), -float(m.AccY), -float(m.AccZ))), 0),),
           ulog=UlogCarrier("sensor_combined", _ulog_accel)),
     Input(PRESSURE, "air_pressure", FLUID_PRESSURE,
-          "the static pressure [Pa]: `fluid_pressure`",
+          "the static pressure [Pa]: `fluid_pressure`", "air data",
           "air_data_sample", alone,
           lambda msg, joint: float(msg.fluid_pressure), _scalar_cdr, _scalar_packer,
           mavlink=(Carrier("SCALED_PRESSURE", lambda m: 100.0 * m.press_abs),),
           dataflash=(Carrier("BARO", _field("Press")),),
           ulog=UlogCarrier("vehicle_air_data", _ulog_field("baro_pressure_pa"))),
     Input(TEMPERATURE, "air_temperature", TEMPERATURE_MSG,
-          "the air temperature [degC]: `temperature`",
+          "the air temperature [degC]: `temperature`", "air data",
           "air_data_sample", temperature_argument,
           lambda msg, joint: float(msg.temperature), _scalar_cdr, _scalar_packer,
           mavlink=(Carrier("SCALED_PRESSURE", lambda m: 0.01 * m.temperature),),
@@ -344,6 +348,21 @@ def ulog_carriers() -> dict[str, list[tuple[str, UlogCarrier]]]:
         if i.ulog is not None:
             out.setdefault(i.ulog.topic, []).append((i.kind, i.ulog))
     return out
+
+
+def messages_by_label() -> dict[str, tuple[str, ...]]:
+    """``inspect``'s inputs: label -> every MAVLink message, DataFlash record,
+    ULog topic and bag topic that carries one of its kinds, in order."""
+    out: dict[str, list[str]] = {}
+    for i in INPUTS:
+        if i.label is None:
+            continue
+        names = out.setdefault(i.label, [])
+        for name in (*(c.message for c in i.mavlink), *(c.message for c in i.dataflash),
+                     *((i.ulog.topic,) if i.ulog else ()), "/" + i.topic):
+            if name not in names:
+                names.append(name)
+    return {label: tuple(names) for label, names in out.items()}
 
 
 def carriers_of(kind: str) -> str:

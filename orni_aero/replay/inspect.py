@@ -26,19 +26,12 @@ from orni_aero.flap_sources import FLAP_SOURCES, SERVO, FlapSourceKind
 from orni_aero.mavlink.bag import BagSource, is_bag
 from orni_aero.mavlink.source import SourceCounts, SourceError, is_log, open_log
 from orni_aero.mavlink.ulog import is_ulog
+from orni_aero.onboard.inputs import messages_by_label
 from orni_aero.onboard.tracker import samples_a_cycle
 
-#: Inputs by MAVLink message / DataFlash record / ULog topic (what
-#: MavlinkSource, UlogSource read).
-INPUT_MESSAGES = {
-    "airspeed": ("VFR_HUD", "AIRSPEED", "ARSP", "CTUN", "airspeed_validated", "/airspeed"),
-    "attitude": ("ATTITUDE", "ATT", "vehicle_attitude", "/imu"),
-    "climb rate": ("VFR_HUD", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "XKF1", "BARO",
-                   "vehicle_local_position", "/velocity"),
-    "accelerometer": ("SCALED_IMU", "SCALED_IMU2", "HIGHRES_IMU", "IMU", "sensor_combined",
-                      "/imu"),
-    "air data": ("SCALED_PRESSURE", "BARO", "vehicle_air_data", "/air_pressure"),
-}
+#: Inputs by MAVLink message / DataFlash record / ULog topic / bag topic
+#: (what MavlinkSource, UlogSource, BagSource read: the inputs' table).
+INPUT_MESSAGES = messages_by_label()
 #: Autopilot parameters that matter here: ArduPilot's output functions, the
 #: stream rates of the servo outputs, attitude, VFR_HUD and IMU groups, what
 #: is logged and how fast the loop runs; PX4's output functions and logging
