@@ -47,7 +47,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
-from orni_aero.nodes.aero_node import ARROW_SCALE  # noqa: E402
+from orni_aero.nodes.strip_markers import ARROW_SCALE  # noqa: E402
 
 
 def test_estimates_match_the_offline_model(domain):

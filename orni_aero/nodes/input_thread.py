@@ -18,6 +18,15 @@ to them), in a callback group that the executor never runs
 (:class:`ServedElsewhere`): the executor filters every entity through its
 group's ``can_execute`` before it waits, so it never waits on them nor
 takes their messages; this thread does.
+
+Why not ``rclpy.experimental.EventsExecutor``, which also avoids the
+rebuild: a review measured it at 0.08-0.10 CPU-s/s against this thread's
+0.08 at 600 messages a second, so it is no cheaper, and it saw nothing
+delivered when the executor spun on a background thread, which is how
+aero_node would have to run it beside its timers. The wait set here is
+rclpy's own (``_rclpy.WaitSet``, what its executors wait on), private
+because Jazzy's rclpy has no public wrapper of it: its use is this one
+module, and the ROS tests run it (``inputs.input_thread`` defaults to true).
 """
 
 from __future__ import annotations

@@ -32,31 +32,26 @@ other systems.
 from __future__ import annotations
 
 import sys
-import threading
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import ConfigError
-from orni_aero.mavlink.source import (
-    SOURCE_STATUS,
-    end_of_log,
-    paced,
-    source_status,
-)
 from orni_aero.mavlink.sources import open_source
 from orni_aero.nodes.mavlink_io import (
-    ClockPublisher,
     InputPublishers,
     LinkLogger,
-    wait_for_subscribers,
+    SourceReader,
+    diagnostic_array,
+    source_statuses,
 )
 from orni_aero.nodes.parameters import declare_config
 from orni_aero.nodes.run import run_node
+from orni_aero.onboard.diagnostics import named
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -73,59 +68,29 @@ class MavlinkBridge(Node):
         self.source = open_source(url, self.cfg, live=True)
         self.inputs = InputPublishers(self, self.cfg.inputs.frame_id, self.cfg.inputs.flap_joint,
                                       qos_profile_sensor_data)
-        self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE) \
-            if self.source.log else None
+        clock = self.create_publisher(Clock, "/clock", RELIABLE) if self.source.log else None
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.create_timer(1.0, self.publish_diagnostics)
-        self.finished = threading.Event()
         self._log_link = LinkLogger(self)
         mode = (f"log, {self.cfg.mavlink.replay_rate:g} x real time"
                 if self.source.log else "live link")
         self.get_logger().info(f"{url} ({mode}), flap source {self.cfg.mavlink.flap_source}")
-        self._thread = threading.Thread(target=self._run, name="mavlink", daemon=True)
-        self._thread.start()
-
-    # -- the reader ---------------------------------------------------------------
-
-    def _run(self) -> None:
-        source, mav = self.source, self.cfg.mavlink
-        if source.log:
-            # A log's first seconds would go to nobody while discovery runs:
-            # wait (a while) for a subscriber to the flap samples.
-            wait_for_subscribers([self.inputs.flap])
-        events = source.events(blocking=True)
-        if source.log:
-            events = paced(source, events, mav.replay_rate, mav.max_time_jump_s)
-        clock = ClockPublisher(self.pub_clock) if source.log else None
-        try:
-            for event in events:
-                if not rclpy.ok():
-                    return
-                if clock is not None:
-                    clock.at(event.time)
-                # Log time; on a live link the autopilot's time, mapped, or the
-                # receive time.
-                self.inputs.publish(event.kind, event.value, event.time)
-        except Exception as exc:  # never let a bad record end the node silently
-            self.get_logger().error(f"mavlink reader stopped: {exc!r}")
-        finally:
-            if source.log:
-                self.get_logger().info(end_of_log(source))
-                self.finished.set()
+        # Each event as its message, stamped with log time; on a live link
+        # with the autopilot's time, mapped, or the receive time.
+        self.reader = SourceReader(
+            self, self.source, self.cfg,
+            lambda event: self.inputs.publish(event.kind, event.value, event.time),
+            clock, publishers=lambda: [self.inputs.flap])
+        self.finished = self.reader.finished
+        self.reader.start()
 
     def close(self) -> None:
         self.source.stop()
 
     def publish_diagnostics(self) -> None:
-        level, message, values = source_status(self.source, time.time())
-        if self.source.link is not None:
-            self._log_link(self.source.link.health.state, level, message)
-        status = DiagnosticStatus(level=bytes([level]), name=f"{self.get_name()}: {SOURCE_STATUS}",
-                                  message=message, hardware_id=self.get_fully_qualified_name())
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diagnostics.publish(array)
+        statuses = named(source_statuses(self.source, self._log_link, []), self.get_name())
+        self.pub_diagnostics.publish(diagnostic_array(self, statuses,
+                                                      self.get_clock().now().to_msg()))
 
 
 def _spin(node: MavlinkBridge) -> None:
