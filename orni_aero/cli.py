@@ -43,6 +43,7 @@ from orni_aero.report import (
     refuse_overwriting_inputs,
     write_csv,
 )
+from orni_aero.synthetic.tlog import DEMO_AIRSPEED_M_S
 
 #: Exit status of an unexpected exception (a bug): not 0, 1 or 2.
 INTERNAL_ERROR = 3
@@ -555,7 +556,7 @@ def cmd_demo(args) -> int:
     # accelerometer has something to find (unless told otherwise).
     if not any(o.startswith("synthetic.lift_factor") for o in args.overrides):
         cfg = cfg.with_values({"synthetic.lift_factor": DEMO_LIFT_FACTOR})
-    return run_demo(cfg, args.overrides, args.out, args.rate, args.domain)
+    return run_demo(cfg, args.overrides, args.out, args.rate, args.domain, args.airspeed)
 
 
 # --- validation ----------------------------------------------------------------
@@ -687,6 +688,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"replay speed, x real time (2; {MIN_REPLAY_RATE:g} to 100)")
     p.add_argument("--domain", type=int, choices=range(0, 102), metavar="ID",
                    help="ROS domain (default: ROS_DOMAIN_ID, else one from the process id)")
+    p.add_argument("--airspeed", type=bounded(float, 2, 15), default=DEMO_AIRSPEED_M_S,
+                   help=f"the trim's airspeed, m/s ({DEMO_AIRSPEED_M_S:g}; 2 to 15): the "
+                   "demo cruises at the design module's trim there")
     p.set_defaults(func=cmd_demo)
     return parser
 

@@ -3,6 +3,7 @@
 """mavlink_bridge + aero_node as real processes, against the offline replay of
 the same log; and the demo, the README's main job, end to end."""
 
+import csv
 import math
 import subprocess
 import time
@@ -141,6 +142,22 @@ def test_demo_runs_end_to_end(tmp_path, domain):
     assert "fewer estimates over ROS" not in proc.stdout, proc.stdout
     # The node's output went to a file beside the results, not into a pipe.
     assert "estimating for a 0.4 m" in (tmp_path / "aero_node.log").read_text()
+    # It cruises at trim, by the estimates that came over ROS (issue 30, item 10).
+    cruises = [line.split() for line in proc.stdout.splitlines()
+               if line.strip().startswith("cruise at trim")]
+    assert len(cruises) == 2, proc.stdout
+    for words in cruises:  # cruise at trim (5 s) L/W T/D held flown
+        lift_to_weight, thrust_to_drag = float(words[5]), float(words[6])
+        assert abs(lift_to_weight - 1.0) <= 0.02 and abs(thrust_to_drag - 1.0) <= 0.02, \
+            proc.stdout
+    # The plot's gliding band (the CSV's tracker column) starts with the first
+    # estimate of zero flap frequency, not with the next 1 Hz diagnostics.
+    with open(tmp_path / "demo_estimates.csv") as f:
+        rows = list(csv.DictReader(f))
+    first_glide = next(i for i, r in enumerate(rows) if r["tracker"] == "gliding")
+    first_zero = next(i for i, r in enumerate(rows) if r["frequency_hz"]
+                      and float(r["frequency_hz"]) == 0.0)
+    assert first_glide == first_zero
 
 
 def test_bridge_on_a_live_udp_link(domain):

@@ -20,11 +20,27 @@ import subprocess
 import time
 from pathlib import Path
 
-from orni_aero.aircraft import weight_n
+import numpy as np
+
+from orni_aero.aircraft import (
+    body_drag,
+    kinematics_from_values,
+    model_from_config,
+    stroke_from_config,
+    weight_n,
+)
 from orni_aero.config import Config, parse_override
 from orni_aero.errors import InputError
 from orni_aero.replay.driver import COLUMNS, ReplayResult, replay, write_replay_csv
-from orni_aero.synthetic.tlog import START_TIME, write_tlog
+from orni_aero.synthetic.tlog import (
+    DEMO_AIRSPEED_M_S,
+    START_TIME,
+    demo_climb_point,
+    describe_flight,
+    trimmed_flight,
+    with_stroke,
+    write_tlog,
+)
 from orni_aero.timing import stamp_seconds
 
 
@@ -42,6 +58,85 @@ def ros_argument(cfg: Config, override: str) -> str:
     else:
         text = repr(value) if isinstance(value, float) else str(value)
     return f"{name}:={text}"
+
+
+#: What the demo's trim may choose: the kinematics a flight log carries (the
+#: twist is the aircraft's, as configured).
+TRIM_VARIABLES = ["frequency_hz", "flap_amplitude_deg", "body_pitch_deg"]
+#: A trim meets lift = weight and thrust = body drag this closely (relative).
+TRIM_TOLERANCE = 0.02
+
+
+def demo_trim(cfg: Config, airspeed_m_s: float):
+    """The design module's minimum-power trim of the configured aircraft at
+    ``airspeed_m_s`` over TRIM_VARIABLES (an OptimizationResult); InputError
+    where there is none within TRIM_TOLERANCE."""
+    from orni_aero.design.optimizer import power_required
+
+    trim = power_required(cfg.with_values({"optimizer.free_variables": TRIM_VARIABLES}),
+                          [airspeed_m_s])[0]
+    lift_to_weight, thrust_to_drag = (trim.results["lift_to_weight"],
+                                      trim.results["thrust_to_drag"])
+    if not (trim.success and abs(lift_to_weight - 1.0) <= TRIM_TOLERANCE
+            and abs(thrust_to_drag - 1.0) <= TRIM_TOLERANCE):
+        raise InputError(
+            f"demo: the aircraft does not trim at {airspeed_m_s:g} m/s (lift = weight and "
+            f"thrust = body drag within {TRIM_TOLERANCE:.0%} by {', '.join(TRIM_VARIABLES)}; "
+            f"{trim.message}); try another --airspeed, e.g. {DEMO_AIRSPEED_M_S:g}")
+    return trim
+
+
+def trimmed_demo_flight(cfg: Config, trim) -> tuple:
+    """The demo's segments about ``trim`` (:func:`demo_trim`), climbing at the
+    flight path that the faster point's excess thrust holds: sin(gamma) =
+    (T - D)/W, steady and along the path (the lift then carries W*cos(gamma),
+    within a fraction of a per cent of W at a few degrees)."""
+    k = trim.kinematics
+    frequency, airspeed, pitch = demo_climb_point(k["frequency_hz"], k["airspeed_m_s"],
+                                                  k["body_pitch_deg"])
+    climb = dict(k, frequency_hz=frequency, airspeed_m_s=airspeed, body_pitch_deg=pitch)
+    result = model_from_config(cfg).cycle(
+        kinematics_from_values(climb, **stroke_from_config(cfg)), cfg.model.n_time_steps)
+    climb_deg = supported_path_deg(cfg, result.thrust, airspeed)
+    return trimmed_flight(k["frequency_hz"], k["airspeed_m_s"], k["flap_amplitude_deg"],
+                          k["body_pitch_deg"], climb_deg)
+
+
+def supported_path_deg(cfg: Config, thrust_n, airspeed_m_s) -> float:
+    """The steady flight path [deg] that a thrust holds at an airspeed:
+    sin(gamma) = (T - D)/W, D the body drag (climb positive)."""
+    excess = (thrust_n - body_drag(cfg, airspeed_m_s)) / weight_n(cfg)
+    return math.degrees(math.asin(min(max(excess, -1.0), 1.0)))
+
+
+def distance_from_trim(cfg: Config, flight, times, lift, thrust) -> list[dict]:
+    """How far from trim each segment of ``flight`` (a SyntheticFlight) flew,
+    by the cycle means at ``times`` (the flight's time) [N]: the medians of
+    L/W and of T/D (D the body drag at the flight's airspeed then) over the
+    second half of each segment, where the means are of that segment's
+    flapping."""
+    times, lift, thrust = (np.asarray(v, dtype=float) for v in (times, lift, thrust))
+    weight = weight_n(cfg)
+    airspeed = np.interp(times, flight.time, flight.airspeed)
+    drag = np.array([body_drag(cfg, u) for u in airspeed])
+    path = np.array([supported_path_deg(cfg, t, u) if math.isfinite(t) else math.nan
+                     for t, u in zip(thrust, airspeed, strict=True)])
+    rows, start = [], 0.0
+    for segment in flight.segments:
+        end = start + segment.duration_s
+        inside = (times >= 0.5 * (start + end)) & (times < end) & np.isfinite(lift + thrust)
+        rows.append({"segment": segment.label or ("glide" if segment.gliding else "flapping"),
+                     "duration_s": segment.duration_s,
+                     "flight_path_deg": segment.flight_path_deg,
+                     "cycle_means": int(np.count_nonzero(inside)),
+                     "lift_to_weight": float(np.median(lift[inside]) / weight)
+                     if inside.any() else math.nan,
+                     "thrust_to_drag": float(np.median(thrust[inside] / drag[inside]))
+                     if inside.any() else math.nan,
+                     "supported_path_deg": float(np.median(path[inside]))
+                     if inside.any() else math.nan})
+        start = end
+    return rows
 
 
 def _installed():
@@ -173,6 +268,11 @@ def _as_result(data: dict) -> ReplayResult:
             return data[topic][i].data if i < len(data[topic]) else math.nan
         force = mean.wrench.force if mean else None
         tracked = nth("aero/flap_frequency")  # sent with the means, at 10 Hz
+        # The estimates say gliding at once (a tracked frequency of zero), the
+        # 1 Hz diagnostics up to a second or two later: the means decide.
+        if math.isfinite(tracked):
+            state = ("gliding" if tracked == 0.0 else
+                     "locked" if state == "gliding" else state)
         row = {"time_s": t - t0, "status": "ok", "tracker": state,
                "frequency_hz": tracked if math.isfinite(tracked) else frequency,
                "lift_n": w.wrench.force.z, "thrust_n": w.wrench.force.x,
@@ -191,7 +291,8 @@ def _as_result(data: dict) -> ReplayResult:
 
 
 def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
-             rate: float = 2.0, domain: int | None = None) -> int:
+             rate: float = 2.0, domain: int | None = None,
+             airspeed_m_s: float = DEMO_AIRSPEED_M_S) -> int:
     from orni_aero.design.plots import plot_replay
 
     out = Path(out_dir)
@@ -204,11 +305,17 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
             from None
     log, csv_path, png_path = (out / "demo_flight.tlog", out / "demo_estimates.csv",
                                out / "demo_estimates.png")
-    flight = write_tlog(str(log), cfg, flap_rate_hz=200.0)
-    print(f"demo flight: {flight.time[-1]:.0f} s (steady 4 Hz, a step to 5.5 Hz and 8.5 m/s, "
-          f"a climb, a gliding descent, 4 Hz again descending) written to {log}; its "
-          f"accelerometer flies an aircraft with {cfg.synthetic.lift_factor:g} x the model's "
-          f"lift and {1e4 * cfg.synthetic.drag_area_m2:g} cm^2 of body drag area")
+    trim = demo_trim(cfg, airspeed_m_s)
+    k = trim.kinematics
+    print(f"trim at {airspeed_m_s:g} m/s (the design module's minimum-power trim): "
+          f"{k['frequency_hz']:.3f} Hz, {k['flap_amplitude_deg']:.2f} deg amplitude, body "
+          f"pitch {k['body_pitch_deg']:.2f} deg; L/W {trim.results['lift_to_weight']:.4f}, "
+          f"T/D {trim.results['thrust_to_drag']:.4f}, {trim.results['power_mech_w']:.3f} W")
+    segments = trimmed_demo_flight(cfg, trim)
+    flight = write_tlog(str(log), cfg, with_stroke(segments, cfg), flap_rate_hz=200.0)
+    print(f"demo flight: {flight.time[-1]:.0f} s ({describe_flight(segments)}) written to "
+          f"{log}; its accelerometer flies an aircraft with {cfg.synthetic.lift_factor:g} x "
+          f"the model's lift and {1e4 * cfg.synthetic.drag_area_m2:g} cm^2 of body drag area")
     exe, params = _installed()
     if domain is None:
         domain = int(os.environ.get("ROS_DOMAIN_ID") or 1 + os.getpid() % 100)
@@ -280,6 +387,19 @@ def run_demo(cfg: Config, overrides: list[str], out_dir: str = "out",
     if last_ros and last_offline:
         print(f"  final cycle-mean lift: {last_ros[-1]:.4f} N over ROS, {last_offline[-1]:.4f} N "
               f"from the offline replay (orni-aero replay {log})")
+    means = listener.data["aero/wind_wrench_mean"]
+    rows = distance_from_trim(cfg, flight, [_seconds(m.header.stamp) - START_TIME for m in means],
+                              [m.wrench.force.z for m in means],
+                              [m.wrench.force.x for m in means])
+    print("  how far from trim each segment flew (the medians of the cycle means over its "
+          "second half, over ROS; D: the body drag; the path its thrust holds, "
+          "asin((T - D)/W), against the path flown):")
+    print(f"    {'segment':32s} {'L/W':>6s} {'T/D':>6s} {'held [deg]':>10s} "
+          f"{'flown [deg]':>11s}")
+    for row in rows:
+        print(f"    {row['segment'] + ' (' + format(row['duration_s'], 'g') + ' s)':32s} "
+              f"{row['lift_to_weight']:6.3f} {row['thrust_to_drag']:6.3f} "
+              f"{row['supported_path_deg']:10.2f} {row['flight_path_deg']:11.2f}")
     expected = offline.summary["estimates"]
     inputs = [v for v in (_status_values(d, "aero_node: inputs")
                           for d in listener.data["/diagnostics"]) if v is not None]

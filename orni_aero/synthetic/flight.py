@@ -35,6 +35,8 @@ class Segment:
     flight_path_deg: float = 0.0
     #: (k, h_k, p_k_deg): beta = m + A*(sin(phase) + sum h_k*sin(k*phase + p_k)).
     flap_harmonics: tuple[tuple[int, float, float], ...] = ()
+    #: What the segment is, for a summary ("cruise at trim", "glide").
+    label: str = ""
 
     @property
     def gliding(self) -> bool:

@@ -26,10 +26,12 @@ from orni_aero.onboard.inputs import MILLI_G
 from orni_aero.report import atomic_path
 from orni_aero.synthetic.flight import Segment, SyntheticFlight, specific_force, synthesize
 
-#: The built-in demo flight: steady flapping at Table 3's point, a frequency
-#: step with an airspeed change, a climb, a gliding descent, and flapping
-#: again in a shallow descent. body_pitch_deg is the angle of attack theta_a;
-#: the attitude pitch is theta_a + the flight path.
+#: The built-in test flight (make-log's, and the tests'): steady flapping at
+#: Table 3's point, a frequency step with an airspeed change, a climb, a
+#: gliding descent, and flapping again in a shallow descent. Table 3's point
+#: does not trim the default aircraft (its lift is about 0.63 of the weight);
+#: ``orni-aero demo`` flies :func:`trimmed_flight` instead. body_pitch_deg is
+#: the angle of attack theta_a; the attitude pitch is theta_a + the flight path.
 DEMO_FLIGHT = (
     Segment(5.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0),
     Segment(3.0, (4.0, 5.5), (7.0, 8.5), body_pitch_deg=4.0),
@@ -38,6 +40,54 @@ DEMO_FLIGHT = (
             flight_path_deg=-6.0),
     Segment(5.0, (4.0, 4.0), (7.5, 7.0), body_pitch_deg=4.0, flight_path_deg=-3.0),
 )
+#: The demo's airspeed unless ``--airspeed`` [m/s]: the default aircraft
+#: trims from about 8.5 m/s up; at Table 3's 7 m/s its thrust cannot meet the
+#: body drag while its lift meets the weight (with its configured twist).
+DEMO_AIRSPEED_M_S = 9.0
+#: The demo flight's departures from its trim: the frequency step [Hz] and
+#: the airspeed it brings [m/s], the climb's flight path and the glide's [deg].
+#: The climb's body pitch below the trim's [deg] (at the faster point the
+#: wing needs less angle of attack for the weight).
+DEMO_STEP_HZ, DEMO_STEP_M_S, DEMO_CLIMB_PITCH_DEG = 1.5, 1.5, 1.0
+DEMO_GLIDE_DEG = -6.0
+
+
+def demo_climb_point(frequency_hz: float, airspeed_m_s: float, body_pitch_deg: float
+                     ) -> tuple[float, float, float]:
+    """The frequency, airspeed and body pitch the demo climbs at, from the
+    trim's."""
+    return (frequency_hz + DEMO_STEP_HZ, airspeed_m_s + DEMO_STEP_M_S,
+            body_pitch_deg - DEMO_CLIMB_PITCH_DEG)
+
+
+def trimmed_flight(frequency_hz: float, airspeed_m_s: float, flap_amplitude_deg: float,
+                   body_pitch_deg: float, climb_deg: float) -> tuple[Segment, ...]:
+    """The demo flight about a trim (cycle-mean lift = weight, thrust = body
+    drag, level; ``orni-aero demo`` takes it from the design module): cruise
+    at the trim, a step to :func:`demo_climb_point`'s frequency and airspeed,
+    a climb there at ``climb_deg`` (the demo sizes it by the excess thrust),
+    a gliding descent back to the trim's airspeed, and cruise at the trim
+    again. The demo's summary says how far from trim each segment flies."""
+    f, u, a, pitch = frequency_hz, airspeed_m_s, flap_amplitude_deg, body_pitch_deg
+    fast_f, fast_u, climb_pitch = demo_climb_point(f, u, pitch)
+    return (
+        Segment(5.0, (f, f), (u, u), a, body_pitch_deg=pitch, label="cruise at trim"),
+        Segment(3.0, (f, fast_f), (u, fast_u), a, body_pitch_deg=pitch,
+                label=f"step to {fast_f:.3g} Hz, {fast_u:.3g} m/s"),
+        Segment(4.0, (fast_f, fast_f), (fast_u, fast_u), a, body_pitch_deg=climb_pitch,
+                flight_path_deg=climb_deg, label=f"climb at {climb_deg:.2g} deg"),
+        Segment(3.0, (0.0, 0.0), (fast_u, u), a, body_pitch_deg=2.0, glide_dihedral_deg=6.0,
+                flight_path_deg=DEMO_GLIDE_DEG, label=f"glide at {DEMO_GLIDE_DEG:g} deg"),
+        Segment(5.0, (f, f), (u, u), a, body_pitch_deg=pitch, label="cruise at trim"),
+    )
+
+
+def describe_flight(segments) -> str:
+    """One line on a flight's segments, for the demo's and make-log's output."""
+    return ", ".join(f"{s.label or ('glide' if s.gliding else 'flapping')} "
+                     f"({s.duration_s:g} s)" for s in segments)
+
+
 #: Accelerometer samples (SCALED_IMU) per second, about.
 IMU_RATE_HZ = 50.0
 #: Accelerometer noise, 1 sigma [m/s^2] (vibration of a flapping airframe).
