@@ -37,7 +37,10 @@ except ImportError:
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.aero.model import KinematicState
 from orni_aero.onboard.estimator import AeroEstimator
-from orni_aero.mavlink.source import MavlinkSource
+try:  # this build's home of the MAVLink source; the base's in mavlink/
+    from orni_aero.sources.mavlink import MavlinkSource
+except ImportError:
+    from orni_aero.mavlink.source import MavlinkSource
 from orni_aero.onboard.events import FLAP, AIRSPEED
 
 cfg, log = load_config(), sys.argv[2]

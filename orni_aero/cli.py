@@ -387,7 +387,7 @@ def cmd_replay(args) -> int:
 def refuse_bag_in_bag_folder(option: str, folder: str | Path) -> None:
     """A bag is written beside a rosbag2 bag folder, never into one: the
     folder would then hold a file its metadata.yaml does not list."""
-    from orni_aero.mavlink.bag import is_bag_folder
+    from orni_aero.sources.bag import is_bag_folder
     if is_bag_folder(folder):
         raise InputError(f"{option}: the bag is inside the rosbag2 bag folder "
                          f"{os.path.realpath(folder)}; write it elsewhere")

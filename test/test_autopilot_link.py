@@ -25,16 +25,16 @@ from fake_autopilot import (
 )
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.link import (
+from orni_aero.onboard.events import FLAP
+from orni_aero.onboard.tracker import FlapTracker, TrackerState
+from orni_aero.sources.autopilot import (
     SILENCE_ERROR_S,
     SILENCE_WARN_S,
     AutopilotClock,
     LinkHealth,
     autopilot_time,
 )
-from orni_aero.mavlink.source import MavlinkSource
-from orni_aero.onboard.events import FLAP
-from orni_aero.onboard.tracker import FlapTracker, TrackerState
+from orni_aero.sources.mavlink import MavlinkSource
 
 
 def free_udp_port() -> int:

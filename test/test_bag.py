@@ -12,9 +12,9 @@ import pytest
 from common import run_cli
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.bag import INPUTS, OUTPUTS, topic_name
-from orni_aero.mavlink.source import SourceError
 from orni_aero.replay.driver import replay, write_replay_csv
+from orni_aero.sources.bag import INPUTS, OUTPUTS, topic_name
+from orni_aero.sources.common import SourceError
 from orni_aero.synthetic.tlog import write_tlog
 
 ROOT = Path(__file__).resolve().parents[1]

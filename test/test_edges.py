@@ -26,8 +26,8 @@ import pytest
 from common import run_cli
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.mcap_reader import McapReadReport, read_messages
-from orni_aero.mavlink.mcap_writer import (
+from orni_aero.sources.mcap_reader import McapReadReport, read_messages
+from orni_aero.sources.mcap_writer import (
     CHANNEL,
     CHUNK,
     DATA_END,

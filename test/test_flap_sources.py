@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from orni_aero.config import ConfigError, load_config, parse_flap_source
 from orni_aero.flap_angles import flap_decoder, flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCE_FORMS, FLAP_SOURCES, parse
-from orni_aero.mavlink.link import AUTOPILOT_TIME, DATA_STREAM_OF
+from orni_aero.sources.autopilot import AUTOPILOT_TIME, DATA_STREAM_OF
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "mavlink.md"
 #: One argument of each kind, and the edges of its range.
@@ -137,7 +137,7 @@ FOURTH_KIND = textwrap.dedent("""
         all_in=lambda m, mtype: [(int(m.ind), float(m.value))] if mtype == "DEBUG" else [])
     fs.FLAP_SOURCES = MappingProxyType(dict(fs.FLAP_SOURCES) | {"debug": DEBUG})
     from orni_aero.config import load_config
-    from orni_aero.mavlink.source import SourceError
+    from orni_aero.sources.common import SourceError
     from orni_aero.replay.driver import replay
     from orni_aero.replay.inspect import inspect
     from orni_aero.synthetic.tlog import write_tlog

@@ -16,12 +16,12 @@ from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle
 from orni_aero.aero.model import STANDARD_GRAVITY, CycleKinematics
 from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import load_config
-from orni_aero.mavlink.source import MavlinkSource
 from orni_aero.onboard.calibration import CycleAverage
 from orni_aero.onboard.diagnostics import estimator_statuses
 from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.onboard.events import ACCEL, CLIMB
 from orni_aero.replay.driver import replay
+from orni_aero.sources.mavlink import MavlinkSource
 from orni_aero.synthetic.flight import Segment, synthesize
 from orni_aero.synthetic.tlog import write_tlog
 

@@ -20,9 +20,10 @@ import pytest
 from common import run_cli
 
 from orni_aero.config import ConfigError, load_config
-from orni_aero.mavlink.source import MavlinkSource, SourceCounts, SourceError
 from orni_aero.onboard.estimator import check_onboard
 from orni_aero.replay.driver import COLUMNS
+from orni_aero.sources.common import SourceCounts, SourceError
+from orni_aero.sources.mavlink import MavlinkSource
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
 
@@ -403,8 +404,8 @@ def test_a_ulog_topic_without_a_field_is_named_or_read_without_it(tmp_path, demo
 def demo_bag(tmp_path, demo_log, extra_channel: bool = False) -> Path:
     """The demo flight's replay bag; with a service-event channel whose schema
     no parser here reads, as `ros2 bag record --all` leaves one."""
-    from orni_aero.mavlink.sources import open_source
     from orni_aero.replay.bag_recorder import BagRecorder
+    from orni_aero.sources.opening import open_source
     cfg = load_config()
     path = tmp_path / ("services.mcap" if extra_channel else "plain.mcap")
     recorder = BagRecorder(str(path), cfg, chunk_size=64 * 1024)  # rosbag2's are 768 KiB

@@ -32,7 +32,7 @@ LAYERS = [
     ("aircraft", 2), ("flap_angles", 2),
     ("onboard", 3), ("design", 3), ("validation", 3),
     ("synthetic.flight", 3),
-    ("mavlink", 4),
+    ("sources", 4),
     ("replay", 5), ("synthetic", 5),
     ("nodes", 6), ("cli", 6), ("__main__", 6),
 ]

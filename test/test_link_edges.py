@@ -18,16 +18,10 @@ from fake_autopilot import FakeAutopilot, UdpTransport
 from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.source import (
-    SEQUENCE_WRAP,
-    MavlinkSource,
-    SentMessages,
-    SourceError,
-    link_problems,
-    same_endpoint,
-    source_status,
-)
 from orni_aero.onboard.diagnostics import INPUTS, with_input_problems
+from orni_aero.sources.common import SourceError, link_problems, source_status
+from orni_aero.sources.forwarding import SEQUENCE_WRAP, SentMessages, same_endpoint
+from orni_aero.sources.mavlink import MavlinkSource
 
 SENDER = textwrap.dedent("""
     import os, random, socket, sys, time
@@ -199,7 +193,7 @@ def test_a_loop_is_refused_however_it_is_written():
 HOLDER = textwrap.dedent("""
     import sys, time
     from orni_aero.config import load_config
-    from orni_aero.mavlink.source import MavlinkSource
+    from orni_aero.sources.mavlink import MavlinkSource
     source = MavlinkSource(sys.argv[1], load_config(overrides=["mavlink.request_streams=false"]))
     print("open", flush=True)
     time.sleep(30)

@@ -17,8 +17,8 @@ import pytest
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
-from orni_aero.mavlink.source import SourceError
 from orni_aero.replay.driver import replay
+from orni_aero.sources.common import SourceError
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import START_TIME, write_tlog
 
@@ -372,8 +372,8 @@ def test_every_source_satisfies_the_protocol_and_gives_the_same_flap_events(tmp_
     pytest.importorskip("pyulog")
     from ulog_writer import ulog_of_tlog
 
-    from orni_aero.mavlink.sources import open_source
     from orni_aero.onboard.events import FLAP, Source
+    from orni_aero.sources.opening import open_source
     cfg = load_config()
     tlog, ulg, bag = tmp_path / "f.tlog", tmp_path / "f.ulg", tmp_path / "f.mcap"
     write_tlog(str(tlog), cfg, [Segment(2.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=100.0)

@@ -24,12 +24,16 @@ from helpers import NodeProcess, RosPeer, installed  # noqa: E402
 def replay_through_bridge(domain, log, *bridge_args):
     """aero_node on sim time, and mavlink_bridge replaying ``log`` (with
     ``bridge_args``) to its end: the wind-axis wrenches and means aero_node
-    published, and the bridge's process."""
+    published, and the bridge's process (``.statuses``: the names of its
+    diagnostic statuses)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
     node = NodeProcess("aero_node", domain, ["-p", "use_sim_time:=true"])
     peer = RosPeer(domain)
     try:
         wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
         mean = peer.collect(WrenchStamped, "aero/wind_wrench_mean")
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
         peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
                       "aero_node")
         bridge = NodeProcess("mavlink_bridge", domain, ["-p", f"mavlink.url:={log}",
@@ -40,6 +44,8 @@ def replay_through_bridge(domain, log, *bridge_args):
     finally:
         peer.close()
         node.stop()
+    bridge.statuses = {s.name for _, array in diagnostics for s in array.status
+                       if s.name.startswith("mavlink_bridge: ")}
     return wrench, mean, bridge
 
 
@@ -351,8 +357,11 @@ def test_the_bridge_replays_a_px4_log(tmp_path, domain):
     write_tlog(str(tlog), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=200.0,
                seed=6)
     ulog_of_tlog(str(tlog), str(ulg))
-    wrench, mean, _ = replay_through_bridge(domain, ulg)
+    wrench, mean, bridge = replay_through_bridge(domain, ulg)
     assert_close_to_the_offline_replay(wrench, mean, replay(str(ulg), cfg))
+    # The source's status is named by what it is.
+    assert "mavlink_bridge: ulog" in bridge.statuses, bridge.statuses
+    assert "mavlink_bridge: mavlink" not in bridge.statuses
 
 
 def test_the_bridge_replays_a_rosbag2_bag(tmp_path, domain):
@@ -364,8 +373,10 @@ def test_the_bridge_replays_a_rosbag2_bag(tmp_path, domain):
     write_tlog(str(tlog), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0))], flap_rate_hz=200.0,
                seed=7)
     replay(str(tlog), cfg, bag=str(bag))
-    wrench, mean, _ = replay_through_bridge(domain, bag)
+    wrench, mean, bridge = replay_through_bridge(domain, bag)
     assert_close_to_the_offline_replay(wrench, mean, replay(str(bag), cfg))
+    assert "mavlink_bridge: rosbag2" in bridge.statuses, bridge.statuses
+    assert "mavlink_bridge: mavlink" not in bridge.statuses
 
 
 def test_a_log_whose_clock_jumps_is_replayed_without_waiting_out_the_jump(tmp_path, domain):

@@ -9,8 +9,8 @@ import pytest
 from ulog_writer import ulog_of_tlog
 
 from orni_aero.config import load_config
-from orni_aero.mavlink.source import SourceError
 from orni_aero.replay.driver import replay
+from orni_aero.sources.common import SourceError
 from orni_aero.synthetic.tlog import write_tlog
 
 pytest.importorskip("pyulog")

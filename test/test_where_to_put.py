@@ -38,8 +38,8 @@ EDITED = textwrap.dedent("""
     exec(compile(source, f"{module} (edited)", "exec"), edited.__dict__)
 
     from orni_aero.config import load_config
-    from orni_aero.mavlink.bag import BagSource
-    from orni_aero.mavlink.mcap_reader import McapReadReport, read_messages
+    from orni_aero.sources.bag import BagSource
+    from orni_aero.sources.mcap_reader import McapReadReport, read_messages
     from orni_aero.replay.driver import replay
     from orni_aero.synthetic.tlog import write_tlog
     cfg = load_config()

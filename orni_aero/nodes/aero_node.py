@@ -36,7 +36,6 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import Config
-from orni_aero.mavlink.sources import open_source
 from orni_aero.nodes.mavlink_io import (
     InputPublishers,
     LinkLogger,
@@ -57,6 +56,7 @@ from orni_aero.onboard.diagnostics import (
 )
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
+from orni_aero.sources.opening import open_source
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,

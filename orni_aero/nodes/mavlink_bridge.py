@@ -41,7 +41,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import ConfigError
-from orni_aero.mavlink.sources import open_source
 from orni_aero.nodes.mavlink_io import (
     InputPublishers,
     LinkLogger,
@@ -52,6 +51,7 @@ from orni_aero.nodes.mavlink_io import (
 from orni_aero.nodes.parameters import declare_config
 from orni_aero.nodes.run import run_node
 from orni_aero.onboard.diagnostics import named
+from orni_aero.sources.opening import open_source
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 

@@ -20,16 +20,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from orni_aero.mavlink.source import (
-    SOURCE_STATUS,
-    end_of_log,
-    link_problems,
-    paced,
-    source_status,
-)
 from orni_aero.onboard.diagnostics import with_input_problems
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.inputs import INPUT_OF_KIND, INPUT_TOPICS, INPUTS, Names
+from orni_aero.sources.common import end_of_log, link_problems, paced, source_status
 from orni_aero.timing import seconds_stamp
 
 #: How long a log replay waits for a subscriber before it starts [s].
@@ -174,7 +168,8 @@ class SourceReader:
 
 
 def source_statuses(source, log_link: LinkLogger, statuses: list) -> list:
-    """``statuses`` with the source's own (named SOURCE_STATUS) and, on a
+    """``statuses`` with the source's own (named by its kind: "mavlink",
+    "ulog", "rosbag2") and, on a
     live link, its problems folded into the inputs' status; the link's state
     changes logged."""
     wall = time.time()
@@ -183,7 +178,7 @@ def source_statuses(source, log_link: LinkLogger, statuses: list) -> list:
     level, message, values = source_status(source, wall)
     if source.link is not None:
         log_link(source.link.health.state, level, message)
-    return [*statuses, (SOURCE_STATUS, level, message, values)]
+    return [*statuses, (source.kind, level, message, values)]
 
 
 def diagnostic_array(node: Node, statuses: list, stamp) -> DiagnosticArray:

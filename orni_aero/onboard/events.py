@@ -39,6 +39,9 @@ class Source(Protocol):
     the replay, the bridge and aero_node read any of them the same way."""
 
     url: str
+    #: What the source is ("mavlink", "ulog", "rosbag2"): its diagnostic
+    #: status is named so.
+    kind: str
     #: A log (read to its end, paced in its own time) or a live link.
     log: bool
     #: The autopilot link of a live MAVLink source (heartbeat, streams,

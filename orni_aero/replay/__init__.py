@@ -3,4 +3,4 @@
 """Logs through the onboard estimator: the replay driver (``driver``), the
 bag it records (``bag_recorder``), campaigns of many logs (``campaign``) and
 what a log holds before a replay (``inspect``). The sources they read are
-orni_aero.mavlink's."""
+orni_aero.sources'."""

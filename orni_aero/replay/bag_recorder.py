@@ -22,15 +22,15 @@ from collections import Counter
 from pathlib import Path
 
 from orni_aero.config import Config
-from orni_aero.mavlink.bag import INPUTS, OUTPUTS, RECORDED_NODE, offered_qos, topic_name, typestore
-from orni_aero.mavlink.mcap_writer import McapWriter
-from orni_aero.mavlink.source import SourceError
 from orni_aero.onboard.events import Event
 from orni_aero.onboard.inputs import INPUTS as INPUT_TABLE
 from orni_aero.onboard.inputs import Names
 from orni_aero.onboard.outputs import MEANS, PER_SAMPLE, packers
 from orni_aero.onboard.outputs import OUTPUTS as OUTPUT_TABLE
 from orni_aero.report import OutputFile
+from orni_aero.sources.bag import INPUTS, OUTPUTS, RECORDED_NODE, offered_qos, topic_name, typestore
+from orni_aero.sources.common import SourceError
+from orni_aero.sources.mcap_writer import McapWriter
 from orni_aero.timing import NANOSECONDS, seconds_stamp
 
 
@@ -38,7 +38,7 @@ class BagRecorder:
     """Writes inputs and outputs of a replay into one MCAP file at ``path``,
     as rosbag2's MCAP storage does: profile ``ros2``, a ``ros2msg`` schema per
     type, ``cdr`` channels with their offered QoS and type hash
-    (:class:`~orni_aero.mavlink.mcap_writer.McapWriter`)."""
+    (:class:`~orni_aero.sources.mcap_writer.McapWriter`)."""
 
     def __init__(self, path: str, cfg: Config, chunk_size: int = 1 << 20):
         import yaml

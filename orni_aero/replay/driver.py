@@ -3,7 +3,7 @@
 """``orni-aero replay``: a MAVLink log through the estimator, without ROS.
 
 The same :class:`~orni_aero.onboard.estimator.AeroEstimator` as aero_node, fed from
-:class:`~orni_aero.mavlink.source.MavlinkSource`: one row per flap sample
+:class:`~orni_aero.sources.mavlink.MavlinkSource`: one row per flap sample
 (the tracked kinematics, the instantaneous and cycle-mean lift, thrust and
 power, the stalled share and the status), and a summary with every count.
 """
@@ -20,7 +20,6 @@ import numpy as np
 
 from orni_aero.config import Config
 from orni_aero.errors import InputError
-from orni_aero.mavlink.sources import open_source
 from orni_aero.onboard.estimator import (
     INVALID_AIRSPEED,
     NO_AIRSPEED,
@@ -33,6 +32,7 @@ from orni_aero.onboard.inputs import carriers_of
 from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.replay.bag_recorder import BagRecorder
 from orni_aero.report import OutputFile, cannot_write, cell, write_csv
+from orni_aero.sources.opening import open_source
 
 
 class ReplayRow(NamedTuple):

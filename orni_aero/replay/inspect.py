@@ -23,11 +23,12 @@ import numpy as np
 from orni_aero.config import Config
 from orni_aero.flap_angles import flap_decoder, servo_calibration
 from orni_aero.flap_sources import FLAP_SOURCES, SERVO, FlapSourceKind
-from orni_aero.mavlink.bag import BagSource, is_bag
-from orni_aero.mavlink.source import SourceCounts, SourceError, is_log, open_log
-from orni_aero.mavlink.ulog import is_ulog
 from orni_aero.onboard.inputs import messages_by_label
 from orni_aero.onboard.tracker import samples_a_cycle
+from orni_aero.sources.bag import BagSource, is_bag
+from orni_aero.sources.common import SourceCounts, SourceError
+from orni_aero.sources.mavlink import is_log, open_log
+from orni_aero.sources.ulog import is_ulog
 
 #: Inputs by MAVLink message / DataFlash record / ULog topic / bag topic
 #: (what MavlinkSource, UlogSource, BagSource read: the inputs' table).

@@ -35,7 +35,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
-from orni_aero.mavlink.mcap_writer import (
+from orni_aero.sources.mcap_writer import (
     CHANNEL,
     CHUNK,
     DATA_END,

@@ -21,11 +21,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from orni_aero.config import Config
-from orni_aero.mavlink.mcap_reader import McapChannel, McapError, McapReadReport, read_messages
-from orni_aero.mavlink.source import SourceCounts, SourceError
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import INPUT_TOPICS, inputs_of_topic
 from orni_aero.onboard.outputs import OUTPUTS as OUTPUT_TABLE
+from orni_aero.sources.common import SourceCounts, SourceError
+from orni_aero.sources.mcap_reader import McapChannel, McapError, McapReadReport, read_messages
 from orni_aero.timing import NANOSECONDS
 
 BAG_SUFFIXES = (".mcap", ".db3")
@@ -107,10 +107,13 @@ class BagSource:
     (``{"flap_state": "/my/joint_states"}``).
 
     MCAP files (a .mcap, or a bag folder of them) are read from the start by
-    :mod:`~orni_aero.mavlink.mcap_reader`: channels of other topics or types
+    :mod:`~orni_aero.sources.mcap_reader`: channels of other topics or types
     are passed over unread (a ``--all`` recording's service events), a
     truncated recording gives what its chunks hold and says so, a chunk that
     fails its checksum is a bad record. sqlite3 bags go through rosbags."""
+
+    #: What the source is: its diagnostic status is named so.
+    kind = "rosbag2"
 
     def __init__(self, path: str, cfg: Config, topics: dict[str, str] | None = None):
         self.url = path

@@ -10,9 +10,10 @@ import os
 import stat
 
 from orni_aero.config import Config
-from orni_aero.mavlink.bag import BagSource, is_bag
-from orni_aero.mavlink.source import MavlinkSource, SourceError, is_log
-from orni_aero.mavlink.ulog import UlogSource, is_ulog
+from orni_aero.sources.bag import BagSource, is_bag
+from orni_aero.sources.common import SourceError
+from orni_aero.sources.mavlink import MavlinkSource, is_log
+from orni_aero.sources.ulog import UlogSource, is_ulog
 
 #: The forms of a live link pymavlink takes.
 LIVE_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:", "serial:",

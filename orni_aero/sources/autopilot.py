@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The companion computer's side of a live MAVLink link: the autopilot's clock,
 the streams asked of it, and the link's health. No ROS here, and no socket:
-the MAVLink source (:class:`~orni_aero.mavlink.source.MavlinkSource`, read by
+the MAVLink source (:class:`~orni_aero.sources.mavlink.MavlinkSource`, read by
 aero_node and mavlink_bridge alike) feeds these with what it reads and sends
 what they give.
 

@@ -31,9 +31,9 @@ import numpy as np
 from orni_aero.config import Config, parse_flap_source
 from orni_aero.flap_angles import flap_decoder
 from orni_aero.flap_sources import FLAP_SOURCES
-from orni_aero.mavlink.source import SourceCounts, SourceError
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import ulog_carriers
+from orni_aero.sources.common import SourceCounts, SourceError
 
 ULOG_SUFFIX = ".ulg"
 #: The topics read: the flap source's, then those of the inputs' table.
@@ -48,6 +48,9 @@ def is_ulog(path: str) -> bool:
 class UlogSource:
     """Reads a ULog file and yields estimator input events, as MavlinkSource
     does for MAVLink logs."""
+
+    #: What the source is: its diagnostic status is named so.
+    kind = "ulog"
 
     def __init__(self, path: str, cfg: Config, flap_source: str | None = None):
         self.url = path

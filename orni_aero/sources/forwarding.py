@@ -1,0 +1,196 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""mavlink.forward_url: a ground station or MAVROS sharing the autopilot
+link. Every message of the link goes to the endpoint and what the endpoint
+sends goes to the autopilot, but never a message the node itself sent: an
+echo is known by its bytes (SentMessages), however it came back, and a
+forward URL that is the link itself is refused (same_endpoint)."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+from orni_aero.sources.common import SourceError
+from orni_aero.sources.transport import network_endpoint, open_link
+
+
+def _addresses(host: str) -> set[str] | None:
+    """The IPv4 addresses a host name stands for (None: the wildcard, every
+    address of this machine; an empty set: a name that does not resolve)."""
+    host = host.strip("[]").lower()
+    if host in ("", "0.0.0.0", "*"):
+        return None
+    try:
+        return {info[4][0] for info in socket.getaddrinfo(host, None, socket.AF_INET)}
+    except (OSError, UnicodeError):
+        return set()
+
+
+def is_local_address(address: str) -> bool:
+    """Whether an IPv4 address is this machine's: a socket binds to it."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind((address, 0))
+        except OSError:
+            return False
+    return True
+
+
+def same_endpoint(link: str, forward: str) -> bool:
+    """Whether ``forward`` reaches ``link`` itself: the same URL, or a UDP
+    port of this machine that the link listens on, however written
+    (``udpin:0.0.0.0:14550`` and ``udpout:127.0.0.1:14550``, the docs' two
+    examples, are one socket; so are ``LOCALHOST``, ``014550``, and this
+    machine's own non-loopback address)."""
+    if link == forward:
+        return True
+    a, b = network_endpoint(link), network_endpoint(forward)
+    if a is None or b is None or a[0] != b[0]:
+        return False
+    try:
+        if int(a[2]) != int(b[2]):
+            return False
+    except ValueError:
+        return a[2] == b[2] and a[1] == b[1]
+    here, there = _addresses(a[1]), _addresses(b[1])
+    if here is None and there is None:
+        return True
+    if here is None or there is None:  # one side is every address of this machine
+        return any(is_local_address(address) for address in (there if here is None else here))
+    return bool(here & there)
+
+
+#: How long a message the node sent is remembered as its own [s], and how
+#: many at most.
+ECHO_WINDOW_S, ECHO_MEMORY = 2.0, 4096
+
+
+#: A sender's MAVLink sequence number wraps after this many messages: the
+#: same bytes from it again need at least this many of its messages between.
+SEQUENCE_WRAP = 256
+
+
+class SentMessages:
+    """The bytes of the messages the node sent lately: relayed from the
+    autopilot to the forward endpoint or back, and its own (HEARTBEAT,
+    requests). A message carries its sender's sequence number (and most an
+    autopilot time), so the same bytes again within ECHO_WINDOW_S are that
+    message come back, however it was addressed: an echo, dropped and
+    counted, never relayed again.
+
+    From the endpoint, each copy sent is one echo expected: the same bytes
+    sent twice while the first is still out (two COMMAND_ACKs whose
+    sequence numbers wrapped to the same value) come back as two echoes,
+    and a third copy is the endpoint's own message. On the link, a message
+    with the bytes of one sent is an echo only while fewer than
+    SEQUENCE_WRAP messages have come in since: an autopilot's HEARTBEAT
+    (whose content never changes) has the same bytes again once its
+    sequence number has wrapped, and that is a new message; a loop brings
+    the copy back within a few messages."""
+
+    def __init__(self):
+        self._sent: dict[bytes, list] = {}  # bytes -> [copies out, last sent, on_link count]
+        self.echoes = 0
+        self._from_link = 0  # messages that came in on the link
+
+    def add(self, buffer: bytes, now: float) -> None:
+        sent = self._sent
+        out = sent.pop(buffer, None)  # re-inserted: the dict's order is the age
+        sent[buffer] = [(out[0] + 1) if out else 1, now, self._from_link]
+        if len(sent) > ECHO_MEMORY:
+            del sent[next(iter(sent))]  # the oldest (a dict keeps its order)
+
+    def own(self, mavmsg, *_) -> None:
+        """pymavlink's send callback: a message the node itself sent."""
+        self.add(bytes(mavmsg.get_msgbuf()), time.monotonic())
+
+    def _out(self, msg) -> tuple[bytes, list | None]:
+        if not self._sent:
+            return b"", None
+        buffer = bytes(msg.get_msgbuf())
+        out = self._sent.get(buffer)
+        if out is not None and time.monotonic() - out[1] > ECHO_WINDOW_S:
+            return buffer, None
+        return buffer, out
+
+    def on_link(self, msg) -> bool:
+        """Whether a message read from the link is one the node sent, come
+        back (the sent copy stays expected from the endpoint)."""
+        self._from_link += 1
+        _, out = self._out(msg)
+        if out is None or self._from_link - out[2] > SEQUENCE_WRAP:
+            return False
+        self.echoes += 1
+        return True
+
+    def from_endpoint(self, msg) -> bool:
+        """Whether a message from the forward endpoint is one the node sent,
+        come back; one copy of it is then no longer expected."""
+        buffer, out = self._out(msg)
+        if out is None:
+            return False
+        if out[0] > 1:
+            out[0] -= 1
+        else:
+            del self._sent[buffer]
+        self.echoes += 1
+        return True
+
+
+class Forwarder:
+    """The forward endpoint of a live link: what the link receives goes to it
+    (``to_endpoint``), what it sends goes to the link (``to_link``), both as
+    the messages' own bytes and counted (``forwarded``: to it, from it).
+    ``sent`` is the link's memory of what the node sent, its own messages
+    included, so that an echo is dropped whichever way it comes back;
+    ``echo_rate`` (a RateMeter) is told of each."""
+
+    def __init__(self, link_url: str, url: str, sent: SentMessages, echo_rate):
+        if same_endpoint(link_url, url):
+            raise SourceError(f"mavlink.forward_url: {url} is the link {link_url} itself: "
+                              "every message would come back and be forwarded again, for "
+                              "ever (choose the ground station's port)")
+        try:
+            self.endpoint = open_link(url)
+        except Exception as exc:  # pymavlink raises many kinds for a bad URL
+            raise SourceError(f"mavlink.forward_url: {url}: cannot open: {exc}") from None
+        self.url, self.sent, self.echo_rate = url, sent, echo_rate
+        self.forwarded = [0, 0]  # messages to the endpoint, and from it
+
+    def to_endpoint(self, msg) -> None:
+        """A message of the link, as its bytes, to the endpoint."""
+        buffer = bytes(msg.get_msgbuf())
+        try:
+            self.endpoint.write(buffer)
+            self.forwarded[0] += 1
+        except OSError:  # the endpoint's trouble is not the link's
+            return
+        self.sent.add(buffer, time.monotonic())
+
+    def to_link(self, connection) -> None:
+        """What the endpoint sent, as its bytes, to the autopilot on
+        ``connection``; never a message the node itself sent (an echo is
+        dropped, counted)."""
+        for _ in range(100):  # a bounded share of each turn
+            try:
+                msg = self.endpoint.recv_msg()
+            except Exception:  # an endpoint's garbage: not ours to count
+                return
+            if msg is None:
+                return
+            if msg.get_type() == "BAD_DATA":
+                continue
+            if self.sent.from_endpoint(msg):
+                self.echo_rate.note(time.time())
+                continue
+            buffer = bytes(msg.get_msgbuf())
+            try:
+                connection.write(buffer)
+                self.forwarded[1] += 1
+            except OSError:
+                return
+            self.sent.add(buffer, time.monotonic())
+
+    def close(self) -> None:
+        self.endpoint.close()

@@ -1,0 +1,85 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""Live links over pymavlink's URL forms (udpin, udpout, tcp, serial
+devices): opening them, a TCP end that reports the server going away, and a
+udpin port that only one process may hold."""
+
+from __future__ import annotations
+
+import errno
+import socket
+
+from orni_aero.sources.common import SourceError
+
+
+class LinkLostError(OSError):
+    """The other end closed the link."""
+
+
+#: The backoff between attempts to reopen a failed link [s].
+RECONNECT_MIN_S, RECONNECT_MAX_S = 0.5, 5.0
+
+
+def open_link(url: str):
+    """A live link by pymavlink's URL forms. TCP goes through a connection
+    that reports the server going away (pymavlink's own prints a line and
+    returns nothing, for ever, as fast as it is called)."""
+    from pymavlink import mavutil
+
+    class QuietTcp(mavutil.mavtcp):
+        def handle_eof(self):
+            raise LinkLostError("the TCP server closed the connection")
+
+        def handle_disconnect(self):
+            raise LinkLostError("the TCP connection was reset")
+
+    if url.startswith("tcp:"):
+        return QuietTcp(url[4:], source_system=254, retries=0)
+    listening = listening_udp_port(url)
+    if listening is not None:
+        claim_udp_port(url, *listening)
+    connection = mavutil.mavlink_connection(url, robust_parsing=True, source_system=254)
+    if listening is not None:
+        # pymavlink binds with SO_REUSEADDR, which lets a second process bind
+        # the port and take every datagram from the first. Cleared, a later
+        # bind of the port fails (Linux checks the flag of the bound socket).
+        connection.port.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 0)
+    return connection
+
+
+def listening_udp_port(url: str) -> tuple[str, int] | None:
+    """(host, port) that a udpin (or udp) URL listens on; None for another."""
+    endpoint = network_endpoint(url)
+    if endpoint is None or not url.startswith(("udpin:", "udp:")):
+        return None
+    try:
+        return endpoint[1], int(endpoint[2])
+    except ValueError:
+        return None
+
+
+def claim_udp_port(url: str, host: str, port: int) -> None:
+    """Refuse a udpin port that a socket of another process holds: a test
+    bind without SO_REUSEADDR fails where one is bound (a second aero_node or
+    mavlink_bridge, MAVProxy, a ground station)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise SourceError(f"{url}: UDP port {port} is in use by another process "
+                                  "(another aero_node or mavlink_bridge, a ground station): "
+                                  "two readers of one port starve each other; choose "
+                                  "another port or stop the other") from None
+            raise
+
+
+def network_endpoint(url: str) -> tuple[str, str, str] | None:
+    """(protocol, host, port) of a network URL, None for another link."""
+    protocol, _, rest = url.partition(":")
+    if protocol not in ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin"):
+        return None
+    host, _, port = rest.rpartition(":")
+    return ("udp" if protocol.startswith("udp") else "tcp"), host, port
+
+
