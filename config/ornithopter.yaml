@@ -117,6 +117,8 @@
       actuator_instance: -1         # PX4 actuator_outputs instance; -1: the first with servo N
       system_id: 0                  # 0: the first vehicle seen
       component_id: 0               # 0: any
+      source_system: 0              # the node's own system id; 0: the vehicle's
+      source_component: 191         # MAV_COMP_ID_ONBOARD_COMPUTER
       servo_pwm_min_us: 1000.0
       servo_pwm_max_us: 2000.0
       servo_angle_min_deg: -45.0
@@ -131,3 +133,9 @@
                      "SCALED_PRESSURE:10"]   # MESSAGE:HZ; flap: the flap source's
       time_stamps: autopilot        # autopilot (time_boot_ms/time_usec) or receive
       forward_url: "-"              # e.g. udpout:127.0.0.1:14550: every message both ways
+      forward_to_autopilot: true    # false: forward_url's endpoint only listens
+    telemetry:                      # aero_node on a live link: the estimates to the pilot
+      rate_hz: 2.0                  # NAMED_VALUE_FLOAT of the cycle means; 0: none
+      max_bytes_per_s: 640.0        # a rate that needs more is refused at start
+      stall_warning: 0.3            # STATUSTEXT when the stalled share exceeds this
+      statustext_min_interval_s: 5.0

@@ -163,7 +163,7 @@ class FakeAutopilot:
                  sample_jitter: float = 0.05, noise_deg: float = 0.5,
                  reboot_at_s: float | None = None, reboot_silence_s: float = 1.0,
                  answer_interval: bool = True, answer_timesync: bool = True,
-                 answer_commands: bool = True, seed: int = 0):
+                 answer_commands: bool = True, seed: int = 0, system_id: int = 1):
         self.transport = transport
         self.latency_s, self.latency_jitter_s = latency_s, latency_jitter_s
         self.sample_jitter, self.noise = sample_jitter, math.radians(noise_deg)
@@ -173,7 +173,7 @@ class FakeAutopilot:
         #: enforces MAVLink 2 signing drops unsigned ones).
         self.answer_commands = answer_commands
         self.rng = random.Random(seed)
-        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.mav = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=1)
         self.parser = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
         self.parser.robust_parsing = True
         self.rates = dict(DEFAULT_RATES)
@@ -181,6 +181,8 @@ class FakeAutopilot:
         self.data_stream_requests: list[tuple[int, int]] = []
         self.heartbeats_heard = 0
         self.heard: Counter = Counter()  # (system id, message type) heard
+        #: Every message heard, with its wall time of arrival.
+        self.messages: list[tuple[float, object]] = []
         self.timesync_answered = 0
         self.flap_samples: list[tuple[float, float]] = []  # (wall time, angle sent)
         self.reboots = 0
@@ -297,6 +299,7 @@ class FakeAutopilot:
     def _answer(self, msg, now: float) -> None:
         mtype = msg.get_type()
         self.heard[(msg.get_srcSystem(), mtype)] += 1
+        self.messages.append((now, msg))
         if mtype == "HEARTBEAT":
             self.heartbeats_heard += 1
         elif mtype in ("COMMAND_LONG", "REQUEST_DATA_STREAM") and not self.answer_commands:

@@ -240,3 +240,64 @@ def test_an_autopilot_that_answers_no_command_is_a_warning():
     assert fake.heard[(254, "COMMAND_LONG")] >= 1  # it was asked
     assert level == 1 and "answered none of the node's commands" in message
     assert "signing" in message
+
+
+@pytest.mark.parametrize("to_autopilot", [True, False])
+def test_a_forward_endpoint_that_only_listens_never_reaches_the_autopilot(to_autopilot):
+    """mavlink.forward_to_autopilot (issue 31): the ground station on
+    forward_url hears the link either way; what it sends reaches the
+    autopilot only when forwarding to it is on (else it is counted, kept)."""
+    port = free_udp_port()
+    station = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    station.bind(("127.0.0.1", 0))
+    station.settimeout(0.05)
+    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(overrides=[
+        f"mavlink.forward_url=udpout:127.0.0.1:{station.getsockname()[1]}",
+        f"mavlink.forward_to_autopilot={str(to_autopilot).lower()}"]))
+    fake = FakeAutopilot(UdpTransport(port)).start()
+    reader = Reader(source)
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+    gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    heard, end = 0, time.monotonic() + 3.0
+    while time.monotonic() < end:
+        try:
+            _, node_address = station.recvfrom(65536)
+        except TimeoutError:
+            continue
+        heard += 1
+        station.sendto(gcs.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(gcs),
+                       node_address)  # MAV_CMD_COMPONENT_ARM_DISARM
+    time.sleep(0.2)
+    fake.stop()
+    reader.stop()
+    station.close()
+    assert heard > 50 and source.forwarded[0] >= heard
+    arms = fake.heard[(255, "COMMAND_LONG")]
+    if to_autopilot:
+        assert arms > 20 and source.forward.held_back == 0
+    else:
+        assert arms == 0 and source.forwarded[1] == 0
+        assert source.forward.held_back > 20
+
+
+def test_a_forward_endpoint_that_listens_beyond_this_machine_is_a_warning():
+    """A udpin forward_url on every address (not loopback) lets anyone on
+    that network command the vehicle through the unsigned link: the link's
+    status says so; on loopback, or listening only, it does not."""
+    def problems(forward: str, *more: str) -> list:
+        source = MavlinkSource(f"udpin:127.0.0.1:{free_udp_port()}", load_config(
+            overrides=["mavlink.request_streams=false", f"mavlink.forward_url={forward}",
+                       *more]))
+        try:
+            source.link.target_since = time.time()
+            return [text for _, text in link_problems(source, time.time())]
+        finally:
+            source.stop()
+            source.connection.close()
+
+    exposed = problems(f"udpin:0.0.0.0:{free_udp_port()}")
+    assert any("listens beyond this machine, unsigned" in p for p in exposed), exposed
+    assert not any("listens beyond" in p for p in problems(
+        f"udpin:127.0.0.1:{free_udp_port()}"))
+    assert not any("listens beyond" in p for p in problems(
+        f"udpin:0.0.0.0:{free_udp_port()}", "mavlink.forward_to_autopilot=false"))

@@ -312,6 +312,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "system_id": Key(0, "vehicle system id to use (0: the first vehicle seen)", low=0,
                          high=255),
         "component_id": Key(0, "component id to use (0: any)", low=0, high=255),
+        "source_system": Key(0, "the system id the node sends with (0: the vehicle's, from "
+                             "its HEARTBEAT; before it is heard, 254)", low=0, high=255,
+                             read_only=True),
+        "source_component": Key(191, "the component id the node sends with (191: "
+                                "MAV_COMP_ID_ONBOARD_COMPUTER)", low=1, high=255,
+                                read_only=True),
         "servo_pwm_min_us": _num(1000.0, "servo calibration: PWM at servo_angle_min_deg",
                                  low=0, high=3000),
         "servo_pwm_max_us": _num(2000.0, "servo calibration: PWM at servo_angle_max_deg",
@@ -346,9 +352,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "ground station or MAVROS) that every message of the live link "
                            "is forwarded to, and whose messages go to the autopilot ('-': "
                            "none)", max_chars=4096, read_only=True),
+        "forward_to_autopilot": Key(True, "what forward_url's endpoint sends goes to the "
+                                    "autopilot, as a router does (false: the endpoint only "
+                                    "listens)", read_only=True),
         "time_stamps": Key("autopilot", "live samples stamped with the message's autopilot "
                            "time, mapped to this clock, or with the receive time",
                            choices=("autopilot", "receive"), read_only=True),
+    },
+    "telemetry": {
+        "rate_hz": _num(2.0, "aero_node on a live mavlink.url: the cycle means sent to the "
+                        "autopilot (and forward_url) as NAMED_VALUE_FLOAT this often "
+                        "(0: none)", low=0.01, high=50, zero=True, read_only=True),
+        "max_bytes_per_s": _num(640.0, "the downlink's budget: a rate whose values need "
+                                "more is refused at start (a ninth of a 57600-baud radio)",
+                                low=1, high=1e6, read_only=True),
+        "stall_warning": _num(0.3, "a STATUSTEXT warning when the cycle's stalled share of "
+                              "the span exceeds this", low=0, high=1, read_only=True),
+        "statustext_min_interval_s": _num(5.0, "at most one STATUSTEXT of a kind this often",
+                                          low=0, high=3600, read_only=True),
     },
     "calibration": {
         "time_constant_s": _num(30.0, "forgetting time of the calibration from flight "

@@ -56,7 +56,9 @@ from orni_aero.onboard.diagnostics import (
 )
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
+from orni_aero.sources.common import exposed_forward
 from orni_aero.sources.opening import open_source
+from orni_aero.sources.telemetry import attach_downlink
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -81,7 +83,7 @@ class AeroNode(Node):
         # timer thread reads a matching pair.
         self._published: tuple[Estimate, int, int] | None = None
 
-        self.source = self.reader = None
+        self.source = self.reader = self.downlink = None
         self.finished = threading.Event()  # a log read here: its end (the reader's)
         self._log_time: float | None = None  # a log's time, read in one process
         self.topic_inputs = None
@@ -126,6 +128,11 @@ class AeroNode(Node):
         node's freshness is judged by it, and /clock is published from it
         for the tools and nodes on sim time; the node ends with the log."""
         self.source = open_source(self.cfg.mavlink.url, self.cfg, live=True)
+        # A live link: the estimates down to the pilot (sources/telemetry.py).
+        self.downlink = attach_downlink(self.source, self.cfg)
+        forward = getattr(self.source, "forward", None)
+        if forward is not None and forward.exposed and forward.to_autopilot:
+            self.get_logger().warning(exposed_forward(forward.url))
         clock = self.create_publisher(Clock, "/clock", RELIABLE) if self.source.log else None
         rate = self.cfg.inputs.republish_rate_hz
         self.republish = InputPublishers(
@@ -238,6 +245,8 @@ class AeroNode(Node):
         if published is None or not self.estimator.estimating(self._now()):
             return
         est, sec, nanosec = published
+        if self.downlink is not None:
+            self.downlink.offer(est)
         for publish, value_of, pack in self._means:
             value = value_of(est)
             if value is not None:
@@ -259,6 +268,8 @@ class AeroNode(Node):
                                             self.topic_inputs.missing_joint
                                             if self.topic_inputs else 0,
                                             self.stamps if self.source is None else None)
+        if self.downlink is not None:
+            self.downlink.hear(snapshot)
         if self.source is not None:
             statuses = source_statuses(self.source, self._log_link, statuses)
         stamp = self.get_clock().now().to_msg() if self._log_time is None else to_stamp(now)

@@ -139,6 +139,8 @@ class Estimate:
     lift_scale: float = 1.0
     #: The weight [N], for the published lift-to-weight ratio.
     weight_n: float = math.nan
+    #: Whether ``lift_scale`` is the calibration's (applied and trusted).
+    lift_factor_applied: bool = False
 
     @property
     def lift_to_weight(self) -> float:
@@ -652,8 +654,8 @@ class AeroEstimator:
         calibration = self.calibration.state
         # Only a trusted fit scales what is published; a refused one falls
         # back to the model, and the calibration status says why.
-        scale = (calibration.lift_factor if self._lift_scale_applied and calibration.trusted
-                 else 1.0)
+        applied = self._lift_scale_applied and calibration.trusted
+        scale = calibration.lift_factor if applied else 1.0
         # The accelerometer's latest cycle, while it is of the current flapping.
         measured = (self._measured_mean if flap.state is TrackerState.LOCKED
                     and time - self._measured_at <= 2.0 / kinematics.frequency_hz else None)
@@ -662,7 +664,7 @@ class AeroEstimator:
             math.pi * kinematics.frequency_hz * self._root_chord / U, kinematics,
             Forces.of(instant.thrust, scale * instant.lift, incidence),
             self._mean_forces(cycle, scale, incidence), measured, calibration, scale,
-            self.calibration.weight_n)
+            self.calibration.weight_n, applied)
         self.last_refusal = None
         return self.last_estimate
 

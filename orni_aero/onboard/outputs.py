@@ -43,6 +43,10 @@ class Output:
     #: Recorded in a replay's bag (the strip markers are not: RViz's view of
     #: the flow, hundreds of points a message, nothing a plot reads).
     in_bag: bool = True
+    #: The NAMED_VALUE_FLOAT names its value goes down the autopilot link
+    #: as (at most 10 characters; a wrench's for its x and z), at
+    #: telemetry.rate_hz: what a pilot sees in the ground station.
+    telemetry: tuple[str, ...] = ()
 
 
 def _finite(value: float) -> float | None:
@@ -59,14 +63,24 @@ OUTPUTS = (
     Output("aero/wrench_mean", WRENCH, MEANS,
            lambda e: (e.mean_forces.body_x, e.mean_forces.body_z), BODY),
     Output("aero/wind_wrench_mean", WRENCH, MEANS,
-           lambda e: (e.mean_forces.thrust, e.mean_forces.lift), WIND),
+           lambda e: (e.mean_forces.thrust, e.mean_forces.lift), WIND,
+           telemetry=("AeroThrust", "AeroLift")),
     # Only where the IMU gives whole cycles of specific force.
     Output("aero/measured_wrench_mean", WRENCH, MEANS, lambda e: e.measured_mean, BODY),
-    Output("aero/power_mean", FLOAT64, MEANS, lambda e: e.cycle.power_mech),
+    Output("aero/power_mean", FLOAT64, MEANS, lambda e: e.cycle.power_mech,
+           telemetry=("AeroPower",)),
     # Undefined where the cycle gives no thrust power to divide.
     Output("aero/efficiency", FLOAT64, MEANS, lambda e: _finite(e.cycle.efficiency)),
-    Output("aero/lift_to_weight", FLOAT64, MEANS, lambda e: e.lift_to_weight),
-    Output("aero/flap_frequency", FLOAT64, MEANS, lambda e: e.flap.frequency_hz),
+    Output("aero/lift_to_weight", FLOAT64, MEANS, lambda e: e.lift_to_weight,
+           telemetry=("AeroLW",)),
+    Output("aero/stall_fraction_mean", FLOAT64, MEANS, lambda e: e.cycle.stall_fraction,
+           telemetry=("AeroStall",)),
+    Output("aero/flap_frequency", FLOAT64, MEANS, lambda e: e.flap.frequency_hz,
+           telemetry=("AeroFreq",)),
+    # Only while the calibration's lift factor scales what is published.
+    Output("aero/lift_factor", FLOAT64, MEANS,
+           lambda e: e.lift_scale if e.lift_factor_applied else None,
+           telemetry=("AeroKL",)),
     Output("aero/strips", MARKERS, MEANS, in_bag=False),
     Output("/diagnostics", DIAGNOSTICS, STATUS),
 )
@@ -85,3 +99,24 @@ def packers(body_frame: str, wind_frame: str) -> dict[str, Callable[[int, int, A
             out[o.topic] = lambda sec, nanosec, value: float64_cdr(value)
     return out
 
+
+#: The longest NAMED_VALUE_FLOAT name (its name field's size).
+TELEMETRY_NAME_CHARS = 10
+#: Every telemetry name, in the table's order.
+TELEMETRY_NAMES = tuple(name for o in OUTPUTS for name in o.telemetry)
+
+
+def telemetry_values(estimate) -> list[tuple[str, float]]:
+    """(name, value) of each telemetry name whose output has a value in
+    ``estimate`` (a wrench's x and z, in that order)."""
+    out = []
+    for o in _TELEMETRY_OUTPUTS:
+        value = o.value(estimate)
+        if value is None:
+            continue
+        values = value if o.type == WRENCH else (value,)
+        out.extend(zip(o.telemetry, (float(v) for v in values), strict=True))
+    return out
+
+
+_TELEMETRY_OUTPUTS = tuple(o for o in OUTPUTS if o.telemetry)

@@ -182,6 +182,9 @@ def link_problems(source, now: float) -> list[tuple[int, str]]:
         problems.append((2, f"{echoes:.0f} messages a second that the node sent come back "
                             f"(mavlink.forward_url {source.forward_url} loops to the link?): "
                             "dropped" + (f"; {', '.join(slow)}" if slow else "")))
+    forward = source.forward
+    if forward is not None and forward.exposed and forward.to_autopilot:
+        problems.append((1, exposed_forward(forward.url)))
     heard_for = now - link.target_since
     if link.request_streams and heard_for > ANSWER_WITHIN_S and not link.acks \
             and not link.timesync_answers:
@@ -190,6 +193,13 @@ def link_problems(source, now: float) -> list[tuple[int, str]]:
                             "answered): does it reject them, e.g. enforcing MAVLink 2 "
                             "signing?"))
     return problems
+
+
+def exposed_forward(url: str) -> str:
+    """The warning for a forward endpoint that listens beyond this machine."""
+    return (f"mavlink.forward_url {url} listens beyond this machine, unsigned: anyone on "
+            "that network can command the vehicle through it (listen on 127.0.0.1, or set "
+            "mavlink.forward_to_autopilot false)")
 
 
 def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
@@ -235,6 +245,18 @@ def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
     if source.forward is not None:
         values[f"forwarded to / from {source.forward_url}"] = \
             f"{source.forwarded[0]} / {source.forwarded[1]}"
+        if not source.forward.to_autopilot:
+            values["from the forward endpoint, kept from the autopilot"] = \
+                str(source.forward.held_back)
+    identity = getattr(source, "identity", None)
+    values["sending as system / component"] = (
+        "not yet (the vehicle unheard: HEARTBEAT only)" if identity is None
+        else f"{identity[0]} / {identity[1]}")
+    downlink = getattr(source, "downlink", None)
+    if downlink is not None:
+        values["telemetry bytes a second"] = f"{downlink.bytes_per_s(now):.0f}"
+        values["telemetry budget [B/s]"] = f"{downlink.plan.max_bytes_per_s:g}"
+        values.update({f"{kind} sent": str(n) for kind, n in downlink.sent.items()})
     return level, message, values
 
 

@@ -12,7 +12,7 @@ import socket
 import time
 
 from orni_aero.sources.common import SourceError
-from orni_aero.sources.transport import network_endpoint, open_link
+from orni_aero.sources.transport import listening_udp_port, network_endpoint, open_link
 
 
 def _addresses(host: str) -> set[str] | None:
@@ -146,7 +146,8 @@ class Forwarder:
     included, so that an echo is dropped whichever way it comes back;
     ``echo_rate`` (a RateMeter) is told of each."""
 
-    def __init__(self, link_url: str, url: str, sent: SentMessages, echo_rate):
+    def __init__(self, link_url: str, url: str, sent: SentMessages, echo_rate,
+                 to_autopilot: bool = True):
         if same_endpoint(link_url, url):
             raise SourceError(f"mavlink.forward_url: {url} is the link {link_url} itself: "
                               "every message would come back and be forwarded again, for "
@@ -156,7 +157,13 @@ class Forwarder:
         except Exception as exc:  # pymavlink raises many kinds for a bad URL
             raise SourceError(f"mavlink.forward_url: {url}: cannot open: {exc}") from None
         self.url, self.sent, self.echo_rate = url, sent, echo_rate
+        self.to_autopilot = to_autopilot
         self.forwarded = [0, 0]  # messages to the endpoint, and from it
+        #: What the endpoint sent that mavlink.forward_to_autopilot kept back.
+        self.held_back = 0
+        #: Whether anyone beyond this machine can reach it (said at start and
+        #: in diagnostics: the link is not signed).
+        self.exposed = self.listens_beyond_loopback()
 
     def to_endpoint(self, msg) -> None:
         """A message of the link, as its bytes, to the endpoint."""
@@ -184,6 +191,9 @@ class Forwarder:
             if self.sent.from_endpoint(msg):
                 self.echo_rate.note(time.time())
                 continue
+            if not self.to_autopilot:  # a listener: read (a udpin peer is learnt so), kept
+                self.held_back += 1
+                continue
             buffer = bytes(msg.get_msgbuf())
             try:
                 connection.write(buffer)
@@ -194,3 +204,13 @@ class Forwarder:
 
     def close(self) -> None:
         self.endpoint.close()
+
+    def listens_beyond_loopback(self) -> bool:
+        """Whether the endpoint takes datagrams from beyond this machine (a
+        udpin on a non-loopback address): then anyone on that network can
+        command the vehicle through it, unless the link is signed."""
+        listening = listening_udp_port(self.url)
+        if listening is None:
+            return False
+        addresses = _addresses(listening[0])
+        return addresses is None or any(not a.startswith("127.") for a in addresses)

@@ -149,6 +149,8 @@ class MavlinkSource:
         self.link: AutopilotLink | None = None
         self.rates: dict[str, RateMeter] = {}
         self._autopilot_stamps = mav.time_stamps == "autopilot"
+        self._source_system, self._source_component = mav.source_system, mav.source_component
+        self._identity: tuple[int, int] | None = None
         self._reconnect_delay = RECONNECT_MIN_S
         self._reconnect_at = math.inf
         if not self.log:
@@ -160,7 +162,11 @@ class MavlinkSource:
         self.forward: Forwarder | None = None
         self.forward_url = mav.forward_url
         if not self.log and mav.forward_url != "-":
-            self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate)
+            self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate,
+                                     mav.forward_to_autopilot)
+        #: The estimates down the link (sources.telemetry.Downlink), given
+        #: by aero_node; sent by the reader (one thread owns the connection).
+        self.downlink = None
 
     @property
     def forwarded(self) -> list[int]:
@@ -298,6 +304,11 @@ class MavlinkSource:
             self._reconnect_delay = RECONNECT_MIN_S
             self._connected()
         link.tick(now)
+        if link.target is not None:
+            if self._identity is None:
+                self._take_identity()
+            if self.downlink is not None:
+                self._downlink(now)
         if self.forward is not None:
             self.forward.to_link(self.connection)
         try:
@@ -355,11 +366,41 @@ class MavlinkSource:
         self._parsed.extend(messages[1:])
         return messages[0]
 
+    def _take_identity(self) -> None:
+        """The vehicle is heard: the node sends as a component of it
+        (mavlink.source_system 0: the vehicle's system id), as MAVLink's
+        routing wants of a companion."""
+        mav = self.connection.mav
+        mav.srcSystem = self._source_system or self.link.target[0]
+        mav.srcComponent = self._source_component
+        self._identity = (mav.srcSystem, mav.srcComponent)
+
+    @property
+    def identity(self) -> tuple[int, int] | None:
+        """(system, component) the node sends as, once the vehicle is heard."""
+        return self._identity
+
+    def _downlink(self, now: float) -> None:
+        offset = self.link.clock.offset()
+        # time_boot_ms in the autopilot's time where the link knows it.
+        boot_ms = int((now - offset) * 1000) & 0xFFFFFFFF if offset is not None else 0
+        extra = (self.forward.endpoint.write,) if self.forward is not None else ()
+        try:
+            self.downlink.tick(now, self.connection.mav, boot_ms, extra)
+        except OSError:  # a send that fails is the link's trouble: the read finds it
+            pass
+
     def _connected(self) -> None:
         """A (re)opened live link: its own sends remembered (an echo of them
-        is dropped), its framing fresh, the autopilot asked again."""
+        is dropped), its framing fresh, the autopilot asked again; until the
+        vehicle is heard the node sends only its HEARTBEAT, as system 254
+        unless mavlink.source_system says otherwise."""
         from pymavlink import mavutil
-        self.connection.mav.set_send_callback(self.sent.own)
+        mav = self.connection.mav
+        mav.srcSystem = self._source_system or 254
+        mav.srcComponent = self._source_component
+        self._identity = None
+        mav.set_send_callback(self.sent.own)
         self._datagrams = isinstance(self.connection, mavutil.mavudp)
         self._framer = Framer()
         self.link.connected(self.connection)

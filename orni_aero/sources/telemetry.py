@@ -1,0 +1,221 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""The estimates down to the pilot over the autopilot link: the cycle means
+as NAMED_VALUE_FLOAT (the names are the outputs table's ``telemetry``
+column) at telemetry.rate_hz within telemetry.max_bytes_per_s, and
+STATUSTEXT on the changes a pilot must hear (:class:`StatusTexts`).
+
+MAVROS gives a ROS user this path with its ``debug_value`` and
+``statustext`` plugins; here it needs no MAVROS. What an autopilot does
+with a companion's messages is in docs/aircraft.md.
+
+One thread owns a pymavlink connection, so the node hands the downlink its
+latest estimate (``offer``, a reference swap) and its status texts (a
+deque), and the link's reader sends them (``tick``)."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from orni_aero.config import Config, ConfigError
+from orni_aero.onboard.outputs import TELEMETRY_NAMES, telemetry_values
+
+#: A MAVLink 2 frame's bytes beyond its payload (10 header, 2 checksum),
+#: and what a signature adds (link id, 6-byte timestamp, 6-byte signature).
+MAVLINK2_OVERHEAD, SIGNATURE_BYTES = 12, 13
+#: NAMED_VALUE_FLOAT's payload: time_boot_ms, value, name[10].
+NAMED_VALUE_FLOAT_PAYLOAD = 18
+#: STATUSTEXT's payload: severity, text[50], id, chunk_seq.
+STATUSTEXT_PAYLOAD = 54
+#: The longest STATUSTEXT text, and the prefix of every one the node sends.
+STATUSTEXT_CHARS, STATUSTEXT_PREFIX = 50, "Aero: "
+#: MAVLink's MAV_SEVERITY by the diagnostics' levels (OK, WARN, ERROR): OK
+#: (a recovery) is NOTICE, WARN is WARNING, ERROR is ERROR (docs/aircraft.md).
+SEVERITY_OF_LEVEL = {0: 5, 1: 4, 2: 3}
+#: The budget window [s]: bytes sent over the last this many seconds, rated.
+BUDGET_WINDOW_S = 5.0
+
+
+def frame_bytes(payload: int, signed: bool) -> int:
+    """The bytes of a MAVLink 2 frame with a payload of this many bytes (at
+    most: MAVLink 2 cuts trailing zeros)."""
+    return payload + MAVLINK2_OVERHEAD + (SIGNATURE_BYTES if signed else 0)
+
+
+@dataclass(frozen=True)
+class TelemetryPlan:
+    """What the configuration asks of the downlink, and what it costs."""
+
+    rate_hz: float
+    names: tuple[str, ...]
+    signed: bool
+    max_bytes_per_s: float
+
+    @property
+    def bytes_per_s(self) -> float:
+        """The values' bytes a second, at most (every name at every send)."""
+        return self.rate_hz * len(self.names) * frame_bytes(NAMED_VALUE_FLOAT_PAYLOAD,
+                                                            self.signed)
+
+
+def telemetry_plan(cfg: Config, names: tuple[str, ...], signed: bool) -> TelemetryPlan:
+    """The plan of ``cfg``; ConfigError with the numbers where the values'
+    bytes exceed telemetry.max_bytes_per_s."""
+    t = cfg.telemetry
+    plan = TelemetryPlan(t.rate_hz, names, signed, t.max_bytes_per_s)
+    if plan.bytes_per_s > plan.max_bytes_per_s:
+        frame = frame_bytes(NAMED_VALUE_FLOAT_PAYLOAD, signed)
+        raise ConfigError(
+            f"telemetry.rate_hz: {t.rate_hz:g} Hz x {len(names)} values x {frame} bytes"
+            f"{' (signed)' if signed else ''} = {plan.bytes_per_s:.0f} B/s exceeds "
+            f"telemetry.max_bytes_per_s = {t.max_bytes_per_s:g}; expected a rate of at "
+            f"most {t.max_bytes_per_s / (len(names) * frame):.3g} Hz, or a larger budget")
+    return plan
+
+
+def pilot_conditions(snapshot) -> list[tuple[str, int, str]]:
+    """The conditions a pilot must hear of, as (kind, level, text), from an
+    EstimatorSnapshot: stall above telemetry.stall_warning (WARN), a
+    calibration refused (ERROR), the flap input lost (ERROR, and back), the
+    tracker's lock lost (WARN, and regained), the airspeed missing or
+    invalid (ERROR). Each text fits a STATUSTEXT with its prefix."""
+    cfg, now = snapshot.cfg, snapshot.now
+    out = []
+    estimate = snapshot.last_estimate
+    stall = estimate.cycle.stall_fraction if estimate is not None else 0.0
+    out.append(("stall", 1, f"stall {stall:.0%} of the span")
+               if snapshot.estimating and stall > cfg.telemetry.stall_warning
+               else ("stall", 0, "stall over"))
+    refused = snapshot.calibration.refused
+    out.append(("calibration", 2, "calibration refused") if refused
+               else ("calibration", 0, "calibration trusted"))
+    flap_age = snapshot.flap.age(now)
+    out.append(("flap", 2, "flap input lost") if flap_age > cfg.inputs.flap_error_timeout_s
+               else ("flap", 0, "flap input back"))
+    flap = snapshot.last_flap_estimate
+    locked = flap is not None and flap.state.value in ("locked", "gliding")
+    out.append(("tracker", 0, "tracker locked") if locked
+               else ("tracker", 1, "tracker lock lost"))
+    airspeed = snapshot.airspeed
+    missing = (airspeed.age(now) > cfg.inputs.airspeed_error_timeout_s
+               or not airspeed.valid)
+    out.append(("airspeed", 2, "airspeed missing") if missing
+               else ("airspeed", 0, "airspeed back"))
+    return out
+
+
+class StatusTexts:
+    """The changes a pilot must hear, as (severity, text) once each: a
+    diagnostic condition that starts or ends (``update``), at most one text
+    per kind every telemetry.statustext_min_interval_s (the latest change
+    waits and goes when the interval is over; a change undone meanwhile
+    sends nothing)."""
+
+    #: Kinds that are "lost" only once they were there: silent until first OK.
+    SILENT_UNTIL_OK = frozenset({"flap", "tracker"})
+
+    def __init__(self, min_interval_s: float):
+        self.min_interval_s = min_interval_s
+        self._state: dict[str, tuple[int, str]] = {}   # kind -> (level, text) last sent
+        self._pending: dict[str, tuple[int, str]] = {}
+        self._sent_at: dict[str, float] = {}
+        self.out: deque[tuple[int, str]] = deque(maxlen=64)
+
+    def update(self, kind: str, level: int, text: str, now: float) -> None:
+        """The condition ``kind`` is now at ``level`` (0 OK, 1 WARN, 2
+        ERROR), said by ``text`` (at most STATUSTEXT_CHARS with the prefix).
+        A kind first seen at OK says nothing."""
+        if kind in self.SILENT_UNTIL_OK and kind not in self._state:
+            if level == 0:
+                self._state[kind] = (0, text)
+            return
+        current = self._state.get(kind, (0, ""))
+        if (level, text) == current or (level == 0 and current[0] == 0):
+            self._pending.pop(kind, None)
+            return
+        self._pending[kind] = (level, text)
+        self.flush(now)
+
+    def flush(self, now: float) -> None:
+        for kind, (level, text) in list(self._pending.items()):
+            if now - self._sent_at.get(kind, -math.inf) < self.min_interval_s:
+                continue
+            del self._pending[kind]
+            self._state[kind] = (level, text)
+            self._sent_at[kind] = now
+            self.out.append((SEVERITY_OF_LEVEL[level],
+                             (STATUSTEXT_PREFIX + text)[:STATUSTEXT_CHARS]))
+
+
+class Downlink:
+    """The telemetry a live link sends: the latest estimate's values every
+    1/rate_hz (``offer`` it; one never sent twice), and the status texts.
+    ``tick(now, mav, autopilot_ms, extra)`` sends what is due with the
+    link's pymavlink ``mav`` (``extra``: writers of the same bytes, the
+    forward endpoint); the bytes sent are rated over BUDGET_WINDOW_S."""
+
+    def __init__(self, plan: TelemetryPlan, texts: StatusTexts):
+        self.plan, self.texts = plan, texts
+        self._period = 1.0 / plan.rate_hz if plan.rate_hz > 0 else math.inf
+        self._next = -math.inf
+        self._latest = None
+        self._sent_estimate = None
+        self.sent = {"NAMED_VALUE_FLOAT": 0, "STATUSTEXT": 0}
+        self._bytes: deque[tuple[float, int]] = deque()
+
+    def offer(self, estimate) -> None:
+        """The latest estimate (any thread: a reference swap)."""
+        self._latest = estimate
+
+    def hear(self, snapshot) -> None:
+        """The estimator's state (an EstimatorSnapshot): its changes a pilot
+        must hear become status texts (any thread: a deque)."""
+        for kind, level, text in pilot_conditions(snapshot):
+            self.texts.update(kind, level, text, snapshot.now)
+
+    def bytes_per_s(self, now: float) -> float:
+        while self._bytes and self._bytes[0][0] < now - BUDGET_WINDOW_S:
+            self._bytes.popleft()
+        return sum(n for _, n in self._bytes) / BUDGET_WINDOW_S
+
+    def tick(self, now: float, mav, autopilot_ms: int, extra=()) -> None:
+        texts = self.texts
+        texts.flush(now)
+        while texts.out:
+            severity, text = texts.out.popleft()
+            self._send(now, mav, mav.statustext_encode(severity, text.encode()), extra,
+                       "STATUSTEXT")
+        if now < self._next:
+            return
+        self._next = now + self._period
+        estimate = self._latest
+        if estimate is None or estimate is self._sent_estimate:
+            return
+        self._sent_estimate = estimate
+        for name, value in telemetry_values(estimate):
+            self._send(now, mav, mav.named_value_float_encode(autopilot_ms, name.encode(),
+                                                              value), extra,
+                       "NAMED_VALUE_FLOAT")
+
+    def _send(self, now: float, mav, msg, extra, kind: str) -> None:
+        mav.send(msg)  # packed (and signed) here, and written to the link
+        buffer = msg.get_msgbuf()
+        for write in extra:
+            write(buffer)
+        self.sent[kind] += 1
+        self._bytes.append((now, len(buffer)))
+
+
+def attach_downlink(source, cfg: Config) -> Downlink | None:
+    """The downlink of a live MAVLink source that talks to its autopilot
+    (mavlink.request_streams), given to it; None for a log, a bag, or a
+    listen-only link. ConfigError where the budget is exceeded."""
+    link = getattr(source, "link", None)
+    if link is None or not cfg.mavlink.request_streams:
+        return None
+    downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, signed=False),
+                        StatusTexts(cfg.telemetry.statustext_min_interval_s))
+    source.downlink = downlink
+    return downlink

@@ -1,0 +1,111 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""The estimates down to the pilot (issue 31): aero_node on a live link to a
+fake autopilot (real pymavlink bytes over UDP) sends as a component of the
+vehicle, its cycle means as NAMED_VALUE_FLOAT at telemetry.rate_hz and
+STATUSTEXT when the flap input is lost; a budget it cannot keep is refused at
+start."""
+
+import math
+import socket
+import time
+
+import pytest
+
+from orni_aero.aero.model import STANDARD_GRAVITY
+from orni_aero.config import load_config
+from orni_aero.onboard.outputs import TELEMETRY_NAMES
+
+pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
+from fake_autopilot import F, FakeAutopilot, UdpTransport  # noqa: E402
+from helpers import NodeProcess, RosPeer  # noqa: E402
+
+VEHICLE = 7  # not the fake's default 1, nor the node's 254 before it hears one
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_aero_node_sends_its_estimates_to_the_autopilot_as_a_component_of_the_vehicle(
+        domain):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    port = free_port()
+    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
+                                             "-p", "inputs.flap_error_timeout_s:=0.5"])
+    peer = RosPeer(domain)
+    fake = None
+    try:
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
+        fake = FakeAutopilot(UdpTransport(port), seed=5, system_id=VEHICLE).start()
+        peer.spin(7.0)
+        # The flap servo goes quiet: the pilot hears that the flap input is lost.
+        fake.rates["SERVO_OUTPUT_RAW"] = 0.0001
+        fake.interval_requests.clear()
+        lost_at = time.time()
+        peer.spin(3.0)
+    finally:
+        if fake is not None:
+            fake.stop()
+        peer.close()
+        node.stop()
+    messages = fake.messages
+    # Before the vehicle is heard, only a HEARTBEAT, as 254; then everything as
+    # the vehicle's own component 191.
+    senders = {(m.get_srcSystem(), m.get_srcComponent()) for _, m in messages}
+    assert senders <= {(254, 191), (VEHICLE, 191)}, senders
+    assert {m.get_type() for _, m in messages if m.get_srcSystem() == 254} <= {"HEARTBEAT"}
+    assert {"HEARTBEAT", "COMMAND_LONG", "TIMESYNC", "NAMED_VALUE_FLOAT"} <= {
+        m.get_type() for _, m in messages if m.get_srcSystem() == VEHICLE}
+    heartbeat = next(m for _, m in messages if m.get_type() == "HEARTBEAT"
+                     and m.get_srcSystem() == VEHICLE)
+    assert heartbeat.type == 18  # MAV_TYPE_ONBOARD_CONTROLLER
+
+    values = [(t, m) for t, m in messages if m.get_type() == "NAMED_VALUE_FLOAT"
+              and t < lost_at]
+    names = {m.name for _, m in values}
+    # Every name of the outputs table but the lift factor (not applied here).
+    assert names == set(TELEMETRY_NAMES) - {"AeroKL"}, names
+    for name in names:
+        times = [t for t, m in values if m.name == name]
+        rate = (len(times) - 1) / (times[-1] - times[0])
+        assert rate == pytest.approx(2.0, rel=0.2), (name, rate)
+    last = {m.name: m for _, m in values}
+    # The tracked frequency is the fake's flapping; L/W is the lift over the weight.
+    assert last["AeroFreq"].value == pytest.approx(F, rel=0.02)
+    weight = load_config().mass.weight_kg * STANDARD_GRAVITY
+    assert last["AeroLW"].value == pytest.approx(last["AeroLift"].value / weight, rel=1e-5)
+    assert 0.0 <= last["AeroStall"].value <= 1.0 and last["AeroPower"].value > 0.0
+    # time_boot_ms is the autopilot's time (its boot at the fake's start).
+    arrived, msg = values[-1]
+    assert msg.time_boot_ms / 1000 == pytest.approx(arrived - fake.boot, abs=0.2)
+
+    texts = [(t, m) for t, m in messages if m.get_type() == "STATUSTEXT"]
+    lost = [m for t, m in texts if t > lost_at]
+    assert any(m.text == "Aero: flap input lost" for m in lost), [m.text for _, m in texts]
+    assert all(m.text.startswith("Aero: ") and len(m.text) <= 50 for _, m in texts)
+    assert next(m for m in lost if m.text == "Aero: flap input lost").severity == 3  # ERROR
+    # The link's status says who the node is and what the downlink costs.
+    link = [s for _, array in diagnostics for s in array.status if s.name == "aero_node: mavlink"]
+    status = {kv.key: kv.value for kv in link[-1].values}
+    assert status["sending as system / component"] == f"{VEHICLE} / 191"
+    sent_per_s = float(status["telemetry bytes a second"])
+    assert 0 < sent_per_s <= float(status["telemetry budget [B/s]"])
+
+
+def test_a_telemetry_rate_beyond_the_budget_is_refused_at_start_with_the_numbers(domain):
+    port = free_port()
+    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
+                                             "-p", "telemetry.rate_hz:=10.0"])
+    assert node.process.wait(30) == 2, node.output()
+    out = node.output()
+    n = len(TELEMETRY_NAMES)
+    assert f"10 Hz x {n} values x 30 bytes = {10 * n * 30} B/s exceeds " \
+           "telemetry.max_bytes_per_s = 640" in out, out
+    assert not math.isnan(float(out.split("a rate of at most ")[1].split(" Hz")[0]))

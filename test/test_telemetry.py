@@ -1,0 +1,132 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""The downlink's parts without ROS (issue 31): the telemetry names as one
+column of the outputs table (and the README's), the frame sizes against
+pymavlink's own bytes, the budget, the status texts' rules, and the values
+a Downlink writes, parsed back from its bytes."""
+
+import io
+import re
+from pathlib import Path
+
+import pytest
+from common import feed_flight
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from orni_aero.config import ConfigError, load_config
+from orni_aero.onboard.estimator import AeroEstimator, Estimate
+from orni_aero.onboard.outputs import (
+    OUTPUTS,
+    TELEMETRY_NAME_CHARS,
+    TELEMETRY_NAMES,
+    telemetry_values,
+)
+from orni_aero.sources.telemetry import (
+    NAMED_VALUE_FLOAT_PAYLOAD,
+    STATUSTEXT_CHARS,
+    Downlink,
+    StatusTexts,
+    frame_bytes,
+    telemetry_plan,
+)
+from orni_aero.synthetic.flight import Segment, synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_names_fit_the_field_are_distinct_and_are_the_readmes():
+    assert len(set(TELEMETRY_NAMES)) == len(TELEMETRY_NAMES)
+    assert all(0 < len(name) <= TELEMETRY_NAME_CHARS and name.isascii()
+               for name in TELEMETRY_NAMES)
+    # Each row of the README's topic table names its topics' telemetry.
+    rows = {}
+    for line in (ROOT / "README.md").read_text().splitlines():
+        cells = line.split("|")
+        if len(cells) > 5 and cells[3].strip().startswith("out"):
+            for topic in re.findall(r"`([^`]+)`", cells[1]):
+                rows[topic] = set(re.findall(r"`([^`]+)`", cells[5]))
+    for o in OUTPUTS:
+        assert set(o.telemetry) <= rows[o.topic], o.topic
+    assert set().union(*rows.values()) == set(TELEMETRY_NAMES)
+
+
+def _packed(msg, signed: bool) -> bytes:
+    mav = mavlink2.MAVLink(io.BytesIO(), srcSystem=1, srcComponent=191)
+    if signed:
+        mav.signing.secret_key = bytes(range(32))
+        mav.signing.sign_outgoing = True
+    return msg.pack(mav)
+
+
+@pytest.mark.parametrize("signed", [False, True])
+def test_a_frame_is_as_long_as_pymavlink_packs_it(signed):
+    value = mavlink2.MAVLink_named_value_float_message(123456, b"AeroThrust", -1.5)
+    assert len(_packed(value, signed)) == frame_bytes(NAMED_VALUE_FLOAT_PAYLOAD, signed)
+
+
+def test_a_rate_beyond_the_budget_is_refused_with_the_numbers():
+    names = TELEMETRY_NAMES
+    cfg = load_config(overrides=["telemetry.rate_hz=2", "telemetry.max_bytes_per_s=640"])
+    plan = telemetry_plan(cfg, names, signed=False)
+    assert plan.bytes_per_s == 2 * len(names) * 30
+    with pytest.raises(ConfigError, match=rf"2 Hz x {len(names)} values x 43 bytes "
+                       rf"\(signed\) = {2 * len(names) * 43} B/s exceeds "
+                       r"telemetry.max_bytes_per_s = 500"):
+        telemetry_plan(load_config(overrides=["telemetry.max_bytes_per_s=500"]), names,
+                       signed=True)
+    assert telemetry_plan(load_config(overrides=["telemetry.rate_hz=0"]), names,
+                          False).bytes_per_s == 0
+
+
+def test_status_texts_say_each_change_once_at_most_every_interval():
+    texts = StatusTexts(min_interval_s=5.0)
+    texts.update("flap", 2, "flap input lost", 0.0)  # never there yet: silent
+    texts.update("airspeed", 2, "airspeed missing", 0.0)
+    assert list(texts.out) == [(3, "Aero: airspeed missing")]
+    texts.out.clear()
+    texts.update("flap", 0, "flap input back", 1.0)    # there: silent (nothing changed)
+    texts.update("flap", 2, "flap input lost", 2.0)
+    texts.update("flap", 0, "flap input back", 3.0)    # within 5 s of the last: waits
+    texts.update("airspeed", 2, "airspeed missing", 3.0)  # unchanged: nothing
+    assert list(texts.out) == [(3, "Aero: flap input lost")]
+    texts.flush(6.9)
+    assert len(texts.out) == 1
+    texts.flush(7.0)
+    assert list(texts.out)[-1] == (5, "Aero: flap input back")
+    # A change undone before its turn says nothing.
+    texts.out.clear()
+    texts.update("flap", 2, "flap input lost", 8.0)
+    texts.update("flap", 0, "flap input back", 9.0)
+    texts.flush(20.0)
+    assert not texts.out
+    texts.update("stall", 1, "x" * 80, 30.0)
+    assert len(texts.out[-1][1]) == STATUSTEXT_CHARS and texts.out[-1][0] == 4
+
+
+def test_the_downlink_writes_the_latest_estimates_values_at_its_rate():
+    cfg = load_config()
+    estimator = AeroEstimator(cfg)
+    flight = synthesize([Segment(3.0)], rate_hz=200.0, seed=2)
+    estimates = [r for r in feed_flight(estimator, flight) if isinstance(r, Estimate)]
+    assert estimates
+    link = io.BytesIO()
+    mav = mavlink2.MAVLink(link, srcSystem=7, srcComponent=191)
+    forwarded = []
+    downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, False), StatusTexts(5.0))
+    downlink.offer(estimates[-2])
+    downlink.tick(100.0, mav, 4321, (forwarded.append,))
+    downlink.tick(100.2, mav, 4521, (forwarded.append,))  # not yet due (2 Hz)
+    downlink.offer(estimates[-1])
+    downlink.tick(100.5, mav, 4821, (forwarded.append,))
+    downlink.tick(101.0, mav, 5321, (forwarded.append,))  # the same estimate: not again
+    parser = mavlink2.MAVLink(None)
+    sent = parser.parse_buffer(link.getvalue())
+    assert b"".join(forwarded) == link.getvalue()  # the same bytes both ways
+    assert [m.get_type() for m in sent] == ["NAMED_VALUE_FLOAT"] * len(sent)
+    first, second = (telemetry_values(e) for e in estimates[-2:])
+    assert [(m.name, m.time_boot_ms) for m in sent] == \
+        [(n, 4321) for n, _ in first] + [(n, 4821) for n, _ in second]
+    for m, (_, value) in zip(sent, first + second, strict=True):
+        assert m.value == pytest.approx(value, rel=1e-6, abs=1e-30)  # float32 on the wire
+    assert downlink.sent["NAMED_VALUE_FLOAT"] == len(sent)
+    assert downlink.bytes_per_s(101.0) == pytest.approx(len(link.getvalue()) / 5.0)
