@@ -134,6 +134,10 @@
       time_stamps: autopilot        # autopilot (time_boot_ms/time_usec) or receive
       forward_url: "-"              # e.g. udpout:127.0.0.1:14550: every message both ways
       forward_to_autopilot: true    # false: forward_url's endpoint only listens
+      signing:                      # MAVLink 2 signing of every frame the node sends
+        key_file: "-"               # a passphrase or 64 hex digits in a file; "-": unsigned
+        link_id: 0
+        require_signed: false       # true: unsigned frames in are dropped, counted
     telemetry:                      # aero_node on a live link: the estimates to the pilot
       rate_hz: 2.0                  # NAMED_VALUE_FLOAT of the cycle means; 0: none
       max_bytes_per_s: 640.0        # a rate that needs more is refused at start

@@ -163,7 +163,8 @@ class FakeAutopilot:
                  sample_jitter: float = 0.05, noise_deg: float = 0.5,
                  reboot_at_s: float | None = None, reboot_silence_s: float = 1.0,
                  answer_interval: bool = True, answer_timesync: bool = True,
-                 answer_commands: bool = True, seed: int = 0, system_id: int = 1):
+                 answer_commands: bool = True, seed: int = 0, system_id: int = 1,
+                 signing_key: bytes | None = None, allow_unsigned: bool = False):
         self.transport = transport
         self.latency_s, self.latency_jitter_s = latency_s, latency_jitter_s
         self.sample_jitter, self.noise = sample_jitter, math.radians(noise_deg)
@@ -176,6 +177,16 @@ class FakeAutopilot:
         self.mav = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=1)
         self.parser = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
         self.parser.robust_parsing = True
+        if signing_key is not None:
+            # MAVLink 2 signing, enforced as an autopilot does (ArduPilot
+            # with a key set): its frames signed, unsigned ones refused
+            # (unless allow_unsigned), counted in parser.signing.reject_count.
+            self.mav.signing.secret_key = self.parser.signing.secret_key = signing_key
+            self.mav.signing.sign_outgoing = True
+            self.mav.signing.link_id = 3
+            self.mav.signing.timestamp = int((time.time() - 1420070400) * 1e5)
+            self.parser.signing.timestamp = self.mav.signing.timestamp
+            self.parser.signing.allow_unsigned_callback = lambda mav, msg_id: allow_unsigned
         self.rates = dict(DEFAULT_RATES)
         self.interval_requests: list[tuple[float, str, float]] = []  # (wall, name, Hz)
         self.data_stream_requests: list[tuple[int, int]] = []
@@ -288,6 +299,8 @@ class FakeAutopilot:
         data = self.transport.receive()
         if data:
             for msg in self.parser.parse_buffer(data) or []:
+                if msg.get_type() == "BAD_DATA":  # refused by the signing, or garbage
+                    continue
                 arrive = now + self.latency_s + self.rng.uniform(0, self.latency_jitter_s)
                 self._order += 1
                 heapq.heappush(self._inbox, (arrive, self._order, msg))

@@ -85,8 +85,13 @@ def test_every_message_deserializes_with_rclpy_and_counts_match_the_csv(demo_bag
     for topic in ("/aero/wrench", "/aero/wind_wrench", "/aero/power", "/aero/stall_fraction"):
         assert counts[topic] == len(ok)
     assert counts["/aero/measured_wrench_mean"] > 0 and counts["/diagnostics"] >= 19
+    # Every input and output, but the lift factor: this flight's calibration
+    # is not applied, and an output without a value has no message.
+    assert {topic_name(name) for name in INPUTS | OUTPUTS} - set(types) == \
+        {"/aero/lift_factor"}
     for name, msgtype in (INPUTS | OUTPUTS).items():
-        assert types[topic_name(name)] == msgtype
+        if topic_name(name) in types:
+            assert types[topic_name(name)] == msgtype
     assert summary["bag"]["messages"] == {name: counts[topic_name(name)]
                                           for name in summary["bag"]["messages"]}
 

@@ -107,8 +107,11 @@ def test_the_forwarder_never_echoes_what_comes_back():
     echo.kill()
     echo.wait()
     assert source.forwarded[0] > 500
-    assert fake.heard[(1, "SERVO_OUTPUT_RAW")] == 0  # its own messages never came back
-    assert fake.heard[(1, "HEARTBEAT")] == 0
+    # Its own messages (component 1; the node sends as the vehicle's 191)
+    # never came back.
+    came_back = {m.get_type() for _, m in fake.messages
+                 if (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)}
+    assert not came_back, came_back
     assert source.forward_echoes >= 0.95 * source.forwarded[0]
     assert source.forwarded[1] == 0  # nothing the endpoint sent was its own
     assert level == 2 and "that the node sent come back" in message
@@ -237,7 +240,7 @@ def test_an_autopilot_that_answers_no_command_is_a_warning():
     reader.stop()
     fake.stop()
     assert early[0] == 0 and early[1] == "receiving"  # not yet: answers take a moment
-    assert fake.heard[(254, "COMMAND_LONG")] >= 1  # it was asked
+    assert fake.heard[(1, "COMMAND_LONG")] >= 1  # it was asked (as a component of the vehicle)
     assert level == 1 and "answered none of the node's commands" in message
     assert "signing" in message
 

@@ -109,3 +109,47 @@ def test_a_telemetry_rate_beyond_the_budget_is_refused_at_start_with_the_numbers
     assert f"10 Hz x {n} values x 30 bytes = {10 * n * 30} B/s exceeds " \
            "telemetry.max_bytes_per_s = 640" in out, out
     assert not math.isnan(float(out.split("a rate of at most ")[1].split(" Hz")[0]))
+
+
+def test_a_signed_aero_node_is_heard_by_an_autopilot_that_enforces_signing(domain, tmp_path):
+    """mavlink.signing.key_file with a passphrase (MAVProxy's hashing): the
+    fake autopilot, refusing unsigned frames, grants the streams and hears
+    the telemetry; the key file readable by others is a warning; neither the
+    passphrase nor the key appears in anything the node prints or publishes."""
+    import hashlib
+    import os
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    passphrase = "ridge soaring at dusk"
+    key = hashlib.sha256(passphrase.encode("ascii")).digest()
+    path = tmp_path / "signing.key"
+    path.write_text(passphrase + "\n")
+    os.chmod(path, 0o644)
+    port = free_port()
+    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
+                                             "-p", f"mavlink.signing.key_file:={path}"])
+    peer = RosPeer(domain)
+    fake = None
+    try:
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
+        fake = FakeAutopilot(UdpTransport(port), seed=6, signing_key=key).start()
+        peer.spin(5.0)
+    finally:
+        if fake is not None:
+            fake.stop()
+        peer.close()
+        node.stop()
+    assert fake.interval_requests and fake.timesync_answered > 0
+    assert fake.parser.signing.reject_count == 0 and fake.parser.signing.goodsig_count > 50
+    assert {m.name for _, m in fake.messages if m.get_type() == "NAMED_VALUE_FLOAT"} >= \
+        {"AeroLift", "AeroFreq"}
+    out = node.output()
+    assert "readable by others (mode 644)" in out
+    published = repr([(s.message, [(kv.key, kv.value) for kv in s.values])
+                      for _, array in diagnostics for s in array.status])
+    assert "on (link id 0; unsigned frames accepted)" in published
+    for text in (out, published):
+        assert passphrase not in text and key.hex() not in text.lower()

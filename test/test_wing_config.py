@@ -41,7 +41,11 @@ def test_shipped_params_file_holds_the_schema_defaults():
     assert cfg.flat() == Config().flat()
     raw = yaml.safe_load((ROOT / "config" / "ornithopter.yaml").read_text())
     params = raw["/**"]["ros__parameters"]
-    assert {s: set(v) for s, v in params.items()} == {s: set(v) for s, v in SCHEMA.items()}
+
+    def names(leaves, prefix=""):  # nested keys (mavlink.signing.*) as rcl names them
+        return {n for k, v in leaves.items()
+                for n in (names(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k})}
+    assert {s: names(v) for s, v in params.items()} == {s: set(v) for s, v in SCHEMA.items()}
 
 
 def test_plain_yaml_and_overrides(tmp_path):

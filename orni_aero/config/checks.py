@@ -343,6 +343,14 @@ def stall_angles_ordered(values: Values) -> None:
         )
 
 
+def signed_link_has_a_key(values: Values) -> None:
+    """Unsigned frames are dropped only where the node has a key to check."""
+    mav = values["mavlink"]
+    if mav["signing.require_signed"] and mav["signing.key_file"] == "-":
+        raise ConfigError("mavlink.signing.require_signed: true needs "
+                          "mavlink.signing.key_file (a file with the signing key), got '-'")
+
+
 #: The cross-key rules, in the order they are checked (the first broken one
 #: is the error). The rule that needs the built wing, a strip's Reynolds
 #: number, is the aircraft's: orni_aero.aircraft.check_reynolds_number.
@@ -358,6 +366,7 @@ RULES = (
     input_warnings_before_errors,
     lift_factor_range_holds_the_model,
     stall_angles_ordered,
+    signed_link_has_a_key,
 )
 
 

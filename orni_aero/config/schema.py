@@ -352,6 +352,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "ground station or MAVROS) that every message of the live link "
                            "is forwarded to, and whose messages go to the autopilot ('-': "
                            "none)", max_chars=4096, read_only=True),
+        "signing.key_file": Key("-", "MAVLink 2 signing: a file holding the key, as a "
+                                "passphrase (hashed with SHA-256, as MAVProxy's 'signing "
+                                "setup' and Mission Planner do) or 64 hex digits; every frame "
+                                "the node sends is signed ('-': unsigned). The key itself is "
+                                "never a parameter", max_chars=4096, read_only=True),
+        "signing.link_id": Key(0, "the link id of the node's signed frames", low=0,
+                               high=255, read_only=True),
+        "signing.require_signed": Key(False, "drop (and count) unsigned frames from the "
+                                      "autopilot and from forward_url's endpoint (needs "
+                                      "signing.key_file)", read_only=True),
         "forward_to_autopilot": Key(True, "what forward_url's endpoint sends goes to the "
                                     "autopilot, as a router does (false: the endpoint only "
                                     "listens)", read_only=True),

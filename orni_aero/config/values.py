@@ -38,6 +38,17 @@ class Section(Mapping[str, Any]):
         return f"Section({self._name}, {self._values!r})"
 
 
+def _flattened(leaves: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """A section's keys, a nested mapping's as dotted names (``signing:
+    {key_file: F}`` in ``mavlink`` is ``signing.key_file``), as a ROS params
+    file's nesting gives them."""
+    for leaf, value in leaves.items():
+        if isinstance(value, Mapping):
+            yield from _flattened(value, f"{prefix}{leaf}.")
+        else:
+            yield f"{prefix}{leaf}", value
+
+
 class Config(Mapping[str, Section]):
     """A complete, validated configuration. Immutable: :meth:`with_values`
     returns a new one."""
@@ -49,7 +60,7 @@ class Config(Mapping[str, Section]):
             if not isinstance(leaves, Mapping):
                 raise ConfigError(f"{excerpt(section)}: expected a mapping of keys, got "
                                   f"{excerpt(leaves)}")
-            for leaf, value in leaves.items():
+            for leaf, value in _flattened(leaves):
                 name = f"{section}.{leaf}"
                 merged[section][leaf] = validate_value(name, value)
         check_consistency(merged)

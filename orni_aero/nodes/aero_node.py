@@ -131,8 +131,11 @@ class AeroNode(Node):
         # A live link: the estimates down to the pilot (sources/telemetry.py).
         self.downlink = attach_downlink(self.source, self.cfg)
         forward = getattr(self.source, "forward", None)
-        if forward is not None and forward.exposed and forward.to_autopilot:
-            self.get_logger().warning(exposed_forward(forward.url))
+        for warning in (getattr(self.source, "signing_warning", None),
+                        exposed_forward(forward.url) if forward is not None
+                        and forward.exposed and forward.to_autopilot else None):
+            if warning:
+                self.get_logger().warning(warning)
         clock = self.create_publisher(Clock, "/clock", RELIABLE) if self.source.log else None
         rate = self.cfg.inputs.republish_rate_hz
         self.republish = InputPublishers(

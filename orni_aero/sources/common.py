@@ -248,6 +248,12 @@ def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
         if not source.forward.to_autopilot:
             values["from the forward endpoint, kept from the autopilot"] = \
                 str(source.forward.held_back)
+    signing = getattr(source, "signing", None)
+    values["signing"] = "off" if signing is None else (
+        f"on (link id {signing.link_id}; unsigned frames "
+        f"{'dropped' if signing.require_signed else 'accepted'})")
+    if signing is not None:
+        values["unsigned frames dropped"] = str(signing.rejected)
     identity = getattr(source, "identity", None)
     values["sending as system / component"] = (
         "not yet (the vehicle unheard: HEARTBEAT only)" if identity is None

@@ -147,7 +147,7 @@ class Forwarder:
     ``echo_rate`` (a RateMeter) is told of each."""
 
     def __init__(self, link_url: str, url: str, sent: SentMessages, echo_rate,
-                 to_autopilot: bool = True):
+                 to_autopilot: bool = True, signing=None):
         if same_endpoint(link_url, url):
             raise SourceError(f"mavlink.forward_url: {url} is the link {link_url} itself: "
                               "every message would come back and be forwarded again, for "
@@ -156,14 +156,17 @@ class Forwarder:
             self.endpoint = open_link(url)
         except Exception as exc:  # pymavlink raises many kinds for a bad URL
             raise SourceError(f"mavlink.forward_url: {url}: cannot open: {exc}") from None
+        if signing is not None:  # the endpoint's frames checked with the link's key
+            signing.set_up(self.endpoint, "forward")
+        self.signed = signing is not None
         self.url, self.sent, self.echo_rate = url, sent, echo_rate
         self.to_autopilot = to_autopilot
         self.forwarded = [0, 0]  # messages to the endpoint, and from it
         #: What the endpoint sent that mavlink.forward_to_autopilot kept back.
         self.held_back = 0
-        #: Whether anyone beyond this machine can reach it (said at start and
-        #: in diagnostics: the link is not signed).
-        self.exposed = self.listens_beyond_loopback()
+        #: Whether anyone beyond this machine can reach it, unsigned (said at
+        #: start and in diagnostics).
+        self.exposed = not self.signed and self.listens_beyond_loopback()
 
     def to_endpoint(self, msg) -> None:
         """A message of the link, as its bytes, to the endpoint."""

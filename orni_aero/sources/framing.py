@@ -25,6 +25,8 @@ MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
 OVERHEAD_V1, OVERHEAD_V2, SIGNATURE = 8, 12, 13
 IFLAG_SIGNED = 0x01
 _MAGIC = re.compile(b"[\xfd\xfe]")
+#: What pymavlink's decode raises for a frame that signing refuses.
+INVALID_SIGNATURE = "Invalid signature"
 
 
 class Framer:
@@ -80,7 +82,12 @@ class Framer:
                 return out, starts_frame, data[i:], bad
             try:
                 msg = decode(bytearray(data[i:i + size]))
-            except Exception:  # pymavlink's MAVError, and what a bad payload raises
+            except Exception as exc:  # pymavlink's MAVError, and what a bad payload raises
+                if str(exc) == INVALID_SIGNATURE:
+                    # A whole frame (its checksum held) whose signature the
+                    # link refuses: dropped, counted by the signing.
+                    i += size
+                    continue
                 msg = None
             # An unknown message id has no checksum that can be checked:
             # garbage passes as one, so it is no frame to skip over.

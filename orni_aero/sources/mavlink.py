@@ -45,6 +45,7 @@ from orni_aero.sources.common import (
 )
 from orni_aero.sources.forwarding import Forwarder, SentMessages
 from orni_aero.sources.framing import Framer
+from orni_aero.sources.signing import link_signing
 from orni_aero.sources.transport import (
     RECONNECT_MAX_S,
     RECONNECT_MIN_S,
@@ -153,6 +154,9 @@ class MavlinkSource:
         self._identity: tuple[int, int] | None = None
         self._reconnect_delay = RECONNECT_MIN_S
         self._reconnect_at = math.inf
+        #: MAVLink 2 signing of a live link (mavlink.signing.*), and a warning
+        #: about its key file for the node to say.
+        self.signing, self.signing_warning = (None, None) if self.log else link_signing(cfg)
         if not self.log:
             self.link = AutopilotLink(stream_rates(mav.stream_rates),
                                       self._flap.stream_message(self.flap_arg),
@@ -163,7 +167,7 @@ class MavlinkSource:
         self.forward_url = mav.forward_url
         if not self.log and mav.forward_url != "-":
             self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate,
-                                     mav.forward_to_autopilot)
+                                     mav.forward_to_autopilot, self.signing)
         #: The estimates down the link (sources.telemetry.Downlink), given
         #: by aero_node; sent by the reader (one thread owns the connection).
         self.downlink = None
@@ -303,12 +307,11 @@ class MavlinkSource:
                 return None
             self._reconnect_delay = RECONNECT_MIN_S
             self._connected()
+        if link.target is not None and self._identity is None:
+            self._take_identity()  # before anything but a HEARTBEAT goes out
         link.tick(now)
-        if link.target is not None:
-            if self._identity is None:
-                self._take_identity()
-            if self.downlink is not None:
-                self._downlink(now)
+        if link.target is not None and self.downlink is not None:
+            self._downlink(now)
         if self.forward is not None:
             self.forward.to_link(self.connection)
         try:
@@ -370,9 +373,11 @@ class MavlinkSource:
         """The vehicle is heard: the node sends as a component of it
         (mavlink.source_system 0: the vehicle's system id), as MAVLink's
         routing wants of a companion."""
-        mav = self.connection.mav
-        mav.srcSystem = self._source_system or self.link.target[0]
-        mav.srcComponent = self._source_component
+        connection = self.connection
+        connection.source_system = self._source_system or self.link.target[0]
+        connection.source_component = self._source_component
+        mav = connection.mav
+        mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
         self._identity = (mav.srcSystem, mav.srcComponent)
 
     @property
@@ -396,9 +401,15 @@ class MavlinkSource:
         vehicle is heard the node sends only its HEARTBEAT, as system 254
         unless mavlink.source_system says otherwise."""
         from pymavlink import mavutil
-        mav = self.connection.mav
-        mav.srcSystem = self._source_system or 254
-        mav.srcComponent = self._source_component
+        connection = self.connection
+        # On the connection too: pymavlink makes a new MAVLink from them when
+        # the link turns out to speak MAVLink 2.
+        connection.source_system = self._source_system or 254
+        connection.source_component = self._source_component
+        if self.signing is not None:
+            self.signing.set_up(connection, "link")
+        mav = connection.mav
+        mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
         self._identity = None
         mav.set_send_callback(self.sent.own)
         self._datagrams = isinstance(self.connection, mavutil.mavudp)

@@ -215,7 +215,8 @@ def attach_downlink(source, cfg: Config) -> Downlink | None:
     link = getattr(source, "link", None)
     if link is None or not cfg.mavlink.request_streams:
         return None
-    downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, signed=False),
+    signed = getattr(source, "signing", None) is not None
+    downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, signed),
                         StatusTexts(cfg.telemetry.statustext_min_interval_s))
     source.downlink = downlink
     return downlink
