@@ -10,6 +10,10 @@ A fake autopilot on 127.0.0.1 (test/fake_autopilot.py: real pymavlink bytes,
       aero/wrench best-effort (ROS's qos_overrides parameter; the subscriber
       here best-effort too),
   (b) mavlink_bridge + aero_node on the topics (two processes),
+  (t0) aero_node as (a) with its telemetry off (telemetry.rate_hz 0), and
+      (ts) as (a) with every frame it sends signed (mavlink.signing.key_file):
+      what the downlink at its default and MAVLink 2 signing cost, against
+      (t0),
   (c) the naive pair (bench/naive_pair.py): pymavlink publishing a message
       per MAVLink message, and a relay taking each JointState and publishing a
       WrenchStamped (no model at all),
@@ -106,6 +110,11 @@ def run_link(form: str, seconds: float) -> dict:
     elif form == "e":  # the per-sample outputs best-effort, by ROS's own qos_overrides
         processes = [NodeProcess("aero_node", domain, live + [
             "-p", "qos_overrides./aero/wrench.publisher.reliability:=best_effort"])]
+    elif form == "t0":
+        processes = [NodeProcess("aero_node", domain, live + ["-p", "telemetry.rate_hz:=0.0"])]
+    elif form == "ts":
+        processes = [NodeProcess("aero_node", domain, live + [
+            "-p", f"mavlink.signing.key_file:={signing_key_file()}"])]
     elif form == "b":
         processes = [NodeProcess("aero_node", domain),
                      NodeProcess("mavlink_bridge", domain, live)]
@@ -155,6 +164,15 @@ def run_link(form: str, seconds: float) -> dict:
     return {"cpu": (cpu1 - cpu0) / (t1 - t0), "per_sample": len(window) / max(1, len(sent)),
             "latency_median": percentile(latencies, 0.5),
             "latency_p99": percentile(latencies, 0.99)}
+
+
+def signing_key_file() -> str:
+    """A key file for the signed form (a passphrase, as MAVProxy's)."""
+    import tempfile
+    path = Path(tempfile.gettempdir()) / "orni_aero_bench_signing.key"
+    path.write_text("bench passphrase\n")
+    path.chmod(0o600)
+    return str(path)
 
 
 def stamp_time(msg) -> float:
@@ -226,10 +244,11 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
-    results = {form: [] for form in "aebc"}
+    results = {form: [] for form in ("a", "t0", "ts", "e", "b", "c")}
     for form in interleaved(results, args.rounds):
         results[form].append(run_link(form, args.seconds))
-    names = {"a": "(a) aero_node, mavlink.url set", "e": "(a') the same, aero/wrench best-effort",
+    names = {"a": "(a) aero_node, mavlink.url set", "t0": "(t0) the same, telemetry off",
+             "ts": "(ts) the same, signed", "e": "(a') the same, aero/wrench best-effort",
              "b": "(b) mavlink_bridge + aero_node", "c": "(c) naive pair (no model)"}
     print(f"live UDP link, {args.seconds:g} s of flight a run, medians of {args.rounds} "
           "interleaved rounds")
@@ -245,6 +264,11 @@ def main() -> None:
     paired = [a["cpu"] / c["cpu"] for a, c in zip(results["a"], results["c"], strict=True)]
     print("(a)/(c) round by round: " + " ".join(f"{r:.2f}" for r in paired)
           + f"   median {statistics.median(paired):.2f}   target <= 0.6")
+    for form, what in (("a", "telemetry at its default"), ("ts", "telemetry, signed")):
+        costs = [x["cpu"] / t0["cpu"] - 1 for x, t0 in zip(results[form], results["t0"],
+                                                             strict=True)]
+        print(f"{what}: +{statistics.median(costs):.1%} of the CPU of (t0), round by round "
+              + " ".join(f"{c:+.1%}" for c in costs) + "   target <= +3 %")
     topics = {"node": [], "relay": []}
     for form in interleaved(topics, args.rounds):
         topics[form].append(run_topics(form, args.seconds / 2))

@@ -479,6 +479,15 @@ def print_replay_summary(log: str, summary: dict) -> None:
         (lift_low, lift_high), (lw_low, lw_high) = summary["lift_mean_n"], \
             summary["lift_to_weight"]
         print(f"  mean lift {lift_low:.3f}..{lift_high:.3f} N, L/W {lw_low:.2f}..{lw_high:.2f}")
+    for name, c in summary.get("onboard", {}).items():
+        line = (f"  onboard {name}: {c['compared']} compared with the replay at their flap "
+                "sample")
+        if c["compared"]:
+            line += (f", difference median {c['median_difference']:.3g} (relative "
+                     f"{c['median_relative']:.2g}), largest {c['largest_difference']:.3g}")
+        if c["unmatched"]:
+            line += f"; {c['unmatched']} without a replay estimate there"
+        print(line)
 
 
 def cmd_inspect(args) -> int:
@@ -495,6 +504,9 @@ def cmd_inspect(args) -> int:
           f"{report['time_outliers']} stamps out of line")
     if report.get("vehicle_type"):
         print(f"vehicle: {report['vehicle_type']} (HEARTBEAT)")
+    if report.get("onboard_values"):
+        print("aero_node's own estimates in it (replay compares them): " + ", ".join(
+            f"{name} {n}" for name, n in report["onboard_values"].items()))
     if report.get("topics"):
         print("topics:")
         for topic, kind in report["topics"].items():

@@ -153,3 +153,76 @@ def test_a_signed_aero_node_is_heard_by_an_autopilot_that_enforces_signing(domai
     assert "on (link id 0; unsigned frames accepted)" in published
     for text in (out, published):
         assert passphrase not in text and key.hex() not in text.lower()
+
+
+RECORDER = """
+import socket, struct, sys, time
+port, seconds, path = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.bind(("127.0.0.1", port))
+s.settimeout(0.1)
+print("ready", flush=True)
+end = time.monotonic() + seconds
+with open(path, "wb") as f:  # a ground station's .tlog: a time stamp [us] and a frame
+    while time.monotonic() < end:
+        try:
+            data = s.recv(65536)
+        except TimeoutError:
+            continue
+        f.write(struct.pack(">Q", int(time.time() * 1e6)) + data)
+"""
+
+
+def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(domain, tmp_path):
+    """The loop (issue 31, item 5): a ground station on forward_url records
+    the link and the node's NAMED_VALUE_FLOATs in a .tlog; `orni-aero
+    replay` finds them, compares each with its own estimate at the same flap
+    sample (time_boot_ms), and `inspect` lists them."""
+    import json
+    import subprocess
+    import sys
+
+    from helpers import installed
+
+    port, station = free_port(), free_port()
+    tlog = tmp_path / "gcs.tlog"
+    recorder = subprocess.Popen([sys.executable, "-c", RECORDER, str(station), "9",
+                                 str(tlog)], stdout=subprocess.PIPE, text=True)
+    assert recorder.stdout.readline().strip() == "ready"
+    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
+                                             "-p", f"mavlink.forward_url:=udpout:127.0.0.1:"
+                                             f"{station}", "-p", "tracker.cycle_tolerance:=1e-6"])
+    peer = RosPeer(domain)
+    fake = None
+    try:
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
+        fake = FakeAutopilot(UdpTransport(port), seed=7, latency_jitter_s=0.0).start()
+        peer.spin(6.0)
+    finally:
+        if fake is not None:
+            fake.stop()
+        peer.close()
+        node.stop()
+    recorder.wait(30)
+    proc = subprocess.run([str(installed("orni-aero")), "replay", str(tlog), "--json",
+                           "--set", "tracker.cycle_tolerance=1e-6"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    onboard = json.loads(proc.stdout)["onboard"]
+    assert set(onboard) == set(TELEMETRY_NAMES) - {"AeroKL"}, onboard
+    for name, c in onboard.items():
+        assert c["compared"] >= 6, (name, c)
+        assert c["unmatched"] <= 2, (name, c)  # the first, before the replay's lock
+    # Where both evaluate the cycle at every sample (tracker.cycle_tolerance
+    # at its least), what is left is the two time bases: the node's autopilot
+    # time mapped by TIMESYNC, the replay's by the least one-way delay of the
+    # logged times (measured: lift 3e-5, frequency 8e-5, thrust 7e-4; with
+    # the logged times themselves, ten times more).
+    for name, bound in (("AeroLift", 2e-4), ("AeroLW", 2e-4), ("AeroFreq", 5e-4),
+                        ("AeroPower", 2e-3), ("AeroThrust", 5e-3), ("AeroStall", 1e-6)):
+        assert onboard[name]["median_relative"] < bound, (name, onboard[name])
+    inspected = subprocess.run([str(installed("orni-aero")), "inspect", str(tlog)],
+                               capture_output=True, text=True, timeout=120)
+    assert "aero_node's own estimates in it" in inspected.stdout and "AeroLift" in \
+        inspected.stdout, inspected.stdout

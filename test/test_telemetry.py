@@ -114,11 +114,11 @@ def test_the_downlink_writes_the_latest_estimates_values_at_its_rate():
     forwarded = []
     downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, False), StatusTexts(5.0))
     downlink.offer(estimates[-2])
-    downlink.tick(100.0, mav, 4321, (forwarded.append,))
-    downlink.tick(100.2, mav, 4521, (forwarded.append,))  # not yet due (2 Hz)
+    downlink.tick(100.0, mav, lambda e: 4321, (forwarded.append,))
+    downlink.tick(100.2, mav, lambda e: 4521, (forwarded.append,))  # not yet due (2 Hz)
     downlink.offer(estimates[-1])
-    downlink.tick(100.5, mav, 4821, (forwarded.append,))
-    downlink.tick(101.0, mav, 5321, (forwarded.append,))  # the same estimate: not again
+    downlink.tick(100.5, mav, lambda e: 4821, (forwarded.append,))
+    downlink.tick(101.0, mav, lambda e: 5321, (forwarded.append,))  # the same estimate: not again
     parser = mavlink2.MAVLink(None)
     sent = parser.parse_buffer(link.getvalue())
     assert b"".join(forwarded) == link.getvalue()  # the same bytes both ways

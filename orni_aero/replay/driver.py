@@ -31,6 +31,7 @@ from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP
 from orni_aero.onboard.inputs import carriers_of
 from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.replay.bag_recorder import BagRecorder
+from orni_aero.replay.onboard import OnboardComparison
 from orni_aero.report import OutputFile, cannot_write, cell, write_csv
 from orni_aero.sources.opening import open_source
 
@@ -207,8 +208,10 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
             stream = CsvStream(csv_path)
             sinks.append(stream)
         recorder = BagRecorder(bag, cfg) if bag else None
+        onboard = OnboardComparison(source) if OnboardComparison.applies(source) else None
         try:
-            estimator, start, flap_range = _replay(source, cfg, progress, recorder, sinks)
+            estimator, start, flap_range = _replay(source, cfg, progress, recorder, sinks,
+                                                   onboard)
         except OSError as exc:  # an output on a full disk, a log on a failing one
             raise InputError(f"{exc.filename or path}: {exc.strerror or exc}") from None
         _summarize(out, source, estimator, path, cfg, start, flap_range,
@@ -220,12 +223,15 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         if stream is not None:
             stream.close(keep=done)
     out.summary.update(extremes.summary())
+    if onboard is not None and (compared := onboard.summary()):
+        # The node's own estimates in the log, against the replay's.
+        out.summary["onboard"] = compared
     if recorder is not None and done:
         out.summary["bag"] = {"path": bag, "messages": dict(recorder.counts)}
     return out
 
 
-def _replay(source, cfg: Config, progress: bool, recorder, sinks):
+def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None):
     estimator = AeroEstimator(cfg)
     bar = None
     if progress and source.size > 2_000_000:
@@ -257,6 +263,8 @@ def _replay(source, cfg: Config, progress: bool, recorder, sinks):
             if recorder is not None:
                 recorder.outputs(t, result if isinstance(result, Estimate) else None,
                                  estimator)
+            if onboard is not None:
+                onboard.after_flap(result)
         if bar is not None and n % 2000 == 0:
             position = source.position()
             bar.update(position - last_position)

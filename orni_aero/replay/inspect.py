@@ -27,7 +27,7 @@ from orni_aero.onboard.inputs import messages_by_label
 from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.sources.bag import BagSource, is_bag
 from orni_aero.sources.common import SourceCounts, SourceError
-from orni_aero.sources.mavlink import is_log, open_log
+from orni_aero.sources.mavlink import ONBOARD_VALUE_TYPES, is_log, onboard_value, open_log
 from orni_aero.sources.ulog import is_ulog
 
 #: Inputs by MAVLink message / DataFlash record / ULog topic / bag topic
@@ -152,8 +152,13 @@ def _inspect_mavlink(path: str, cfg: Config) -> dict:
             if t is None or not math.isfinite(t):
                 continue
             yield t, msg, mtype
+    onboard: Counter = Counter()  # the node's own estimates in the log, by name
+    component = cfg.mavlink.source_component
     for t, msg, mtype in counts.trusted(messages()):
         types[mtype] += 1
+        if mtype in ONBOARD_VALUE_TYPES and (own := onboard_value(msg, mtype, component)):
+            onboard[own[1]] += 1
+            continue  # no flap source
         for kind in FLAP_SOURCES.values():
             for argument, value in kind.all_in(msg, mtype):
                 if value is not None:
@@ -182,6 +187,7 @@ def _inspect_mavlink(path: str, cfg: Config) -> dict:
     report = _report(path, cfg, counts, types, bad, series, parameters,
                      "DataFlash" if dataflash else "MAVLink telemetry",
                      vehicle[0] if vehicle else None)
+    report["onboard_values"] = dict(onboard)
     return report
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Iterator
 
 from orni_aero.config import Config, parse_flap_source, stream_rates
@@ -37,7 +37,8 @@ from orni_aero.flap_angles import flap_decoder
 from orni_aero.flap_sources import FLAP_SOURCES, SERVO
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import carriers
-from orni_aero.sources.autopilot import AutopilotLink, autopilot_time
+from orni_aero.onboard.outputs import TELEMETRY_NAMES
+from orni_aero.sources.autopilot import AutopilotClock, AutopilotLink, autopilot_time
 from orni_aero.sources.common import (
     PROBLEM_WINDOW_S,
     SourceCounts,
@@ -55,6 +56,15 @@ from orni_aero.sources.transport import (
 from orni_aero.timing import RateMeter
 
 LOG_SUFFIXES = (".tlog", ".bin", ".log")
+#: What carries the node's own estimates in a log: a ground station's
+#: NAMED_VALUE_FLOAT, ArduPilot's DataFlash NVAL (docs/aircraft.md).
+ONBOARD_VALUE_TYPES = frozenset({"NAMED_VALUE_FLOAT", "NVAL"})
+#: The flap samples whose autopilot time is kept for the downlink (a
+#: second and more at the flap rate: an estimate is sent within 0.6 s).
+FLAP_TIMES_KEPT = 2048
+#: The node's own values a log read holds at most before they are taken
+#: (an hour's at the default rate).
+ONBOARD_VALUES_KEPT = 65536
 #: Message types that carry vehicle telemetry (for choosing the vehicle): a
 #: HEARTBEAT, and every message of an input or of a kind of flap source.
 VEHICLE_TYPES = {"HEARTBEAT", *carriers("mavlink"),
@@ -94,6 +104,30 @@ def open_log(path: str):
         return DFReader.DFReader_text(path)
     raise SourceError(f"{path}: not a DataFlash text log (a .log file starts with FMT "
                       "lines)")
+
+
+def onboard_value(msg, mtype: str, component: int) -> tuple[int, str, float] | None:
+    """(time_boot_ms, name, value) of a logged message that is one of the
+    node's own estimates: a NAMED_VALUE_FLOAT from its component (a ground
+    station's log) or ArduPilot's NVAL record of one, with a telemetry name
+    of the outputs table; else None."""
+    try:
+        if mtype == "NAMED_VALUE_FLOAT":
+            source, boot_ms, name, value = (msg.get_srcComponent(), msg.time_boot_ms,
+                                            msg.name, msg.value)
+        elif mtype == "NVAL":
+            source, boot_ms, name, value = (int(msg.SCom), int(msg.TimeBootMS), msg.Name,
+                                            msg.Value)
+        else:
+            return None
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if isinstance(name, bytes):
+        name = name.decode("ascii", "replace")
+    name = name.rstrip("\0")
+    if source != component or name not in TELEMETRY_NAMES:
+        return None
+    return int(boot_ms), name, float(value)
 
 
 class MavlinkSource:
@@ -151,6 +185,9 @@ class MavlinkSource:
         self.rates: dict[str, RateMeter] = {}
         self._autopilot_stamps = mav.time_stamps == "autopilot"
         self._source_system, self._source_component = mav.source_system, mav.source_component
+        #: A .tlog stamped as live (mavlink.time_stamps autopilot): its clock.
+        self._log_clock = (AutopilotClock() if self.log and url.lower().endswith(".tlog")
+                           and self._autopilot_stamps else None)
         self._identity: tuple[int, int] | None = None
         self._reconnect_delay = RECONNECT_MIN_S
         self._reconnect_at = math.inf
@@ -171,6 +208,15 @@ class MavlinkSource:
         #: The estimates down the link (sources.telemetry.Downlink), given
         #: by aero_node; sent by the reader (one thread owns the connection).
         self.downlink = None
+        #: The autopilot time [ms] of the latest flap sample (None: unknown),
+        #: and of the latest ones by their time, for the downlink.
+        self.flap_boot_ms: int | None = None
+        self._flap_autopilot_s: float | None = None
+        self._flap_boot_ms_by_time: deque = deque(maxlen=FLAP_TIMES_KEPT)
+        #: A log's values that the node itself sent, (time_boot_ms, name,
+        #: value) in order, for the replay to take; and their counts by name.
+        self.onboard_values: deque = deque(maxlen=ONBOARD_VALUES_KEPT)
+        self.onboard_counts: Counter = Counter()
 
     @property
     def forwarded(self) -> list[int]:
@@ -387,8 +433,15 @@ class MavlinkSource:
 
     def _downlink(self, now: float) -> None:
         offset = self.link.clock.offset()
-        # time_boot_ms in the autopilot's time where the link knows it.
-        boot_ms = int((now - offset) * 1000) & 0xFFFFFFFF if offset is not None else 0
+
+        def boot_ms(estimate) -> int:
+            # time_boot_ms: the autopilot time of the flap sample the estimate
+            # is of (a replay of the log finds it so); else the autopilot's
+            # time now, where the link knows it.
+            known = self.boot_ms_of(estimate.time)
+            if known is not None:
+                return known
+            return int((now - offset) * 1000) & 0xFFFFFFFF if offset is not None else 0
         extra = (self.forward.endpoint.write,) if self.forward is not None else ()
         try:
             self.downlink.tick(now, self.connection.mav, boot_ms, extra)
@@ -437,9 +490,12 @@ class MavlinkSource:
         it agrees with its neighbours (SourceCounts.trusted)."""
         counts, handlers = self.counts, self._handlers
         messages = self._messages(blocking)
-        if self.log:
+        log = self.log
+        if log:
             messages = counts.trusted(messages)
         for t, msg, mtype in messages:
+            if log and mtype in ONBOARD_VALUE_TYPES:
+                self._note_onboard_value(msg, mtype)
             handler = handlers.get(mtype)
             if handler is None:
                 continue
@@ -450,7 +506,43 @@ class MavlinkSource:
                 continue
             for event in produced:
                 counts.events[event.kind] += 1
+                if event.kind == FLAP:
+                    self._note_flap_boot_ms(msg, mtype, event.time)
                 yield event
+
+    # -- the node's own estimates, and the flap samples they are of ------------
+
+    def _note_flap_boot_ms(self, msg, mtype: str, t: float) -> None:
+        """The autopilot time [ms] of the flap sample just read (None where
+        its message has none): what the node's telemetry names an estimate
+        by (time_boot_ms), so that a replay finds the estimate it is of."""
+        if self._dataflash:
+            raw = getattr(msg, "TimeUS", None)
+            seconds = raw * 1e-6 if isinstance(raw, (int, float)) else None
+        else:
+            seconds = autopilot_time(msg, mtype, self._flap_autopilot_s)
+        self._flap_autopilot_s = seconds if seconds is not None else self._flap_autopilot_s
+        self.flap_boot_ms = round(seconds * 1000) & 0xFFFFFFFF if seconds is not None else None
+        if self.downlink is not None:
+            self._flap_boot_ms_by_time.append((t, self.flap_boot_ms))
+
+    def boot_ms_of(self, t: float) -> int | None:
+        """The autopilot time [ms] of the flap sample at ``t`` (an estimate's
+        time), among the latest read; None where it is not known."""
+        for time_, boot_ms in reversed(self._flap_boot_ms_by_time):
+            if time_ == t:
+                return boot_ms
+            if time_ < t:
+                break
+        return None
+
+    def _note_onboard_value(self, msg, mtype: str) -> None:
+        """A value the node itself sent, logged: kept for the replay to
+        compare, counted by name."""
+        value = onboard_value(msg, mtype, self._source_component)
+        if value is not None:
+            self.onboard_counts[value[1]] += 1
+            self.onboard_values.append(value)
 
     def _messages(self, blocking: bool):
         """(time, message, type) of each message of the vehicle, counted; a
@@ -482,6 +574,8 @@ class MavlinkSource:
             if self.link is not None:
                 t = self._live_time(msg, mtype, t)
                 counts.note_time(t)
+            elif self._log_clock is not None:
+                t = self._log_time(msg, mtype, t)
             yield t, msg, mtype
 
     def _note_servo_channels(self, msg, mtype: str) -> None:
@@ -527,6 +621,15 @@ class MavlinkSource:
         if link.clock.reboots != reboots:
             link.rebooted()
         return t
+
+    def _log_time(self, msg, mtype: str, logged: float) -> float:
+        """A .tlog message's time as aero_node stamped it live: its autopilot
+        time on the logging clock (the same least-delay mapping), where it
+        has one; else the logging time. A ground station's logging times
+        carry the radio's jitter; the autopilot's do not."""
+        clock = self._log_clock
+        autopilot = autopilot_time(msg, mtype, clock.last_autopilot_time)
+        return logged if autopilot is None else clock.local_time(autopilot, logged)
 
     def stamping(self) -> str:
         """What live samples are stamped with, for diagnostics."""

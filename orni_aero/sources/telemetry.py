@@ -152,9 +152,9 @@ class StatusTexts:
 class Downlink:
     """The telemetry a live link sends: the latest estimate's values every
     1/rate_hz (``offer`` it; one never sent twice), and the status texts.
-    ``tick(now, mav, autopilot_ms, extra)`` sends what is due with the
-    link's pymavlink ``mav`` (``extra``: writers of the same bytes, the
-    forward endpoint); the bytes sent are rated over BUDGET_WINDOW_S."""
+    ``tick(now, mav, boot_ms_of, extra)`` sends what is due with the link's
+    pymavlink ``mav`` (``extra``: writers of the same bytes, the forward
+    endpoint); the bytes sent are rated over BUDGET_WINDOW_S."""
 
     def __init__(self, plan: TelemetryPlan, texts: StatusTexts):
         self.plan, self.texts = plan, texts
@@ -180,7 +180,9 @@ class Downlink:
             self._bytes.popleft()
         return sum(n for _, n in self._bytes) / BUDGET_WINDOW_S
 
-    def tick(self, now: float, mav, autopilot_ms: int, extra=()) -> None:
+    def tick(self, now: float, mav, boot_ms_of, extra=()) -> None:
+        """Send what is due; ``boot_ms_of(estimate)``: the time_boot_ms its
+        values go with."""
         texts = self.texts
         texts.flush(now)
         while texts.out:
@@ -194,6 +196,7 @@ class Downlink:
         if estimate is None or estimate is self._sent_estimate:
             return
         self._sent_estimate = estimate
+        autopilot_ms = boot_ms_of(estimate)
         for name, value in telemetry_values(estimate):
             self._send(now, mav, mav.named_value_float_encode(autopilot_ms, name.encode(),
                                                               value), extra,

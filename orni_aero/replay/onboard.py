@@ -1,0 +1,82 @@
+# Copyright 2026 orni_aero developers
+# SPDX-License-Identifier: Apache-2.0
+"""The flight log closes the loop: the estimates aero_node sent during the
+flight (its NAMED_VALUE_FLOATs in a ground station's .tlog, ArduPilot's
+NVAL records in its DataFlash log) against the replay's own.
+
+aero_node names each value's estimate by the autopilot time of the flap
+sample it is of (time_boot_ms), so each onboard value is compared with the
+replay's value at the very flap sample, not at a nearby time. The two agree
+as far as the two runs saw the same inputs at the same times: the node
+stamps a live sample with the autopilot time mapped to its clock, the
+replay with the log's time, so a few parts in ten thousand of difference
+are the time bases, not the model."""
+
+from __future__ import annotations
+
+import statistics
+from collections import Counter, OrderedDict
+
+from orni_aero.onboard.estimator import Estimate
+from orni_aero.onboard.outputs import TELEMETRY_NAMES, telemetry_values
+
+#: The replay's estimates kept by their flap sample's autopilot time: an
+#: onboard value comes within a second of its sample (at 2 Hz telemetry).
+RECENT_ESTIMATES = 4096
+
+
+class OnboardComparison:
+    """Fed after each flap sample of a replay (``after_flap``), it takes
+    the source's onboard values read so far and compares each with the
+    replay's value of the same name at the same flap sample."""
+
+    def __init__(self, source):
+        self._source = source
+        self._recent: OrderedDict[int, dict[str, float]] = OrderedDict()
+        self._differences: dict[str, list[tuple[float, float]]] = {}
+        self.unmatched: Counter = Counter()
+
+    @staticmethod
+    def applies(source) -> bool:
+        return hasattr(source, "onboard_values")
+
+    def after_flap(self, result) -> None:
+        source = self._source
+        boot_ms = source.flap_boot_ms
+        if boot_ms is not None and isinstance(result, Estimate):
+            recent = self._recent
+            recent[boot_ms] = dict(telemetry_values(result))
+            if len(recent) > RECENT_ESTIMATES:
+                recent.popitem(last=False)
+        self.take()
+
+    def take(self) -> None:
+        values, recent = self._source.onboard_values, self._recent
+        while values:
+            boot_ms, name, onboard = values.popleft()
+            replayed = recent.get(boot_ms, {}).get(name)
+            if replayed is None:
+                self.unmatched[name] += 1
+                continue
+            self._differences.setdefault(name, []).append(
+                (onboard - replayed, abs(onboard - replayed) / max(abs(replayed), 1e-12)))
+
+    def summary(self) -> dict:
+        """Per name: values compared, and unmatched (no replay estimate at
+        their flap sample); the median and largest absolute difference
+        (onboard - replay, in the value's unit) and relative difference."""
+        self.take()
+        out = {}
+        for name in TELEMETRY_NAMES:
+            found = self._differences.get(name, [])
+            if not found and not self.unmatched[name]:
+                continue
+            absolute = [abs(d) for d, _ in found]
+            relative = [r for _, r in found]
+            out[name] = {
+                "compared": len(found), "unmatched": self.unmatched[name],
+                "median_difference": statistics.median(absolute) if found else None,
+                "largest_difference": max(absolute) if found else None,
+                "median_relative": statistics.median(relative) if found else None,
+                "largest_relative": max(relative) if found else None}
+        return out
