@@ -132,6 +132,7 @@
       stream_rates: ["flap:200", "ATTITUDE:50", "VFR_HUD:10", "SCALED_IMU:50",
                      "SCALED_PRESSURE:10"]   # MESSAGE:HZ; flap: the flap source's
       time_stamps: autopilot        # autopilot (time_boot_ms/time_usec) or receive
+      log_time_stamps: logged       # a .tlog replayed: logged, or autopilot (as live)
       forward_url: "-"              # e.g. udpout:127.0.0.1:14550: every message both ways
       forward_to_autopilot: true    # false: forward_url's endpoint only listens
       signing:                      # MAVLink 2 signing of every frame the node sends

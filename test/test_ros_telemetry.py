@@ -206,7 +206,8 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
         node.stop()
     recorder.wait(30)
     proc = subprocess.run([str(installed("orni-aero")), "replay", str(tlog), "--json",
-                           "--set", "tracker.cycle_tolerance=1e-6"],
+                           "--set", "tracker.cycle_tolerance=1e-6",
+                           "--set", "mavlink.log_time_stamps=autopilot"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     onboard = json.loads(proc.stdout)["onboard"]
@@ -217,8 +218,9 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
     # Where both evaluate the cycle at every sample (tracker.cycle_tolerance
     # at its least), what is left is the two time bases: the node's autopilot
     # time mapped by TIMESYNC, the replay's by the least one-way delay of the
-    # logged times (measured: lift 3e-5, frequency 8e-5, thrust 7e-4; with
-    # the logged times themselves, ten times more).
+    # logged times (mavlink.log_time_stamps autopilot; measured: lift 3e-5,
+    # frequency 8e-5, thrust 7e-4; with the logged times themselves, ten
+    # times more).
     for name, bound in (("AeroLift", 2e-4), ("AeroLW", 2e-4), ("AeroFreq", 5e-4),
                         ("AeroPower", 2e-3), ("AeroThrust", 5e-3), ("AeroStall", 1e-6)):
         assert onboard[name]["median_relative"] < bound, (name, onboard[name])

@@ -365,6 +365,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "forward_to_autopilot": Key(True, "what forward_url's endpoint sends goes to the "
                                     "autopilot, as a router does (false: the endpoint only "
                                     "listens)", read_only=True),
+        "log_time_stamps": Key("logged", "a .tlog replayed: its messages stamped with their "
+                               "logging time, or (autopilot) with their autopilot time mapped "
+                               "to the logging clock as aero_node stamps them live (a ground "
+                               "station's logging times carry the radio's jitter)",
+                               choices=("logged", "autopilot")),
         "time_stamps": Key("autopilot", "live samples stamped with the message's autopilot "
                            "time, mapped to this clock, or with the receive time",
                            choices=("autopilot", "receive"), read_only=True),

@@ -185,9 +185,9 @@ class MavlinkSource:
         self.rates: dict[str, RateMeter] = {}
         self._autopilot_stamps = mav.time_stamps == "autopilot"
         self._source_system, self._source_component = mav.source_system, mav.source_component
-        #: A .tlog stamped as live (mavlink.time_stamps autopilot): its clock.
+        #: A .tlog stamped as live (mavlink.log_time_stamps autopilot): its clock.
         self._log_clock = (AutopilotClock() if self.log and url.lower().endswith(".tlog")
-                           and self._autopilot_stamps else None)
+                           and mav.log_time_stamps == "autopilot" else None)
         self._identity: tuple[int, int] | None = None
         self._reconnect_delay = RECONNECT_MIN_S
         self._reconnect_at = math.inf
