@@ -234,7 +234,14 @@ def cmd_sweep(args) -> int:
     output_file("--plot", args.plot, PLOT_FORMATS)
     refuse_overwriting_inputs({"--csv": args.csv, "--plot": args.plot}, [args.config])
     values = sweep_values(args.key, args.start, args.stop, args.n)
-    result = sweep(cfg, args.key, values)
+    if args.scheduler:
+        from orni_aero.replay.fleet import Fleet, sweep_on
+        with Fleet(args.scheduler) as fleet:
+            print(f"orni-aero: {len(fleet.workers())} Dask workers at {args.scheduler}; "
+                  f"dashboard: {fleet.dashboard or 'none (it needs bokeh)'}", file=sys.stderr)
+            result = sweep_on(fleet, cfg, args.key, values)
+    else:
+        result = sweep(cfg, args.key, values)
     header = [args.key, *COLUMNS]
     rows = [[cell(v), *(cell(result.columns[c][i]) for c in COLUMNS)]
             for i, v in enumerate(result.values)]
@@ -329,8 +336,8 @@ def cmd_replay(args) -> int:
     from orni_aero.replay.driver import replay
 
     logs = expand(args.logs)
-    if len(logs) != 1 or args.summary or args.out or args.jobs or len(args.logs) != 1 \
-            or logs[0] != args.logs[0]:
+    if len(logs) != 1 or args.summary or args.out or args.jobs or args.scheduler \
+            or len(args.logs) != 1 or logs[0] != args.logs[0]:
         return cmd_campaign(args, logs)
     args.log = logs[0]
     if args.bags:
@@ -413,29 +420,37 @@ def cmd_campaign(args, logs: list[str]) -> int:
                              "each log's CSV and plot (and bag, --bags) into --out DIR")
     if args.bags and not args.out:
         raise InputError("--bags: needs --out DIR")
+    if args.scheduler and args.jobs:
+        raise InputError("--jobs, --scheduler: one or the other (the pool here, or Dask's "
+                         "workers)")
     names = output_names(logs)
     # Every output of every flight, before the first starts: none an input,
     # none another's.
     check_outputs(logs, names, args.out, args.bags, args.summary, args.config)
     if args.bags:
         refuse_bag_in_bag_folder(f"--out {args.out}", args.out)
-    if args.out:
+    if args.out and not args.scheduler:  # on a fleet, each worker makes it (and checks)
         try:
             Path(args.out).mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError(f"--out {args.out}: cannot create: {exc.strerror or exc}") \
                 from None
     output_file("--summary", args.summary, ("csv",))  # its folder may be --out, made now
-    jobs = args.jobs or jobs_default()
+    from tqdm import tqdm
+
+    # Finished flights: a bar where stderr is a terminal, a line each on stdout.
+    bar = tqdm(total=len(logs), unit="flight", desc="campaign", disable=None, leave=False)
 
     def say(row):
+        bar.update()
         if not args.json:
             state = ("ok" if row["exit_status"] == 0 else f"exit {row['exit_status']}: "
                      f"{row['error']}")
-            print(f"{row['log']}: {row['estimates'] or 0} estimates; {state}", flush=True)
-    with stopping_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C, the summary of the rows done
-        rows, interrupted = run_campaign(logs, args.config, args.overrides, args.node, jobs,
-                                         args.out, args.bags, say, names)
+            bar.write(f"{row['log']}: {row['estimates'] or 0} estimates; {state}")
+            sys.stdout.flush()
+
+    def finish(rows, interrupted, where):
+        bar.close()
         if args.summary:
             write_csv(args.summary, SUMMARY_COLUMNS,
                       ([cell(r[c]) if not isinstance(r[c], str) else r[c]
@@ -444,14 +459,44 @@ def cmd_campaign(args, logs: list[str]) -> int:
             print_json({"flights": rows, "interrupted": bool(interrupted)})
         else:
             estimated = sum(r["exit_status"] == 0 for r in rows)
-            print(f"{len(rows)} of {len(logs)} flights replayed ({jobs} jobs): {estimated} "
+            print(f"{len(rows)} of {len(logs)} flights replayed ({where}): {estimated} "
                   f"estimated, {len(rows) - estimated} not"
                   + (f", interrupted ({signal.Signals(interrupted).name})" if interrupted
                      else ""), flush=True)
             say_written(args.summary)
+
+    with stopping_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C, the summary of the rows done
+        if args.scheduler:
+            rows, interrupted = _campaign_on_fleet(args, logs, names, say, finish)
+        else:
+            jobs = args.jobs or jobs_default()
+            rows, interrupted = run_campaign(logs, args.config, args.overrides, args.node,
+                                             jobs, args.out, args.bags, say, names)
+            finish(rows, interrupted, f"{jobs} jobs")
     if interrupted:
         return 128 + interrupted
     return 0 if all(r["exit_status"] == 0 for r in rows) else 1
+
+
+def _campaign_on_fleet(args, logs, names, say, finish):
+    """The campaign on Dask's workers (orni_aero.replay.fleet): the inputs
+    checked on every worker first; a lost scheduler is exit 2 with the rows
+    so far in the summary."""
+    from orni_aero.replay.fleet import Fleet, run_campaign_on
+
+    with Fleet(args.scheduler) as fleet:
+        workers = fleet.workers()
+        print(f"orni-aero: {len(workers)} Dask workers at {args.scheduler}; dashboard: "
+              f"{fleet.dashboard or 'none (it needs bokeh)'}", file=sys.stderr)
+        fleet.check_storage(logs + ([args.config] if args.config else []), args.out)
+        try:
+            rows, interrupted = run_campaign_on(fleet, logs, args.config, args.overrides,
+                                                args.node, args.out, args.bags, names, say)
+        except InputError as exc:
+            finish(getattr(exc, "rows", []), 0, f"{len(workers)} Dask workers, lost")
+            raise
+        finish(rows, interrupted, f"{len(workers)} Dask workers")
+    return rows, interrupted
 
 
 def print_replay_summary(log: str, summary: dict) -> None:
@@ -626,6 +671,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_arguments(p, "optimizer_node")
     p.add_argument("--csv", metavar="FILE", help="write every result column")
     p.add_argument("--plot", metavar="FILE.png", help="L/W, T/D, C_P and eta against KEY")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="the points on Dask, in chunks: a "
+                   "scheduler (tcp://host:8786) or local:N; docs/fleet.md")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figures", help="the paper's Figures 4-7 as PNG files")
@@ -664,6 +711,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"a bag's topic for an input ({', '.join(INPUT_TOPICS)})")
     p.add_argument("--jobs", type=bounded(int, 1, 256), metavar="N",
                    help="a campaign: logs replayed at once (default: the cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a campaign on Dask: a running "
+                   "scheduler (tcp://host:8786) or local:N (a LocalCluster of N worker "
+                   "processes); docs/fleet.md")
     p.add_argument("--summary", metavar="FILE.csv", help="a campaign: one row per flight")
     p.add_argument("--out", metavar="DIR", help="a campaign: each log's CSV and plot, named "
                    "after the log")
