@@ -279,3 +279,41 @@ class LiveAeroNode:
     def close(self) -> None:
         self.peer.close()
         self.node.stop()
+
+
+def fly_on_fake_autopilot(domain: int, node_args: list[str], seconds: float,
+                          quiet_after: float | None = None, collect=(), **fake) -> tuple:
+    """aero_node on a live udpin link to a fake autopilot (test/
+    fake_autopilot.py, ``fake`` its arguments) for ``seconds``, its flap
+    servo quiet after ``quiet_after`` s; ``collect``: (type, topic) kept.
+    Returns (the fake autopilot, {topic: [(time, message)]}, the wall time
+    the servo went quiet or None, the node's output)."""
+    import socket
+
+    from fake_autopilot import FakeAutopilot, UdpTransport
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
+                                             *node_args])
+    peer = RosPeer(domain)
+    autopilot, quiet_at = None, None
+    try:
+        got = {topic: peer.collect(msg_type, topic) for msg_type, topic in collect}
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
+        autopilot = FakeAutopilot(UdpTransport(port), **fake).start()
+        if quiet_after is None:
+            peer.spin(seconds)
+        else:
+            peer.spin(quiet_after)
+            autopilot.rates["SERVO_OUTPUT_RAW"] = 1e-4  # the flap servo goes quiet
+            quiet_at = time.time()
+            peer.spin(seconds - quiet_after)
+    finally:
+        if autopilot is not None:
+            autopilot.stop()
+        peer.close()
+        node.stop()
+    return autopilot, got, quiet_at, node.output()

@@ -36,6 +36,8 @@ from orni_aero.sources.autopilot import (
 )
 from orni_aero.sources.mavlink import MavlinkSource
 
+pytestmark = pytest.mark.edges
+
 
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:

@@ -17,6 +17,8 @@ from orni_aero.replay.campaign import SUMMARY_COLUMNS
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
 
+pytestmark = pytest.mark.edges
+
 
 @pytest.fixture(scope="module")
 def flights(tmp_path_factory):

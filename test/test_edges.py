@@ -41,6 +41,8 @@ from orni_aero.sources.mcap_writer import (
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
 
+pytestmark = pytest.mark.edges
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -28,6 +28,8 @@ distributed = pytest.importorskip(
     "distributed", reason="dask and distributed are not in this environment (the Jazzy "
     "stack's: they have no rosdep key; docs/fleet.md)")
 
+pytestmark = pytest.mark.edges
+
 
 def flights(folder, n: int = 3, seconds: float = 2.0, rate: float = 100.0) -> list[str]:
     """``n`` good flights, one that gives no estimate (its flap source

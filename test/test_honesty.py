@@ -27,6 +27,8 @@ from orni_aero.sources.mavlink import MavlinkSource
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
 
+pytestmark = pytest.mark.edges
+
 STEADY = [Segment(10.0, (4.0, 4.0), (7.0, 7.0), body_pitch_deg=4.0)]
 TRUTH = ["synthetic.lift_factor=1.3", "synthetic.drag_area_m2=8e-4"]
 

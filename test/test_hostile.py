@@ -43,6 +43,8 @@ from orni_aero.replay.driver import COLUMNS, RowStore, replay
 from orni_aero.synthetic.tlog import write_tlog
 from orni_aero.variants import VARIANTS
 
+pytestmark = pytest.mark.edges
+
 
 def cli(*argv: str) -> tuple[int, str, str]:
     """``orni-aero ARGV`` in this process: (exit status, stdout, stderr)."""

@@ -146,7 +146,19 @@ def origin(top: str) -> str:
     if installed:
         distributions = _distributions().get(top, [])
         return "ros" if any(d.lower().startswith("ros-") for d in distributions) else "other"
-    return "ros" if top in _jazzy_packages() else "unknown"
+    if top in _jazzy_packages():
+        return "ros"
+    # Not installed in this environment (the Jazzy stack's has no Dask): a
+    # PyPI distribution of that name that requirements.txt pins is not ROS.
+    return "other" if top.lower().replace("_", "-") in _required() else "unknown"
+
+
+@cache
+def _required() -> frozenset:
+    """The distributions requirements.txt pins, by their normalized names."""
+    text = (Path(__file__).resolve().parents[1] / "requirements.txt").read_text()
+    return frozenset(line.split("==")[0].split("[")[0].strip().lower().replace("_", "-")
+                     for line in text.splitlines() if "==" in line and not line.startswith("#"))
 
 
 # --- the rules ------------------------------------------------------------------------

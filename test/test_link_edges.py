@@ -44,6 +44,8 @@ SENDER = textwrap.dedent("""
     print(valid)
 """)
 
+pytestmark = pytest.mark.edges
+
 
 def test_garbage_beside_valid_traffic_costs_no_valid_frame():
     """600 random datagrams a second beside 200 Hz of SERVO_OUTPUT_RAW from

@@ -22,8 +22,7 @@ from orni_aero.onboard.outputs import TELEMETRY_NAMES
 pytest.importorskip("rclpy")
 pytest.importorskip("MAVProxy")
 pytestmark = pytest.mark.ros
-from fake_autopilot import FakeAutopilot, UdpTransport  # noqa: E402
-from helpers import NodeProcess, RosPeer  # noqa: E402
+from helpers import fly_on_fake_autopilot  # noqa: E402
 
 PASSPHRASE = "gliding over the ridge"
 RATE_HZ = 4.0
@@ -43,7 +42,7 @@ def fly(domain, tmp_path, node_signed: bool, station_signed: bool) -> list:
 
     mavproxy = shutil.which("mavproxy.py")
     assert mavproxy, "MAVProxy (a test dependency) is not installed"
-    port, station = free_port(), free_port()
+    station = free_port()
     tlog = tmp_path / f"gcs-{node_signed}-{station_signed}.tlog"
     key_file = tmp_path / "signing.key"
     key_file.write_text(PASSPHRASE)
@@ -53,26 +52,14 @@ def fly(domain, tmp_path, node_signed: bool, station_signed: bool) -> list:
          "--non-interactive", f"--state-basedir={tmp_path}"]
         + (["--cmd", f"signing key {PASSPHRASE}"] if station_signed else []),
         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    node = NodeProcess("aero_node", domain, [
-        "-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
-        "-p", f"mavlink.forward_url:=udpout:127.0.0.1:{station}",
-        "-p", f"telemetry.rate_hz:={RATE_HZ}", "-p", "telemetry.max_bytes_per_s:=2000.0",
-        "-p", "telemetry.stall_warning:=0.03", "-p", "inputs.flap_error_timeout_s:=0.5"]
-        + (["-p", f"mavlink.signing.key_file:={key_file}"] if node_signed else []))
-    peer = RosPeer(domain)
-    fake = None
     try:
-        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
-                      "aero_node")
-        fake = FakeAutopilot(UdpTransport(port), seed=8).start()
-        peer.spin(6.0)
-        fake.rates["SERVO_OUTPUT_RAW"] = 1e-4  # the flap servo goes quiet
-        peer.spin(3.0)
+        fly_on_fake_autopilot(domain, [
+            "-p", f"mavlink.forward_url:=udpout:127.0.0.1:{station}",
+            "-p", f"telemetry.rate_hz:={RATE_HZ}", "-p", "telemetry.max_bytes_per_s:=2000.0",
+            "-p", "telemetry.stall_warning:=0.03", "-p", "inputs.flap_error_timeout_s:=0.5"]
+            + (["-p", f"mavlink.signing.key_file:={key_file}"] if node_signed else []),
+            9.0, quiet_after=6.0, seed=8)
     finally:
-        if fake is not None:
-            fake.stop()
-        peer.close()
-        node.stop()
         ground.terminate()
         ground.wait(20)
     log = mavutil.mavlink_connection(str(tlog))

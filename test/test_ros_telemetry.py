@@ -8,7 +8,6 @@ start."""
 
 import math
 import socket
-import time
 
 import pytest
 
@@ -18,8 +17,8 @@ from orni_aero.onboard.outputs import TELEMETRY_NAMES
 
 pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
-from fake_autopilot import F, FakeAutopilot, UdpTransport  # noqa: E402
-from helpers import NodeProcess, RosPeer  # noqa: E402
+from fake_autopilot import F  # noqa: E402
+from helpers import NodeProcess, fly_on_fake_autopilot  # noqa: E402
 
 VEHICLE = 7  # not the fake's default 1, nor the node's 254 before it hears one
 
@@ -34,27 +33,10 @@ def test_aero_node_sends_its_estimates_to_the_autopilot_as_a_component_of_the_ve
         domain):
     from diagnostic_msgs.msg import DiagnosticArray
 
-    port = free_port()
-    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
-                                             "-p", "inputs.flap_error_timeout_s:=0.5"])
-    peer = RosPeer(domain)
-    fake = None
-    try:
-        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
-        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
-                      "aero_node")
-        fake = FakeAutopilot(UdpTransport(port), seed=5, system_id=VEHICLE).start()
-        peer.spin(7.0)
-        # The flap servo goes quiet: the pilot hears that the flap input is lost.
-        fake.rates["SERVO_OUTPUT_RAW"] = 0.0001
-        fake.interval_requests.clear()
-        lost_at = time.time()
-        peer.spin(3.0)
-    finally:
-        if fake is not None:
-            fake.stop()
-        peer.close()
-        node.stop()
+    fake, got, lost_at, _ = fly_on_fake_autopilot(
+        domain, ["-p", "inputs.flap_error_timeout_s:=0.5"], 10.0, quiet_after=7.0,
+        collect=[(DiagnosticArray, "/diagnostics")], seed=5, system_id=VEHICLE)
+    diagnostics = got["/diagnostics"]
     messages = fake.messages
     # Before the vehicle is heard, only a HEARTBEAT, as 254; then everything as
     # the vehicle's own component 191.
@@ -126,27 +108,14 @@ def test_a_signed_aero_node_is_heard_by_an_autopilot_that_enforces_signing(domai
     path = tmp_path / "signing.key"
     path.write_text(passphrase + "\n")
     os.chmod(path, 0o644)
-    port = free_port()
-    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
-                                             "-p", f"mavlink.signing.key_file:={path}"])
-    peer = RosPeer(domain)
-    fake = None
-    try:
-        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
-        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
-                      "aero_node")
-        fake = FakeAutopilot(UdpTransport(port), seed=6, signing_key=key).start()
-        peer.spin(5.0)
-    finally:
-        if fake is not None:
-            fake.stop()
-        peer.close()
-        node.stop()
+    fake, got, _, out = fly_on_fake_autopilot(
+        domain, ["-p", f"mavlink.signing.key_file:={path}"], 5.0,
+        collect=[(DiagnosticArray, "/diagnostics")], seed=6, signing_key=key)
+    diagnostics = got["/diagnostics"]
     assert fake.interval_requests and fake.timesync_answered > 0
     assert fake.parser.signing.reject_count == 0 and fake.parser.signing.goodsig_count > 50
     assert {m.name for _, m in fake.messages if m.get_type() == "NAMED_VALUE_FLOAT"} >= \
         {"AeroLift", "AeroFreq"}
-    out = node.output()
     assert "readable by others (mode 644)" in out
     published = repr([(s.message, [(kv.key, kv.value) for kv in s.values])
                       for _, array in diagnostics for s in array.status])
@@ -184,26 +153,14 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
 
     from helpers import installed
 
-    port, station = free_port(), free_port()
+    station = free_port()
     tlog = tmp_path / "gcs.tlog"
     recorder = subprocess.Popen([sys.executable, "-c", RECORDER, str(station), "9",
                                  str(tlog)], stdout=subprocess.PIPE, text=True)
     assert recorder.stdout.readline().strip() == "ready"
-    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}",
-                                             "-p", f"mavlink.forward_url:=udpout:127.0.0.1:"
-                                             f"{station}", "-p", "tracker.cycle_tolerance:=1e-6"])
-    peer = RosPeer(domain)
-    fake = None
-    try:
-        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
-                      "aero_node")
-        fake = FakeAutopilot(UdpTransport(port), seed=7, latency_jitter_s=0.0).start()
-        peer.spin(6.0)
-    finally:
-        if fake is not None:
-            fake.stop()
-        peer.close()
-        node.stop()
+    fly_on_fake_autopilot(domain, ["-p", f"mavlink.forward_url:=udpout:127.0.0.1:{station}",
+                                   "-p", "tracker.cycle_tolerance:=1e-6"], 6.0, seed=7,
+                          latency_jitter_s=0.0)
     recorder.wait(30)
     proc = subprocess.run([str(installed("orni-aero")), "replay", str(tlog), "--json",
                            "--set", "tracker.cycle_tolerance=1e-6",

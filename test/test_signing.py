@@ -27,6 +27,8 @@ from orni_aero.sources.common import SourceError, link_problems, source_status
 from orni_aero.sources.mavlink import MavlinkSource
 from orni_aero.sources.signing import read_key_file
 
+pytestmark = pytest.mark.edges
+
 PASSPHRASE = "flapping wings over the hill"
 # MAVProxy's passphrase_to_key: SHA-256 of the passphrase's ASCII bytes.
 KEY = hashlib.sha256(PASSPHRASE.encode("ascii")).digest()
