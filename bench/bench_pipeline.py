@@ -267,7 +267,7 @@ def main() -> None:
     for form, what in (("a", "telemetry at its default"), ("ts", "telemetry, signed")):
         costs = [x["cpu"] / t0["cpu"] - 1 for x, t0 in zip(results[form], results["t0"],
                                                              strict=True)]
-        print(f"{what}: +{statistics.median(costs):.1%} of the CPU of (t0), round by round "
+        print(f"{what}: {statistics.median(costs):+.1%} of the CPU of (t0), round by round "
               + " ".join(f"{c:+.1%}" for c in costs) + "   target <= +3 %")
     topics = {"node": [], "relay": []}
     for form in interleaved(topics, args.rounds):
