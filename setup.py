@@ -29,7 +29,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "orni-aero = orni_aero.cli:main",
+            "orni-aero = orni_aero.__main__:main",
             "aero_node = orni_aero.nodes.executables:aero_node",
             "optimizer_node = orni_aero.nodes.executables:optimizer_node",
             "mavlink_bridge = orni_aero.nodes.executables:mavlink_bridge",

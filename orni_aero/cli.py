@@ -212,7 +212,13 @@ def cmd_optimize(args) -> int:
 
     cfg = _config(args)
     try:
-        result = optimize(cfg)
+        if args.scheduler:
+            from orni_aero.replay.fleet import Fleet, optimize_on
+            with Fleet(args.scheduler) as fleet:
+                fleet.announce(args.scheduler)
+                result = optimize_on(fleet, cfg)
+        else:
+            result = optimize(cfg)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     if args.json:
@@ -237,8 +243,7 @@ def cmd_sweep(args) -> int:
     if args.scheduler:
         from orni_aero.replay.fleet import Fleet, sweep_on
         with Fleet(args.scheduler) as fleet:
-            print(f"orni-aero: {len(fleet.workers())} Dask workers at {args.scheduler}; "
-                  f"dashboard: {fleet.dashboard or 'none (it needs bokeh)'}", file=sys.stderr)
+            fleet.announce(args.scheduler)
             result = sweep_on(fleet, cfg, args.key, values)
     else:
         result = sweep(cfg, args.key, values)
@@ -485,9 +490,7 @@ def _campaign_on_fleet(args, logs, names, say, finish):
     from orni_aero.replay.fleet import Fleet, run_campaign_on
 
     with Fleet(args.scheduler) as fleet:
-        workers = fleet.workers()
-        print(f"orni-aero: {len(workers)} Dask workers at {args.scheduler}; dashboard: "
-              f"{fleet.dashboard or 'none (it needs bokeh)'}", file=sys.stderr)
+        workers = fleet.announce(args.scheduler)
         fleet.check_storage(logs + ([args.config] if args.config else []), args.out)
         try:
             rows, interrupted = run_campaign_on(fleet, logs, args.config, args.overrides,
@@ -660,6 +663,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("optimize", help="the kinematic optimization (SLSQP)")
     _add_config_arguments(p, "optimizer_node")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="the starts on Dask, an SLSQP run a "
+                   "task: a scheduler (tcp://host:8786) or local:N; docs/fleet.md")
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="cycle results as one numeric key varies")

@@ -63,15 +63,7 @@ def test_a_local_cluster_gives_the_rows_of_the_local_pool(tmp_path):
     # Each worker wrote its flight's outputs into --out.
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
         f"good{i}.{ext}" for i in range(3) for ext in ("csv", "png"))
-    assert "dashboard" in fleet.stderr
-
-
-def test_a_sweep_on_the_cluster_is_the_local_sweep_to_the_last_bit(tmp_path):
-    args = ["sweep", "kinematics.frequency_hz", "1", "6", "60"]
-    assert run_cli(*args, "--csv", tmp_path / "local.csv").returncode == 0
-    proc = run_cli(*args, "--csv", tmp_path / "fleet.csv", "--scheduler", "local:2")
-    assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "fleet.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
+    assert "dashboard: http://" in fleet.stderr  # bokeh draws it
 
 
 def test_nothing_loads_dask_unless_a_scheduler_is_asked_for(tmp_path):
@@ -89,10 +81,38 @@ def test_nothing_loads_dask_unless_a_scheduler_is_asked_for(tmp_path):
 def cluster():
     """A LocalCluster of two worker processes owned by the test (its workers'
     process ids known), and its client."""
+    import dask
     from distributed import Client, LocalCluster
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as local, Client(local) as client:
+    # As `--scheduler local:N` configures its own, and docs/fleet.md a
+    # scheduler of the user's: a task that ends two workers is failed.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                         dashboard_address=":0") as local, Client(local) as client:
         yield local, client
+
+
+def kill_the_worker_running(client, key_part: str, times: int, timeout: float = 90) -> list:
+    """SIGKILL the worker process running the task whose key holds
+    ``key_part``, ``times`` times (each time it runs again, on whichever
+    worker, a little into its run); the process ids killed."""
+    killed = []
+    deadline = time.monotonic() + timeout
+    while len(killed) < times and time.monotonic() < deadline:
+        running = [w for w, keys in client.processing().items()
+                   if any(key_part in str(k) for k in keys)]
+        if running:
+            try:
+                pid = client.run(os.getpid, workers=running[:1])[running[0]]
+            except Exception:  # noqa: BLE001 - the worker went meanwhile: look again
+                continue
+            time.sleep(0.3)  # into the flight
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+            while any(key_part in str(k) for k in client.processing().get(running[0], ())) \
+                    and time.monotonic() < deadline:
+                time.sleep(0.02)  # until the scheduler has seen that worker gone
+        time.sleep(0.02)
+    return killed
 
 
 def test_a_worker_killed_mid_flight_has_its_flight_rerun_and_every_row_once(tmp_path,
@@ -102,22 +122,34 @@ def test_a_worker_killed_mid_flight_has_its_flight_rerun_and_every_row_once(tmp_
     proc = subprocess.Popen([sys.executable, "-m", "orni_aero", "replay", *logs, "--json",
                              "--scheduler", local.scheduler_address],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    pids = client.run(os.getpid)
-    killed = None
-    deadline = time.monotonic() + 60
-    while killed is None and time.monotonic() < deadline:
-        busy = [w for w, keys in client.processing().items() if keys]
-        if busy:
-            time.sleep(0.3)  # into the flight
-            killed = pids[busy[0]]
-            os.kill(killed, signal.SIGKILL)
-        time.sleep(0.05)
+    killed = kill_the_worker_running(client, "replay-", times=1)
     out, err = proc.communicate(timeout=240)
-    assert killed is not None, err
+    assert len(killed) == 1, err
     rows = json.loads(out)["flights"]
     assert [r["log"] for r in rows] == logs, err  # every flight, once, in order
     assert all(r["exit_status"] == 0 for r in rows), rows
     assert proc.returncode == 0
+
+
+def test_a_log_that_kills_its_worker_twice_is_a_failed_row_not_a_lost_campaign(tmp_path,
+                                                                               cluster):
+    local, client = cluster
+    good = flights(tmp_path, n=1)[0]
+    doomed = tmp_path / "doomed.tlog"
+    write_tlog(str(doomed), load_config(), [Segment(60.0, (4.0, 4.0), (7.0, 7.0))],
+               flap_rate_hz=200.0)
+    proc = subprocess.Popen([sys.executable, "-m", "orni_aero", "replay", good, str(doomed),
+                             "--json", "--scheduler", local.scheduler_address],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    killed = kill_the_worker_running(client, "doomed", times=2)
+    out, err = proc.communicate(timeout=240)
+    assert len(killed) == 2, err
+    rows = json.loads(out)["flights"]
+    assert [r["log"] for r in rows] == [good, str(doomed)]
+    assert rows[0]["exit_status"] == 0
+    assert rows[1]["exit_status"] == 3, rows[1]
+    assert "the flight ended its worker: KilledWorker" in rows[1]["error"]
+    assert proc.returncode == 1, err  # not every flight estimated; the campaign ran
 
 
 def test_a_worker_that_cannot_see_the_inputs_is_refused_by_name(tmp_path, cluster):
@@ -200,6 +232,44 @@ def test_a_lost_scheduler_ends_the_campaign_with_exit_2_and_the_rows_so_far(tmp_
     with open(summary) as f:
         rows = list(csv.DictReader(f))
     assert 1 <= len(rows) < len(logs) and all(r["exit_status"] == "0" for r in rows)
+
+
+def test_a_scheduler_and_workers_of_their_own_run_the_campaign_sweep_and_optimizer(tmp_path):
+    """As on two machines: `dask scheduler` and two `dask worker` processes;
+    a campaign gives the `--jobs 1` rows, a sweep the local sweep's CSV and
+    the optimizer's starts the local answer, to the last bit."""
+    dask = os.path.join(os.path.dirname(sys.executable), "dask")
+    port = _free_tcp_port()
+    address = f"tcp://127.0.0.1:{port}"
+    processes = [subprocess.Popen([dask, "scheduler", "--port", str(port), "--no-dashboard"],
+                                  cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)]
+    processes += [subprocess.Popen([dask, "worker", address, "--nthreads", "1",
+                                    "--no-dashboard"], cwd=tmp_path,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                  for _ in range(2)]
+    try:
+        logs = flights(tmp_path, n=2)
+        local, local_rows = campaign(*logs, "--jobs", "1")
+        fleet, fleet_rows = campaign(*logs, "--scheduler", address)
+        sweep = ["sweep", "kinematics.frequency_hz", "1", "6", "60"]
+        local_sweep = run_cli(*sweep, "--csv", tmp_path / "local.csv")
+        fleet_sweep = run_cli(*sweep, "--csv", tmp_path / "fleet.csv", "--scheduler", address)
+        optimize = ["optimize", "--json", "--set", "optimizer.multistart=4"]
+        local_optimum = run_cli(*optimize)
+        fleet_optimum = run_cli(*optimize, "--scheduler", address)
+    finally:
+        for p in processes:
+            p.kill()
+            p.wait(30)
+    assert fleet.returncode == local.returncode == 1, fleet.stderr
+    assert fleet_rows["flights"] == local_rows["flights"]
+    assert "2 Dask workers" in fleet.stderr
+    assert local_sweep.returncode == fleet_sweep.returncode == 0, fleet_sweep.stderr
+    assert (tmp_path / "fleet.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
+    assert local_optimum.returncode == fleet_optimum.returncode == 0, fleet_optimum.stderr
+    assert fleet_optimum.stdout == local_optimum.stdout
+    assert json.loads(fleet_optimum.stdout)["starts"] == 6  # initial, 4 sampled, the scan
 
 
 def _free_tcp_port() -> int:

@@ -197,6 +197,18 @@ class KinematicProblem:
         elif self.least_infeasible is None or violation < self.least_infeasible[0]:
             self.least_infeasible = (violation, z)
 
+    def absorb(self, outcome: StartOutcome) -> None:
+        """Take a start's points and cost as if evaluated here, after what
+        was (the first of equal objectives or violations is kept)."""
+        self.evaluations += outcome.evaluations
+        if outcome.best_feasible is not None and (
+                self.best_feasible is None or outcome.best_feasible[0] < self.best_feasible[0]):
+            self.best_feasible = outcome.best_feasible
+        if outcome.least_infeasible is not None and (
+                self.least_infeasible is None
+                or outcome.least_infeasible[0] < self.least_infeasible[0]):
+            self.least_infeasible = outcome.least_infeasible
+
     def jacobian(self, z: np.ndarray) -> np.ndarray:
         """Forward differences of [objective, constraints...], one evaluation
         per free variable (backward at an upper bound)."""
@@ -224,8 +236,14 @@ class KinematicProblem:
         return self.jacobian(z)[1:]
 
 
-def optimize(cfg: Config) -> OptimizationResult:
-    """Run the optimization the configuration describes."""
+def optimize(cfg: Config, map_starts=None) -> OptimizationResult:
+    """Run the optimization the configuration describes.
+
+    ``map_starts(function, starts)`` runs ``function`` on each start and
+    returns the outcomes in order (default: here, one after another; a Dask
+    client's map in ``replay.fleet.optimize_on``). Each start is one SLSQP
+    run on a problem of its own, so the answer does not depend on where or in
+    which order they ran."""
     problem = KinematicProblem(cfg)
     opt = cfg.optimizer
     starts = [problem.initial_point()]
@@ -233,20 +251,14 @@ def optimize(cfg: Config) -> OptimizationResult:
         sampler = qmc.LatinHypercube(d=len(problem.free), seed=opt.seed)
         starts += list(sampler.random(opt.multistart))
     starts.append(feasibility_scan(problem, opt.seed))
-    constraints = [{"type": "ineq", "fun": problem.constraint_values,
-                    "jac": problem.constraint_jacobian}]
-    n_converged = 0
-    iterations = 0
-    exits: set[str] = set()  # SLSQP's own words on how each start ended
-    for z0 in starts:
-        run = minimize(problem.objective_value, z0, jac=problem.objective_gradient,
-                       method="SLSQP", bounds=[(0.0, 1.0)] * len(problem.free),
-                       constraints=constraints,
-                       options={"ftol": opt.tolerance, "maxiter": opt.max_iterations})
-        iterations += int(run.nit)
-        problem.evaluate(np.clip(run.x, 0.0, 1.0))  # the end point is a candidate too
-        n_converged += bool(run.success)
-        exits.add(str(run.message))
+    if map_starts is None:
+        outcomes = [run_start(cfg, z0) for z0 in starts]
+    else:
+        outcomes = list(map_starts(run_start, [cfg] * len(starts), starts))
+    for outcome in outcomes:  # in start order, as if run here one after another
+        problem.absorb(outcome)
+    n_converged = sum(outcome.converged for outcome in outcomes)
+    iterations = sum(outcome.iterations for outcome in outcomes)
     # The answer is the best feasible point evaluated anywhere (an iterate, a
     # difference point or an end point are all real designs), else the least
     # infeasible one, for the failure report.
@@ -258,8 +270,37 @@ def optimize(cfg: Config) -> OptimizationResult:
             message += " (iteration limit): more iterations or starts may improve it"
     else:
         z, feasible = problem.least_infeasible[1], False
-        message = "SLSQP: " + "; ".join(sorted(exits))
+        message = "SLSQP: " + "; ".join(sorted({outcome.message for outcome in outcomes}))
     return _report(problem, z, feasible, message, iterations, starts)
+
+
+@dataclass
+class StartOutcome:
+    """What one SLSQP start found: its best feasible and least infeasible
+    points (``KinematicProblem``'s, None where none), its cost and how SLSQP
+    said it ended."""
+
+    best_feasible: tuple[float, np.ndarray] | None
+    least_infeasible: tuple[float, np.ndarray] | None
+    evaluations: int
+    iterations: int
+    converged: bool
+    message: str
+
+
+def run_start(cfg: Config, z0: np.ndarray) -> StartOutcome:
+    """One SLSQP run of the configuration's problem from scaled point ``z0``."""
+    problem = KinematicProblem(cfg)
+    opt = cfg.optimizer
+    constraints = [{"type": "ineq", "fun": problem.constraint_values,
+                    "jac": problem.constraint_jacobian}]
+    run = minimize(problem.objective_value, z0, jac=problem.objective_gradient,
+                   method="SLSQP", bounds=[(0.0, 1.0)] * len(problem.free),
+                   constraints=constraints,
+                   options={"ftol": opt.tolerance, "maxiter": opt.max_iterations})
+    problem.evaluate(np.clip(run.x, 0.0, 1.0))  # the end point is a candidate too
+    return StartOutcome(problem.best_feasible, problem.least_infeasible, problem.evaluations,
+                        int(run.nit), bool(run.success), str(run.message))
 
 
 #: Points of the feasibility scan: one cycle evaluation each.

@@ -4,7 +4,8 @@
 scheduler (``--scheduler tcp://host:8786``, or ``local:N`` for a
 LocalCluster of N worker processes). The work is the local campaign's own
 (``campaign.replay_one``: one row per flight, a failing log a row) and the
-sweep's own (``design.sweep.sweep`` over chunks of the values), so the rows
+sweep's own (``design.sweep.sweep`` over chunks of the values) and the
+optimizer's (``design.optimizer.run_start``, a start a task), so the rows
 and results are the local run's; only where they run differs.
 
 Dask is imported here and only here, and only when a command asks for a
@@ -23,6 +24,7 @@ import importlib.util
 import logging
 import os
 import signal
+import sys
 from pathlib import Path
 
 from orni_aero.errors import InputError
@@ -88,6 +90,14 @@ class Fleet:
         if importlib.util.find_spec("bokeh") is None:  # the dashboard needs it
             return None
         return self.client.dashboard_link
+
+    def announce(self, scheduler: str) -> list[str]:
+        """Say on stderr how many workers there are and where the dashboard
+        is; the workers."""
+        workers = self.workers()
+        print(f"orni-aero: {len(workers)} Dask workers at {scheduler}; dashboard: "
+              f"{self.dashboard or 'none (it needs bokeh)'}", file=sys.stderr)
+        return workers
 
     def workers(self) -> list[str]:
         return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
@@ -163,6 +173,18 @@ def _scheduler_lost(client, exc: BaseException) -> bool:
     one when the connection is lost), or the client no longer running."""
     from concurrent.futures import CancelledError
     return isinstance(exc, CancelledError) or client.status != "running"
+
+
+def optimize_on(fleet: Fleet, cfg):
+    """``design.optimizer.optimize(cfg)`` with its starts (the initial point,
+    the multi-start's and the feasibility scan's: one SLSQP run a task) on
+    the fleet: the same result to the last bit."""
+    from orni_aero.design.optimizer import optimize
+
+    def map_starts(function, cfgs, starts):
+        return fleet.client.gather(fleet.client.map(function, cfgs, starts, pure=False))
+
+    return optimize(cfg, map_starts)
 
 
 def sweep_on(fleet: Fleet, cfg, key: str, values):
