@@ -3,7 +3,9 @@
 """A campaign of synthetic flights through the local process pool and
 through Dask, interleaved: ``--jobs 1``, ``--jobs 2``, ``--scheduler
 local:1`` and ``--scheduler local:2`` (each a fresh ``orni-aero replay``
-process, the cluster's start included, as a user runs it). Reported: the
+process, the cluster's start included, as a user runs it), and a running
+scheduler with two workers (``dask scheduler``, ``dask worker --nworkers
+2``, started once before the rounds, as a fleet runs). Reported: the
 medians of the wall time, the flights a second, Dask's throughput at 2
 workers over the pool's at 2 jobs (target >= 0.9), the scheduling overhead
 a flight (Dask at 1 worker against the pool at 1 job), the cost of a flap
@@ -16,6 +18,8 @@ N workers.
 from __future__ import annotations
 
 import argparse
+import os
+import socket
 import statistics
 import subprocess
 import sys
@@ -29,6 +33,8 @@ sys.path.insert(0, str(ROOT))
 FORMS = {"--jobs 1": ["--jobs", "1"], "--jobs 2": ["--jobs", "2"],
          "--scheduler local:1": ["--scheduler", "local:1"],
          "--scheduler local:2": ["--scheduler", "local:2"]}
+#: The form on a scheduler and workers started before the rounds.
+RUNNING = "a running scheduler, 2 workers"
 
 
 def write_flights(folder: Path, n: int, seconds: float) -> list[str]:
@@ -43,6 +49,25 @@ def write_flights(folder: Path, n: int, seconds: float) -> list[str]:
                    flap_rate_hz=200.0, seed=i)
         logs.append(str(path))
     return logs
+
+
+def start_fleet(folder: str) -> tuple[str, list[subprocess.Popen]]:
+    """A scheduler and a two-worker ``dask worker``, each a process; its
+    address and the processes."""
+    dask = os.path.join(os.path.dirname(sys.executable), "dask")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    quiet = {"cwd": folder, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    processes = [subprocess.Popen([dask, "scheduler", "--port", str(port), "--no-dashboard"],
+                                  **quiet),
+                 subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads",
+                                   "1", "--no-dashboard"], **quiet)]
+    from distributed import Client
+    with Client(address, timeout=60) as client:
+        client.wait_for_workers(2, timeout=60)
+    return address, processes
 
 
 def run(form: list[str], logs: list[str]) -> float:
@@ -63,19 +88,27 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         logs = write_flights(Path(folder), args.flights, args.seconds)
-        times: dict[str, list[float]] = {name: [] for name in FORMS}
-        for round_number in range(args.rounds):
-            order = list(FORMS) if round_number % 2 == 0 else list(reversed(FORMS))
-            for name in order:
-                times[name].append(run(FORMS[name], logs))
+        address, fleet = start_fleet(folder)
+        forms = FORMS | {RUNNING: ["--scheduler", address]}
+        times: dict[str, list[float]] = {name: [] for name in forms}
+        try:
+            for round_number in range(args.rounds):
+                order = list(forms) if round_number % 2 == 0 else list(reversed(forms))
+                for name in order:
+                    times[name].append(run(forms[name], logs))
+        finally:
+            for process in fleet:
+                process.terminate()
+                process.wait(30)
     samples = args.flights * args.seconds * 200.0
     med = {name: statistics.median(t) for name, t in times.items()}
     print(f"{args.flights} flights of {args.seconds:g} s at 200 Hz, medians of {args.rounds} "
           "interleaved rounds (a fresh process each, the cluster's start included)")
     for name, t in med.items():
-        print(f"  {name:<22s} {t:7.2f} s   {args.flights / t:6.2f} flights/s")
-    ratio = med["--jobs 2"] / med["--scheduler local:2"]
-    print(f"Dask at 2 workers / the pool at 2 jobs, throughput: {ratio:.2f}   target >= 0.9")
+        print(f"  {name:<32s} {t:7.2f} s   {args.flights / t:6.2f} flights/s")
+    for name in ("--scheduler local:2", RUNNING):
+        ratio = med["--jobs 2"] / med[name]
+        print(f"throughput of {name} / the pool at 2 jobs: {ratio:.2f}   target >= 0.9")
     overhead = (med["--scheduler local:1"] - med["--jobs 1"]) / args.flights
     print(f"scheduling overhead a flight (local:1 against --jobs 1, the cluster's start "
           f"spread over the flights): {1e3 * overhead:.0f} ms")
