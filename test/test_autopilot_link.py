@@ -28,8 +28,10 @@ from orni_aero.config import load_config
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.tracker import FlapTracker, TrackerState
 from orni_aero.sources.autopilot import (
+    HOLD_S,
     SILENCE_ERROR_S,
     SILENCE_WARN_S,
+    USE_AFTER_S,
     AutopilotClock,
     LinkHealth,
     autopilot_time,
@@ -144,7 +146,7 @@ def test_listen_only_sends_nothing():
                            load_config(overrides=["mavlink.request_streams=false"]))
     fake = FakeAutopilot(UdpTransport(port)).start()
     reader = Reader(source)
-    time.sleep(2.5)
+    time.sleep(3.5)  # the clock's first 1.5 s are not used (autopilot.USE_AFTER_S)
     reader.stop()
     fake.stop()
     assert fake.heartbeats_heard == 0 and fake.interval_requests == []
@@ -159,7 +161,7 @@ def test_a_tcp_server_that_goes_away_and_comes_back():
     fake = FakeAutopilot(transport).start()
     reader = Reader(source)
     try:
-        time.sleep(2.0)
+        time.sleep(3.0)  # the clock's first 1.5 s are not used (autopilot.USE_AFTER_S)
         before = len(reader.flaps)
         assert before > 100 and source.link.health.state == "connected"
         transport.stop()
@@ -276,6 +278,29 @@ def test_the_clock_takes_the_least_delay_and_starts_afresh_on_a_reboot():
     clock.local_time(0.001, 5.0 + 0.005 * 2000 + offset + 0.5 + 0.003)
     assert clock.reboots == 1
     assert clock.offset() == pytest.approx(offset + 5.0 + 10.0 + 0.5 + 0.002, abs=1e-9)
+
+
+def test_the_clock_holds_its_offset_while_the_estimate_wanders_and_skips_its_start():
+    """Once found, the stamps' offset holds while the estimate wanders within
+    HOLD_S (TIMESYNC answers off by up to 0.2 ms each): every interval
+    between stamps is then the autopilot's own. Messages of the clock's
+    first USE_AFTER_S of autopilot time are not to be used (settled)."""
+    clock = AutopilotClock()
+    rng = np.random.default_rng(1)
+    offset = 1000.0
+    out = []
+    for k in range(2000):  # 10 s at 200 Hz, 3 ms one way
+        autopilot = 5.0 + 0.005 * k
+        received = autopilot + offset + 0.003
+        if k % 10 == 5:  # a round trip every 50 ms, its offset off by up to 0.2 ms
+            clock.timesync(received - 0.006, autopilot + 2e-4 * rng.uniform(-1, 1), received)
+        t = clock.local_time(autopilot, received)
+        out.append((clock.settled, t - autopilot - offset))
+    settled = [s for s, _ in out]
+    first = settled.index(True)
+    assert abs(first * 0.005 - USE_AFTER_S) <= 0.005 and all(settled[first:])
+    held = [o for _, o in out[first:]]
+    assert max(held) == min(held) and abs(held[0]) < 2e-4 < HOLD_S
 
 
 def test_timesync_takes_half_the_round_trip_off():

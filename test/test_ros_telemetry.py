@@ -158,29 +158,26 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
     recorder = subprocess.Popen([sys.executable, "-c", RECORDER, str(station), "9",
                                  str(tlog)], stdout=subprocess.PIPE, text=True)
     assert recorder.stdout.readline().strip() == "ready"
-    fly_on_fake_autopilot(domain, ["-p", f"mavlink.forward_url:=udpout:127.0.0.1:{station}",
-                                   "-p", "tracker.cycle_tolerance:=1e-6"], 6.0, seed=7,
-                          latency_jitter_s=0.0)
+    fly_on_fake_autopilot(domain, ["-p", f"mavlink.forward_url:=udpout:127.0.0.1:{station}"],
+                          7.0, seed=7, latency_jitter_s=0.0)
     recorder.wait(30)
     proc = subprocess.run([str(installed("orni-aero")), "replay", str(tlog), "--json",
-                           "--set", "tracker.cycle_tolerance=1e-6",
                            "--set", "mavlink.log_time_stamps=autopilot"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     onboard = json.loads(proc.stdout)["onboard"]
     assert set(onboard) == set(TELEMETRY_NAMES) - {"AeroKL"}, onboard
+    # Both saw the same messages (the ground station on the loopback), and
+    # stamped them with the autopilot's time, each on a clock whose offset
+    # holds once found (the node's by TIMESYNC, the replay's by the logged
+    # times' least delay) from the same first message on: the same inputs
+    # at the same intervals, so the same estimates, to the float32 of a
+    # NAMED_VALUE_FLOAT (6e-8; measured 1e-8 to 6e-8), whatever
+    # tracker.cycle_tolerance (its default here).
     for name, c in onboard.items():
         assert c["compared"] >= 6, (name, c)
         assert c["unmatched"] <= 2, (name, c)  # the first, before the replay's lock
-    # Where both evaluate the cycle at every sample (tracker.cycle_tolerance
-    # at its least), what is left is the two time bases: the node's autopilot
-    # time mapped by TIMESYNC, the replay's by the least one-way delay of the
-    # logged times (mavlink.log_time_stamps autopilot; measured on a quiet
-    # machine: lift 3e-5, frequency 8e-5, thrust 7e-4; in CI beside the other
-    # test run, lift 4e-4; with the logged times themselves, ten times more).
-    for name, bound in (("AeroLift", 2e-3), ("AeroLW", 2e-3), ("AeroFreq", 2e-3),
-                        ("AeroPower", 1e-2), ("AeroThrust", 5e-2), ("AeroStall", 5e-2)):
-        assert onboard[name]["median_relative"] < bound, (name, onboard[name])
+        assert c["largest_relative"] < 1e-6, (name, c)
     inspected = subprocess.run([str(installed("orni-aero")), "inspect", str(tlog)],
                                capture_output=True, text=True, timeout=120)
     assert "aero_node's own estimates in it" in inspected.stdout and "AeroLift" in \

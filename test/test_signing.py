@@ -70,7 +70,7 @@ def test_an_autopilot_that_enforces_signing_answers_the_signed_node_only(tmp_pat
             f"udpin:127.0.0.1:{port}", load_config())
         fake = FakeAutopilot(UdpTransport(port), signing_key=KEY).start()
         reader = Reader(source)
-        time.sleep(3.0)
+        time.sleep(4.0)  # the clock's first 1.5 s are not used (autopilot.USE_AFTER_S)
         source.link.target_since -= 10.0  # as if heard for longer than an answer takes
         now = time.time()
         problems = [text for _, text in link_problems(source, now)]

@@ -9,8 +9,9 @@ sample it is of (time_boot_ms), so each onboard value is compared with the
 replay's value at the very flap sample, not at a nearby time. The two agree
 as far as the two runs saw the same inputs at the same times: the node
 stamps a live sample with the autopilot time mapped to its clock, the
-replay with the log's time, so a few parts in ten thousand of difference
-are the time bases, not the model."""
+replay with the log's time (about a part in a thousand of difference, the
+logging's jitter), or with ``mavlink.log_time_stamps: autopilot`` as the node
+did (the same to a NAMED_VALUE_FLOAT's float32)."""
 
 from __future__ import annotations
 

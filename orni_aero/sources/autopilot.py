@@ -99,6 +99,20 @@ LATE_RESET_S, LATE_RESET_COUNT = 1.0, 50
 #: How fast the stamps' offset follows a better estimate [s/s] (50 ppm, as far
 #: as two crystals drift apart), and the change taken at once instead [s].
 MAX_SLEW, SLEW_LIMIT_S, SETTLE_S = 5e-5, 5e-3, 1.0
+#: The stamps' offset holds while the estimate stays this close [s]: the
+#: estimate wanders by microseconds as round trips come and go, and a held
+#: offset keeps the autopilot's own intervals between the flap samples, so
+#: that a replay of the link, whose own offset holds too, tracks the same
+#: stroke (the loop's agreement: docs/aircraft.md). Within it, the error it
+#: adds to a stamp is below a millisecond.
+HOLD_S = 5e-4
+#: The messages of a clock's first USE_AFTER_S of autopilot time after a
+#: (re)start are not used [s]: in them the offset is still being found (the
+#: first messages come late by up to a tenth of a second, which the tracker
+#: would read as phase jumps). Counted in autopilot time, longer than
+#: SETTLE_S by more than those delays, so that a replay of the link (its
+#: clock starting at the same first message) uses the very same messages.
+USE_AFTER_S = 1.5
 #: TIMESYNC answers with a round trip above this [s] are not used.
 MAX_TIMESYNC_RTT_S = 0.5
 
@@ -114,7 +128,11 @@ class AutopilotClock:
         self._late_run = 0
         self._timesync: deque[tuple[float, float, float]] = deque()  # (local, rtt, offset)
         self._used: tuple[float | None, float] = (None, 0.0)  # (offset, when)
+        self._slewing = False  # the used offset on its way to the estimate
         self._started = math.inf
+        self._first_autopilot = math.inf  # the autopilot time at the (re)start
+        #: Whether the latest message's time is one to use (USE_AFTER_S).
+        self.settled = False
         self._timesync_cache: float | None = None
         self._latency: float | None = None  # least one-way delay [s], kept over reboots
 
@@ -128,7 +146,10 @@ class AutopilotClock:
         if self._timesync and self._window:
             self._latency = max(0.0, self._window[0][1] - self._timesync_offset())
         self._used = (None, 0.0)
+        self._slewing = False
         self._started = math.inf  # set by the next message
+        self._first_autopilot = math.inf
+        self.settled = False
         self._window.clear()
         self._timesync.clear()
         self._timesync_cache = None
@@ -169,7 +190,7 @@ class AutopilotClock:
         self._last_autopilot = autopilot
         self.samples += 1
         if self._started == math.inf:
-            self._started = received
+            self._started, self._first_autopilot = received, autopilot
         offset = received - autopilot
         window = self._window
         current = self.offset()
@@ -189,21 +210,27 @@ class AutopilotClock:
         while self._timesync and self._timesync[0][0] < received - OFFSET_WINDOW_S:
             self._timesync.popleft()
             self._timesync_cache = None
-        return autopilot + self._slewed(self.offset(), received)
+        used = self._slewed(self.offset(), received)
+        self.settled = (received - self._started >= SETTLE_S
+                        and autopilot - self._first_autopilot >= USE_AFTER_S)
+        return autopilot + used
 
     def _slewed(self, target: float, now: float) -> float:
         """The offset the stamps use: it follows the best estimate at
         MAX_SLEW, so that a better round trip moves the stamps smoothly
-        rather than by a step the tracker would see as a phase jump. In the
-        first SETTLE_S after a (re)start, and for a change beyond SLEW_LIMIT_S
-        (a new time base), the estimate is taken as it is."""
+        rather than by a step the tracker would see as a phase jump, and
+        holds while the estimate is within HOLD_S of it (once moving, it
+        goes on until it meets the estimate). In the first SETTLE_S after a
+        (re)start, and for a change beyond SLEW_LIMIT_S (a new time base),
+        the estimate is taken as it is."""
         used, at = self._used
         if (used is None or abs(target - used) > SLEW_LIMIT_S
                 or now - self._started < SETTLE_S):
-            used = target
-        else:
+            used, self._slewing = target, False
+        elif self._slewing or abs(target - used) > HOLD_S:
             step = MAX_SLEW * max(0.0, now - at)
             used += min(max(target - used, -step), step)
+            self._slewing = used != target
         self._used = (used, now)
         return used
 

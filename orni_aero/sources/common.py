@@ -43,6 +43,9 @@ class SourceCounts:
     bad_records: int = 0
     undecodable: int = 0
     other_system: int = 0
+    #: Messages of an autopilot clock's first moments, not used (their
+    #: stamps' offset was still being found: sources/autopilot.USE_AFTER_S).
+    clock_settling: int = 0
     by_type: Counter = field(default_factory=Counter)
     events: Counter = field(default_factory=Counter)
     first_time: float = math.nan

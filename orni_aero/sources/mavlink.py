@@ -506,8 +506,8 @@ class MavlinkSource:
                 continue
             for event in produced:
                 counts.events[event.kind] += 1
-                if event.kind == FLAP:
-                    self._note_flap_boot_ms(msg, mtype, event.time)
+                if event.kind == FLAP and (log or self.downlink is not None):
+                    self._note_flap_boot_ms(msg, mtype, event.time)  # the loop's key
                 yield event
 
     # -- the node's own estimates, and the flap samples they are of ------------
@@ -573,9 +573,13 @@ class MavlinkSource:
                 continue
             if self.link is not None:
                 t = self._live_time(msg, mtype, t)
+                if t is None:
+                    continue
                 counts.note_time(t)
             elif self._log_clock is not None:
                 t = self._log_time(msg, mtype, t)
+                if t is None:
+                    continue
             yield t, msg, mtype
 
     def _note_servo_channels(self, msg, mtype: str) -> None:
@@ -604,7 +608,8 @@ class MavlinkSource:
 
     def _live_time(self, msg, mtype: str, received: float) -> float:
         """A live message's time: its autopilot time on this clock where it
-        has one (and mavlink.time_stamps is autopilot), else its receive time."""
+        has one (and mavlink.time_stamps is autopilot), else its receive time;
+        None in the clock's first moments (autopilot.USE_AFTER_S)."""
         link = self.link
         link.heard(msg, mtype, received)
         meter = self.rates.get(mtype)
@@ -620,16 +625,26 @@ class MavlinkSource:
         t = link.clock.local_time(autopilot, received)
         if link.clock.reboots != reboots:
             link.rebooted()
+        if not link.clock.settled:
+            self.counts.clock_settling += 1
+            return None
         return t
 
     def _log_time(self, msg, mtype: str, logged: float) -> float:
         """A .tlog message's time as aero_node stamped it live: its autopilot
         time on the logging clock (the same least-delay mapping), where it
-        has one; else the logging time. A ground station's logging times
-        carry the radio's jitter; the autopilot's do not."""
+        has one; else the logging time (None in the clock's first moments, as
+        live). A ground station's logging times carry the radio's jitter;
+        the autopilot's do not."""
         clock = self._log_clock
         autopilot = autopilot_time(msg, mtype, clock.last_autopilot_time)
-        return logged if autopilot is None else clock.local_time(autopilot, logged)
+        if autopilot is None:
+            return logged
+        t = clock.local_time(autopilot, logged)
+        if not clock.settled:
+            self.counts.clock_settling += 1
+            return None
+        return t
 
     def stamping(self) -> str:
         """What live samples are stamped with, for diagnostics."""
