@@ -112,6 +112,9 @@ def main() -> None:
     overhead = (med["--scheduler local:1"] - med["--jobs 1"]) / args.flights
     print(f"scheduling overhead a flight (local:1 against --jobs 1, the cluster's start "
           f"spread over the flights): {1e3 * overhead:.0f} ms")
+    running = 2 * (med[RUNNING] - med["--jobs 2"]) / args.flights  # a worker's share
+    print(f"scheduling overhead a flight on the running scheduler (against --jobs 2, "
+          f"a worker's time): {1e3 * running:.0f} ms")
     per_sample = med["--jobs 1"] / samples
     print(f"cost of a flap sample (--jobs 1, startup included): {1e3 * per_sample:.3f} ms")
     hours = 1000 * 3600 * 500 * per_sample / 3600
