@@ -351,10 +351,11 @@ def cmd_replay(args) -> int:
     output_file("--csv", args.csv)
     output_file("--plot", args.plot, PLOT_FORMATS)
     output_file("--bag", args.bag, ("mcap",))
+    output_file("--onboard-csv", args.onboard_csv)
     if args.bag:
         refuse_bag_in_bag_folder(f"--bag {args.bag}", Path(args.bag).resolve().parent)
-    refuse_overwriting_inputs({"--csv": args.csv, "--plot": args.plot, "--bag": args.bag},
-                              [args.log, args.config])
+    refuse_overwriting_inputs({"--csv": args.csv, "--plot": args.plot, "--bag": args.bag,
+                               "--onboard-csv": args.onboard_csv}, [args.log, args.config])
     topics = {}
     for spec in args.topic:
         name, sep, topic = spec.partition("=")
@@ -372,7 +373,8 @@ def cmd_replay(args) -> int:
     with contextlib.redirect_stdout(sys.stderr):
         result = replay(args.log, cfg, args.flap_source, progress=not args.json,
                         bag=args.bag, topics=topics, csv_path=args.csv,
-                        keep_rows=REPLAY_PLOT_ROWS if args.plot else 0)
+                        keep_rows=REPLAY_PLOT_ROWS if args.plot else 0,
+                        onboard_csv=args.onboard_csv)
     summary = dict(result.summary)
     estimated = summary["estimates"] > 0
     if args.plot and estimated:
@@ -387,10 +389,12 @@ def cmd_replay(args) -> int:
     else:
         print_replay_summary(args.log, summary)
         if estimated:
-            say_written(args.csv, args.plot, args.bag)
+            say_written(args.csv, args.plot, args.bag,
+                        args.onboard_csv if "onboard" in summary else None)
     if not estimated:
         print(f"orni-aero: no estimate: {summary['main_reason']}"
-              + ("; no output written" if args.csv or args.plot or args.bag else ""),
+              + ("; no output written" if args.csv or args.plot or args.bag
+                 or args.onboard_csv else ""),
               file=sys.stderr)
         return 1
     return 0
@@ -419,7 +423,7 @@ def cmd_campaign(args, logs: list[str]) -> int:
     _config(args)  # a bad configuration is refused once, before any worker starts
     if not logs:
         raise InputError(f"{' '.join(args.logs)}: no log found")
-    for option in ("csv", "plot", "bag", "topic", "flap_source"):
+    for option in ("csv", "plot", "bag", "topic", "flap_source", "onboard_csv"):
         if getattr(args, option):
             raise InputError(f"--{option.replace('_', '-')}: one log only; a campaign writes "
                              "each log's CSV and plot (and bag, --bags) into --out DIR")
@@ -710,6 +714,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
     p.add_argument("--plot", metavar="FILE.png", help="time history")
     p.add_argument("--json", action="store_true", help="the summary as one JSON object")
+    p.add_argument("--onboard-csv", metavar="FILE", help="aero_node's own values found in "
+                   "the log (its NAMED_VALUE_FLOATs, NVAL), each beside the replay's at its "
+                   "flap sample")
     p.add_argument("--bag", metavar="OUT.mcap", help="also write aero_node's inputs and "
                    "outputs as a rosbag2 MCAP file, in log time")
     p.add_argument("--topic", action="append", default=[], metavar="INPUT=TOPIC",

@@ -161,8 +161,10 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
     fly_on_fake_autopilot(domain, ["-p", f"mavlink.forward_url:=udpout:127.0.0.1:{station}"],
                           7.0, seed=7, latency_jitter_s=0.0)
     recorder.wait(30)
+    beside = tmp_path / "onboard.csv"
     proc = subprocess.run([str(installed("orni-aero")), "replay", str(tlog), "--json",
-                           "--set", "mavlink.log_time_stamps=autopilot"],
+                           "--set", "mavlink.log_time_stamps=autopilot",
+                           "--onboard-csv", str(beside)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     onboard = json.loads(proc.stdout)["onboard"]
@@ -178,6 +180,17 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
         assert c["compared"] >= 6, (name, c)
         assert c["unmatched"] <= 2, (name, c)  # the first, before the replay's lock
         assert c["largest_relative"] < 1e-6, (name, c)
+    # The CSV carries each onboard value beside the replay's: a row each.
+    import csv
+    with open(beside) as f:
+        rows = list(csv.DictReader(f))
+    for name, c in onboard.items():
+        mine = [r for r in rows if r["name"] == name]
+        assert len(mine) == c["compared"] + c["unmatched"]
+        matched = [r for r in mine if r["replay"]]
+        assert len(matched) == c["compared"]
+        assert all(abs(float(r["difference"])) <= 1e-6 * abs(float(r["replay"]))
+                   for r in matched)
     inspected = subprocess.run([str(installed("orni-aero")), "inspect", str(tlog)],
                                capture_output=True, text=True, timeout=120)
     assert "aero_node's own estimates in it" in inspected.stdout and "AeroLift" in \

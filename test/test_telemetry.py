@@ -130,3 +130,23 @@ def test_the_downlink_writes_the_latest_estimates_values_at_its_rate():
         assert m.value == pytest.approx(value, rel=1e-6, abs=1e-30)  # float32 on the wire
     assert downlink.sent["NAMED_VALUE_FLOAT"] == len(sent)
     assert downlink.bytes_per_s(101.0) == pytest.approx(len(link.getvalue()) / 5.0)
+
+
+def test_an_onboard_csv_of_a_log_without_the_nodes_values_is_refused_in_words(tmp_path):
+    """`replay --onboard-csv` of a log that holds none of aero_node's own
+    values writes nothing and says why (the rows are tested on a real
+    ground station's log in test_ros_telemetry.py)."""
+    from common import run_cli
+
+    from orni_aero.synthetic.tlog import write_tlog
+
+    log = tmp_path / "flight.tlog"
+    write_tlog(str(log), load_config(), [Segment(3.0, (4.0, 4.0), (7.0, 7.0))],
+               flap_rate_hz=100.0)
+    proc = run_cli("replay", log, "--onboard-csv", tmp_path / "onboard.csv")
+    assert proc.returncode == 0, proc.stderr
+    assert "--onboard-csv" in proc.stderr and "holds none of the node's own values" \
+        in proc.stderr
+    assert not (tmp_path / "onboard.csv").exists()
+    campaign = run_cli("replay", log, log, "--onboard-csv", tmp_path / "onboard.csv")
+    assert campaign.returncode == 2 and "--onboard-csv: one log only" in campaign.stderr

@@ -31,7 +31,7 @@ from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP
 from orni_aero.onboard.inputs import carriers_of
 from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.replay.bag_recorder import BagRecorder
-from orni_aero.replay.onboard import OnboardComparison
+from orni_aero.replay.onboard import ONBOARD_COLUMNS, OnboardComparison
 from orni_aero.report import OutputFile, cannot_write, cell, write_csv
 from orni_aero.sources.opening import open_source
 
@@ -181,7 +181,7 @@ def _row(t: float, result, estimator: AeroEstimator) -> ReplayRow:
 def replay(path: str, cfg: Config, flap_source: str | None = None,
            progress: bool = False, bag: str | None = None,
            topics: dict[str, str] | None = None, csv_path: str | None = None,
-           keep_rows: int | None = None) -> ReplayResult:
+           keep_rows: int | None = None, onboard_csv: str | None = None) -> ReplayResult:
     """Replay a MAVLink log (.tlog, .bin), a PX4 log (.ulg) or a rosbag2 bag
     of aero_node's input topics (``topics`` renames them) through the
     estimator.
@@ -191,7 +191,9 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
     that many, evenly spaced; 0 keeps none), so that memory is bounded by
     what is kept, not by the log. With ``bag``, the inputs and outputs are
     also written as aero_node would have seen and published them into that
-    MCAP file. The files are written whole or not at all, and only by a
+    MCAP file; with ``onboard_csv``, the node's own values found in the log
+    beside the replay's (OnboardComparison.rows). The files are written
+    whole or not at all, and only by a
     replay that estimated: a failure leaves what stood there before. Where
     the log's time jumps (logs concatenated, a reboot), the estimator starts
     afresh. Raises SourceError when the log cannot be read or has no flap
@@ -226,6 +228,12 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
     if onboard is not None and (compared := onboard.summary()):
         # The node's own estimates in the log, against the replay's.
         out.summary["onboard"] = compared
+    if onboard_csv and done:
+        if onboard is None or not onboard.pairs:
+            out.summary["warnings"].append(f"--onboard-csv {onboard_csv}: the log holds none "
+                                           "of the node's own values; not written")
+        else:
+            write_csv(onboard_csv, ONBOARD_COLUMNS, onboard.rows())
     if recorder is not None and done:
         out.summary["bag"] = {"path": bag, "messages": dict(recorder.counts)}
     return out

@@ -20,7 +20,10 @@ from collections import Counter, OrderedDict
 
 from orni_aero.onboard.estimator import Estimate
 from orni_aero.onboard.outputs import TELEMETRY_NAMES, telemetry_values
+from orni_aero.report import cell
 
+#: The columns of ``replay --onboard-csv``: a row per onboard value.
+ONBOARD_COLUMNS = ("time_boot_ms", "name", "onboard", "replay", "difference")
 #: The replay's estimates kept by their flap sample's autopilot time: an
 #: onboard value comes within a second of its sample (at 2 Hz telemetry).
 RECENT_ESTIMATES = 4096
@@ -36,6 +39,9 @@ class OnboardComparison:
         self._recent: OrderedDict[int, dict[str, float]] = OrderedDict()
         self._differences: dict[str, list[tuple[float, float]]] = {}
         self.unmatched: Counter = Counter()
+        #: (time_boot_ms, name, onboard, replayed or None), in the log's
+        #: order: the rows of ``replay --onboard-csv``.
+        self.pairs: list[tuple[int, str, float, float | None]] = []
 
     @staticmethod
     def applies(source) -> bool:
@@ -56,11 +62,21 @@ class OnboardComparison:
         while values:
             boot_ms, name, onboard = values.popleft()
             replayed = recent.get(boot_ms, {}).get(name)
+            self.pairs.append((boot_ms, name, onboard, replayed))
             if replayed is None:
                 self.unmatched[name] += 1
                 continue
             self._differences.setdefault(name, []).append(
                 (onboard - replayed, abs(onboard - replayed) / max(abs(replayed), 1e-12)))
+
+    def rows(self):
+        """The CSV's rows: each onboard value beside the replay's at its flap
+        sample (empty where the replay had none there)."""
+        self.take()
+        for boot_ms, name, onboard, replayed in self.pairs:
+            yield [boot_ms, name, cell(onboard, 7),
+                   "" if replayed is None else cell(replayed, 7),
+                   "" if replayed is None else cell(onboard - replayed, 7)]
 
     def summary(self) -> dict:
         """Per name: values compared, and unmatched (no replay estimate at
