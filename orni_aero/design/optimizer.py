@@ -239,8 +239,8 @@ class KinematicProblem:
 def optimize(cfg: Config, map_starts=None) -> OptimizationResult:
     """Run the optimization the configuration describes.
 
-    ``map_starts(function, starts)`` runs ``function`` on each start and
-    returns the outcomes in order (default: here, one after another; a Dask
+    ``map_starts(function, cfgs, starts)`` runs ``function(cfg, start)`` on
+    each start and returns the outcomes in order (default: here, one after another; a Dask
     client's map in ``replay.fleet.optimize_on``). Each start is one SLSQP
     run on a problem of its own, so the answer does not depend on where or in
     which order they ran."""

@@ -16,7 +16,7 @@ did (the same to a NAMED_VALUE_FLOAT's float32)."""
 from __future__ import annotations
 
 import statistics
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 
 from orni_aero.onboard.estimator import Estimate
 from orni_aero.onboard.outputs import TELEMETRY_NAMES, telemetry_values
@@ -37,10 +37,8 @@ class OnboardComparison:
     def __init__(self, source):
         self._source = source
         self._recent: OrderedDict[int, dict[str, float]] = OrderedDict()
-        self._differences: dict[str, list[tuple[float, float]]] = {}
-        self.unmatched: Counter = Counter()
         #: (time_boot_ms, name, onboard, replayed or None), in the log's
-        #: order: the rows of ``replay --onboard-csv``.
+        #: order: the summary's and the rows of ``replay --onboard-csv``.
         self.pairs: list[tuple[int, str, float, float | None]] = []
 
     @staticmethod
@@ -61,13 +59,7 @@ class OnboardComparison:
         values, recent = self._source.onboard_values, self._recent
         while values:
             boot_ms, name, onboard = values.popleft()
-            replayed = recent.get(boot_ms, {}).get(name)
-            self.pairs.append((boot_ms, name, onboard, replayed))
-            if replayed is None:
-                self.unmatched[name] += 1
-                continue
-            self._differences.setdefault(name, []).append(
-                (onboard - replayed, abs(onboard - replayed) / max(abs(replayed), 1e-12)))
+            self.pairs.append((boot_ms, name, onboard, recent.get(boot_ms, {}).get(name)))
 
     def rows(self):
         """The CSV's rows: each onboard value beside the replay's at its flap
@@ -85,13 +77,14 @@ class OnboardComparison:
         self.take()
         out = {}
         for name in TELEMETRY_NAMES:
-            found = self._differences.get(name, [])
-            if not found and not self.unmatched[name]:
+            mine = [(onboard, replayed) for _, n, onboard, replayed in self.pairs if n == name]
+            if not mine:
                 continue
-            absolute = [abs(d) for d, _ in found]
-            relative = [r for _, r in found]
+            absolute = [abs(o - r) for o, r in mine if r is not None]
+            relative = [abs(o - r) / max(abs(r), 1e-12) for o, r in mine if r is not None]
+            found = bool(absolute)
             out[name] = {
-                "compared": len(found), "unmatched": self.unmatched[name],
+                "compared": len(absolute), "unmatched": len(mine) - len(absolute),
                 "median_difference": statistics.median(absolute) if found else None,
                 "largest_difference": max(absolute) if found else None,
                 "median_relative": statistics.median(relative) if found else None,
