@@ -100,12 +100,18 @@ def test_estimates_match_the_offline_model(domain):
     assert (last_body.wrench.force.x, last_body.wrench.force.z) == pytest.approx(
         body_force(last_wind.wrench.force.x, last_wind.wrench.force.z, PITCH), abs=1e-12)
     # Power and stall share follow the model too, averaged over the last three
-    # quarters of the flight (about 15 cycles), so that a few samples lost at
-    # one phase of a cycle do not bias the mean.
-    late_power = [m.data for _, m in power[len(power) // 4:]]
-    assert np.mean(late_power) == pytest.approx(offline.power_mech, rel=0.05)
-    assert np.mean([m.data for _, m in stall[len(stall) // 4:]]) == pytest.approx(
-        offline.stall_fraction, abs=0.03)
+    # quarters of the flight (about 15 cycles) against the model at the same
+    # instants: a Float64 has no stamp, but the per-sample outputs go out
+    # together and reliably, so the last ones pair with the last wind
+    # wrenches. (On a loaded machine flap samples are lost in bursts at one
+    # phase of a cycle: measured 11 % off the cycle's mean once, however
+    # right each value.)
+    n = min(len(power), len(stall), len(wind)) * 3 // 4
+    instants = [model.instant(flight.true_state(seconds_of(m.header))) for _, m in wind[-n:]]
+    assert np.mean([m.data for _, m in power[-n:]]) == pytest.approx(
+        np.mean([true.power_mech for true in instants]), rel=0.05)
+    assert np.mean([m.data for _, m in stall[-n:]]) == pytest.approx(
+        np.mean([true.stall_fraction for true in instants]), abs=0.03)
     # The last two seconds of strip markers (about 5 % of the span stalls
     # over a cycle here, so some of them show separated strips).
     red = [check_strip_markers(array, model, flight, wrench) for _, array in strips[-20:]]
