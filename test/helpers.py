@@ -8,6 +8,7 @@ benchmark."""
 
 from __future__ import annotations
 
+import gc
 import itertools
 import math
 import os
@@ -214,13 +215,24 @@ class Flight:
         end = time.monotonic() + seconds
         next_send = time.monotonic()
         count = 0
-        while time.monotonic() < end:
-            self.last_sent = now()
-            self.send(self.last_sent, air_data=count % air_every == 0, **kwargs)
-            count += 1
-            next_send += 1.0 / rate
-            while time.monotonic() < next_send:
-                self.peer.executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
+        # No collector pass while flying: late in a whole suite this process
+        # holds hundreds of thousands of objects, and one full pass stalls the
+        # flap publisher past tracker.max_gap_s: a gap of the test's, which the
+        # node rightly reads as a lost lock (seen in a fresh clone's CI).
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            while time.monotonic() < end:
+                self.last_sent = now()
+                self.send(self.last_sent, air_data=count % air_every == 0, **kwargs)
+                count += 1
+                next_send += 1.0 / rate
+                while time.monotonic() < next_send:
+                    self.peer.executor.spin_once(
+                        timeout_sec=max(0.0, next_send - time.monotonic()))
+        finally:
+            if collecting:
+                gc.enable()
 
 
 def connect(peer: RosPeer, flight: Flight, outputs: list[str]) -> None:
