@@ -123,8 +123,8 @@ def test_estimates_match_the_offline_model(domain):
              if seconds_of(array.header) <= flight.last_sent]
     last = {s.name: s for s in flown[-1].status}
     tracker = last["aero_node: flap tracker"]
-    assert tracker.message == "locked"
     values = {kv.key: kv.value for kv in tracker.values}
+    assert tracker.message == "locked", (values, last["aero_node: inputs"].message)
     assert float(values["frequency [Hz]"]) == pytest.approx(F, rel=0.01)
     assert last["aero_node: inputs"].level == b"\x00", last["aero_node: inputs"].message
     assert "no fresh climb rate: level flight assumed" in last["aero_node: inputs"].message
