@@ -79,6 +79,11 @@ class RosPeer:
         from rclpy.executors import SingleThreadedExecutor
 
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        # What this process holds by now (every module a suite imported:
+        # rclpy, pymavlink's dialects, scipy, Dask) out of the collector's
+        # full passes, which would otherwise grow with the suite and stall
+        # this peer's spinning past the sensor-data queues' depth.
+        gc.freeze()
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("orni_aero_test", context=self.context)

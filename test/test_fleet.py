@@ -80,14 +80,16 @@ def test_nothing_loads_dask_unless_a_scheduler_is_asked_for(tmp_path):
 @pytest.fixture
 def cluster():
     """A LocalCluster of two worker processes owned by the test (its workers'
-    process ids known), and its client."""
+    process ids known), and its client. No dashboard: its scheduler runs in
+    the test process, and bokeh's objects would stay there for the rest of
+    the suite (twice the collector's passes, test/helpers.RosPeer)."""
     import dask
     from distributed import Client, LocalCluster
     # As `--scheduler local:N` configures its own, and docs/fleet.md a
     # scheduler of the user's: a task that ends two workers is failed.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                         dashboard_address=":0") as local, Client(local) as client:
+                         dashboard_address=None) as local, Client(local) as client:
         yield local, client
 
 
