@@ -354,8 +354,10 @@ def cmd_replay(args) -> int:
     output_file("--onboard-csv", args.onboard_csv)
     if args.bag:
         refuse_bag_in_bag_folder(f"--bag {args.bag}", Path(args.bag).resolve().parent)
+    from orni_aero.sources.bag import input_files
     refuse_overwriting_inputs({"--csv": args.csv, "--plot": args.plot, "--bag": args.bag,
-                               "--onboard-csv": args.onboard_csv}, [args.log, args.config])
+                               "--onboard-csv": args.onboard_csv},
+                              [*input_files(args.log), args.config])
     topics = {}
     for spec in args.topic:
         name, sep, topic = spec.partition("=")

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import stat
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -53,19 +54,41 @@ def cell(value, digits: int = 9) -> str:
 def write_csv(path: str, header: Iterable[str], rows: Iterable[Iterable]) -> None:
     """A CSV file of ``rows`` (cells as :func:`cell` gives them), written
     whole or not at all. Raises InputError when the file cannot be written."""
-    with atomic_path(path) as temporary, open(temporary, "w", newline="") as f:
+    with atomic_open(path, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(list(header))
         writer.writerows(rows)
 
 
+#: The names of a process's standard streams: an output named so is written
+#: through the stream it already has open (the shell's ``>>`` stays an
+#: append), never reopened (which would truncate the file behind it) or
+#: replaced by a rename (which would drop what the stream wrote before).
+_STREAM_NAMES = {"/dev/stdin": 0, "/dev/stdout": 1, "/dev/stderr": 2}
+
+
+def standard_stream(path: str | os.PathLike) -> int | None:
+    """The file descriptor that ``path`` names (``/dev/stdout``,
+    ``/dev/stderr``, ``/dev/fd/N``, ``/proc/self/fd/N``), else None."""
+    name = os.path.normpath(os.path.abspath(os.fspath(path)))
+    if name in _STREAM_NAMES:
+        return _STREAM_NAMES[name]
+    for prefix in ("/dev/fd/", "/proc/self/fd/", f"/proc/{os.getpid()}/fd/"):
+        if name.startswith(prefix) and name[len(prefix):].isdigit():
+            return int(name[len(prefix):])
+    return None
+
+
 def output_target(path: str | os.PathLike) -> tuple[Path, bool]:
     """Where an output named ``path`` is written, and whether it is written
-    through: a path that does not exist or is a regular file is replaced
-    whole (False); a symlink, by its target's rules (the link stays a link);
-    a character device or a FIFO (``/dev/stdout``, a pipe) is written
-    through (True), never replaced. Anything else (a folder, a block
+    through: a standard stream's name (:func:`standard_stream`) is written
+    through its open descriptor (True); a path that does not exist or is a
+    regular file is replaced whole (False); a symlink, by its target's rules
+    (the link stays a link); a character device or a FIFO (a pipe) is
+    written through (True), never replaced. Anything else (a folder, a block
     device, a socket) is refused with InputError."""
+    if standard_stream(path) is not None:
+        return Path(path), True
     try:
         mode = os.stat(path).st_mode  # through symlinks
     except FileNotFoundError:
@@ -76,8 +99,7 @@ def output_target(path: str | os.PathLike) -> tuple[Path, bool]:
     if stat.S_ISREG(mode):
         return Path(os.path.realpath(path)), False
     if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
-        # The path itself, not its resolution: /dev/stdout is a link to
-        # /proc/self/fd/1, whose "target" a pipe names but is no path.
+        # The path itself, not its resolution: a FIFO's "target" is no path.
         return Path(path), True
     kind = "a folder" if stat.S_ISDIR(mode) else "a block device" if stat.S_ISBLK(mode) \
         else "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
@@ -115,6 +137,25 @@ class OutputFile:
             raise cannot_write(path, exc) from None
         os.close(handle)
         self.temporary = name
+
+    def open(self, mode: str, **kwargs):
+        """The file to write the output into: the temporary file, or (written
+        through) the device, the FIFO or the standard stream's descriptor
+        itself (a duplicate: closing it leaves the stream open)."""
+        fd = standard_stream(self.path)
+        if fd is None:
+            try:
+                return open(self.temporary, mode, **kwargs)  # noqa: SIM115 - the caller's
+            except OSError as exc:
+                self.discard()
+                raise cannot_write(self.path, exc) from None
+        for stream in (sys.stdout, sys.stderr):  # what they hold goes first
+            with contextlib.suppress(Exception):
+                stream.flush()
+        try:
+            return os.fdopen(os.dup(fd), mode, **kwargs)
+        except OSError as exc:
+            raise cannot_write(self.path, exc) from None
 
     def commit(self) -> None:
         if self.through:
@@ -162,13 +203,15 @@ _UMASK = _umask()
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[str]:
-    """A temporary path (same folder, same suffix: matplotlib reads the
-    format from it) to write ``path`` into; renamed into place when the block
-    ends, removed when it raises. An OSError of the writing is InputError."""
+def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator:
+    """The open file of an output (:meth:`OutputFile.open`): renamed into
+    place when the block ends, removed when it raises. An OSError of the
+    writing is InputError."""
     output = OutputFile(path)
+    f = output.open(mode, **kwargs)
     try:
-        yield output.temporary
+        with f:
+            yield f
     except OSError as exc:
         output.discard()
         raise cannot_write(path, exc) from None

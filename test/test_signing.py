@@ -51,10 +51,26 @@ def test_a_key_file_holds_a_passphrase_or_the_key_in_hex(tmp_path):
                      ("caf\u00e9", "not ASCII")):
         with pytest.raises(SourceError, match=why):
             read_key_file(str(key_file(tmp_path, bad)))
-    with pytest.raises(SourceError, match="cannot read it"):
+    with pytest.raises(SourceError, match="cannot read the file it names"):
         read_key_file(str(tmp_path / "missing.key"))
     with pytest.raises(ConfigError, match="require_signed: true needs"):
         load_config(overrides=["mavlink.signing.require_signed=true"])
+
+
+def test_a_key_file_is_read_without_its_whitespace_and_a_near_key_is_warned_of(tmp_path):
+    """Issue 35, item 16: 64 hex digits and a trailing space are the key, not a
+    passphrase; 63 hex digits are a passphrase said to be one; a passphrase
+    put in the parameter itself (for the file's path) is never echoed."""
+    assert read_key_file(str(key_file(tmp_path, KEY.hex() + " \n"))) == (KEY, None)
+    assert read_key_file(str(key_file(tmp_path, "\t" + KEY.hex() + "\r\n"))) == (KEY, None)
+    key, warning = read_key_file(str(key_file(tmp_path, KEY.hex()[:63])))
+    assert key == hashlib.sha256(KEY.hex()[:63].encode()).digest()
+    assert "holds 63 hex digits, not a key's 64: taken as a passphrase" in warning
+    assert read_key_file(str(key_file(tmp_path, PASSPHRASE)))[1] is None  # words: no warning
+    with pytest.raises(SourceError) as refused:
+        read_key_file(PASSPHRASE)
+    assert PASSPHRASE not in str(refused.value)
+    assert "takes the path of a key file, never the key itself" in str(refused.value)
 
 
 def signed_source(port: int, path, *more: str) -> MavlinkSource:

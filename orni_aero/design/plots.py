@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import matplotlib
 
@@ -12,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from orni_aero.report import atomic_path  # noqa: E402
+from orni_aero.report import atomic_open  # noqa: E402
 
 #: The four metrics of the paper's Figures 4-7: column, axis label.
 METRICS = (
@@ -27,10 +28,11 @@ plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
 
 
 def save_figure(fig, path) -> None:
-    """The figure written whole or not at all (report.atomic_path), then closed."""
+    """The figure written whole or not at all (report.atomic_open), then closed;
+    its format from the name's suffix."""
     try:
-        with atomic_path(path) as temporary:
-            fig.savefig(temporary)
+        with atomic_open(path, "wb") as f:
+            fig.savefig(f, format=Path(path).suffix.lstrip(".").lower() or "png")
     finally:
         plt.close(fig)
 

@@ -31,7 +31,12 @@ def run_node(name: str, make_node: Callable, spin: Callable, args=None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     node = None
     try:
-        rclpy.init(args=args)
+        try:
+            rclpy.init(args=args)
+        except RuntimeError as exc:  # RCLError: the ROS arguments do not parse
+            print(f"{name}: cannot start: its ROS arguments: {_rcl_reason(exc)}",
+                  file=sys.stderr)
+            return 2
         node = make_node()
         spin(node)
     except InputError as exc:
@@ -51,3 +56,9 @@ def run_node(name: str, make_node: Callable, spin: Callable, args=None) -> int:
         if rclpy.ok():
             rclpy.shutdown()
     return 0
+
+
+def _rcl_reason(exc: BaseException) -> str:
+    """rcl's message without its source locations (", at /project/src/...")."""
+    text = str(exc).removeprefix("failed to initialize rcl: ")
+    return text.split(", at /")[0]

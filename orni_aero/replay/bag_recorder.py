@@ -47,7 +47,7 @@ class BagRecorder:
         self.counts: Counter = Counter()
         self._store = typestore()
         self._output = OutputFile(path)  # renamed into place by close(keep=True)
-        self._file = open(self._output.temporary, "wb")  # noqa: SIM115 - closed in close()
+        self._file = self._output.open("wb")  # closed in close()
         self._writer = McapWriter(self._file, profile="ros2", library="orni_aero",
                                   chunk_size=chunk_size)
         schemas: dict[str, int] = {}

@@ -51,11 +51,14 @@ def _identity(path: str):
 def expand(paths: list[str]) -> list[str]:
     """Log paths from files, folders (their logs and bag folders, sorted) and
     globs, in order; a file reached twice (another spelling, a hard link, a
-    symlink) is one flight, kept under its first spelling."""
+    symlink) is one flight, kept under its first spelling. A path that
+    exists is taken as it is, glob characters and all (``x[1].tlog``); only
+    one that does not is a pattern."""
     out: list[str] = []
     for path in paths:
-        matches = sorted(glob.glob(path)) if glob.has_magic(path) else [path]
-        if glob.has_magic(path) and not matches:
+        pattern = glob.has_magic(path) and not os.path.lexists(path)
+        matches = sorted(glob.glob(path)) if pattern else [path]
+        if pattern and not matches:
             raise InputError(f"{path}: matches no file")
         for match in matches:
             p = Path(match)
@@ -129,7 +132,9 @@ def check_outputs(logs: list[str], names: dict[str, str], out: str | None, bag: 
         if where in seen:
             raise InputError(f"{what}: {path} is also {seen[where]}")
         seen[where] = what
-    refuse_overwriting_inputs(planned | {"--out": out}, [*logs, config])
+    from orni_aero.sources.bag import input_files
+    refuse_overwriting_inputs(planned | {"--out": out},
+                              [*(f for log in logs for f in input_files(log)), config])
 
 
 def replay_one(log: str, config: str | None, overrides: list[str], node: str,

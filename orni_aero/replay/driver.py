@@ -114,7 +114,7 @@ class CsvStream:
     def __init__(self, path: str):
         self.path = path
         self._output = OutputFile(path)
-        self._file = open(self._output.temporary, "w", newline="")  # noqa: SIM115 - close()
+        self._file = self._output.open("w", newline="")
         self._writer = csv.writer(self._file)
         self._writer.writerow(COLUMNS)
 

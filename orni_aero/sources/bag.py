@@ -17,6 +17,7 @@ deserializer.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -45,12 +46,16 @@ def is_bag(path: str) -> bool:
     return (p.suffix.lower() in BAG_SUFFIXES and p.is_file()) or is_bag_folder(p)
 
 
-def bag_files(folder: Path) -> tuple[list[Path], str]:
+def bag_files(folder: Path) -> tuple[list[Path], str, list[str]]:
     """The files of a bag folder as rosbag2 wrote them, in its order: those
     its metadata.yaml lists (``relative_file_paths``, a split bag's
-    ``bag_2.mcap`` before ``bag_10.mcap``), never another file beside them;
-    and its storage (``mcap``, ``sqlite3``). Raises SourceError for a
-    metadata.yaml that is not rosbag2's (no list of files)."""
+    ``bag_2.mcap`` before ``bag_10.mcap``), never another file beside them,
+    each once; its storage (``mcap``, ``sqlite3``); and the names it lists
+    more than once (read once). Raises SourceError for a metadata.yaml that
+    is not rosbag2's (no list of files), or that names a file outside the
+    folder (an absolute path, a ``..``): rosbag2 writes plain names, and such
+    an entry would make another file an input (and let an output overwrite
+    it)."""
     import yaml
     try:
         info = yaml.safe_load((folder / "metadata.yaml").read_text())
@@ -62,9 +67,35 @@ def bag_files(folder: Path) -> tuple[list[Path], str]:
         raise SourceError(f"{folder}: its metadata.yaml is not rosbag2's (no "
                           f"rosbag2_bagfile_information.relative_file_paths): "
                           f"{_one_line(exc)}") from None
+    files: list[Path] = []
+    repeated: list[str] = []
+    for name in relative:
+        entry = Path(name)
+        if entry.is_absolute() or ".." in entry.parts or not name.strip():
+            raise SourceError(f"{folder}: its metadata.yaml names {name!r}, not a file inside "
+                              "the bag folder (rosbag2 lists plain names): refused")
+        path = folder / entry
+        if path in files:
+            repeated.append(name)
+        else:
+            files.append(path)
     storage = str(info.get("storage_identifier", "")) or (
         "mcap" if relative and relative[0].endswith(".mcap") else "sqlite3")
-    return [folder / f for f in relative], storage
+    return files, storage, repeated
+
+
+def input_files(path: str | os.PathLike) -> list[str]:
+    """Every file a log is read from: the log; for a bag folder, the folder
+    and each file its metadata.yaml names (an output may be none of them).
+    A metadata.yaml that cannot be read adds nothing here (the replay says
+    why)."""
+    if not is_bag_folder(path):
+        return [os.fspath(path)]
+    try:
+        files, _, _ = bag_files(Path(path))
+    except SourceError:
+        return [os.fspath(path)]
+    return [os.fspath(path), *map(str, files)]
 
 
 def is_bag_folder(folder: str | Path) -> bool:
@@ -138,7 +169,10 @@ class BagSource:
         self.warnings: list[str] = []
         where = Path(path)
         if where.is_dir():
-            files, storage = bag_files(where)
+            files, storage, repeated = bag_files(where)
+            if repeated:
+                self.warnings.append(f"{path}: its metadata.yaml lists {', '.join(repeated)} "
+                                     "more than once: each file read once")
             missing = [f.name for f in files if not f.is_file()]
             if missing:
                 self.warnings.append(f"{path}: its metadata.yaml lists {', '.join(missing)}, "

@@ -56,6 +56,11 @@ from orni_aero.sources.transport import (
 from orni_aero.timing import RateMeter
 
 LOG_SUFFIXES = (".tlog", ".bin", ".log")
+#: A log with no record in this many bytes from its start is refused as no
+#: log: a file of zeros or of another format would otherwise be read whole.
+GARBAGE_SCAN_BYTES = 1 << 20
+#: The share of a log's first GARBAGE_SCAN_BYTES that may be bytes skipped.
+GARBAGE_SHARE = 0.9
 #: What carries the node's own estimates in a log: a ground station's
 #: NAMED_VALUE_FLOAT, ArduPilot's DataFlash NVAL (docs/aircraft.md).
 ONBOARD_VALUE_TYPES = frozenset({"NAMED_VALUE_FLOAT", "NVAL"})
@@ -96,6 +101,7 @@ def open_log(path: str):
     from pymavlink import DFReader, mavutil
 
     lower = path.lower()
+    _refuse_garbage(path, lower.endswith(".tlog"))
     if lower.endswith(".tlog"):
         return mavutil.mavlogfile(path, robust_parsing=True, source_system=254)
     if lower.endswith(".bin"):
@@ -104,6 +110,25 @@ def open_log(path: str):
         return DFReader.DFReader_text(path)
     raise SourceError(f"{path}: not a DataFlash text log (a .log file starts with FMT "
                       "lines)")
+
+
+def _refuse_garbage(path: str, tlog: bool) -> None:
+    """Refuse, before any reader scans it, a log whose first
+    GARBAGE_SCAN_BYTES hold no start of a record (a file of zeros, another
+    format): pymavlink's DataFlash reader would step through it a byte at a
+    time (90 s for 20 MB). A text .log is DFReader_text's to judge."""
+    with open(path, "rb") as f:
+        head = f.read(GARBAGE_SCAN_BYTES)
+    if tlog:
+        found = b"\xfe" in head or b"\xfd" in head
+    elif head.lstrip().startswith(b"FMT"):
+        return  # a text log: DFReader_text's to judge
+    else:
+        found = b"\xa3\x95" in head
+    if head and not found:
+        kind = "MAVLink frame" if tlog else "DataFlash record"
+        raise SourceError(f"{path}: no {kind} starts in its first {len(head) // 1024} KiB: "
+                          "not a log (or corrupt from its start)")
 
 
 def onboard_value(msg, mtype: str, component: int) -> tuple[int, str, float] | None:
@@ -165,6 +190,8 @@ class MavlinkSource:
                               "bag folder)")
         try:
             self.connection = open_log(url) if self.log else open_link(url)
+        except SourceError:
+            raise
         except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
             raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
@@ -217,6 +244,11 @@ class MavlinkSource:
         #: value) in order, for the replay to take; and their counts by name.
         self.onboard_values: deque = deque(maxlen=ONBOARD_VALUES_KEPT)
         self.onboard_counts: Counter = Counter()
+        #: Whether a log's last record was cut (a .tlog's end mid-record),
+        #: and where its last whole record ended.
+        self.truncated = False
+        self._record_end = 0
+        self._garbage_checked = False
 
     @property
     def forwarded(self) -> list[int]:
@@ -330,6 +362,11 @@ class MavlinkSource:
                 if self.position() >= self._size:
                     return None
                 continue
+            self._check_garbage()
+            if msg is None and not self._dataflash:
+                self._note_cut_record()
+            elif not self._dataflash:
+                self._record_end = connection.f.tell()
             if msg is not None and before is not None and hasattr(msg, "fmt"):
                 # DFReader skips what it cannot read without a word (but a
                 # print): the bytes read beyond the message's own are skipped.
@@ -338,6 +375,34 @@ class MavlinkSource:
                     self.counts.bad_records += 1
                     self.counts.skipped_bytes += skipped
             return msg
+
+    def _note_cut_record(self) -> None:
+        """At the end of a .tlog: bytes after its last whole record are a
+        record the recording cut (a partial stamp or frame), which pymavlink
+        drops without a word: one bad record, and the log is truncated."""
+        tail = self._size - self._record_end
+        if tail > 0 and not self.truncated:
+            self.truncated = True
+            self.counts.bad_records += 1
+            self.counts.skipped_bytes += tail
+
+    def _check_garbage(self) -> None:
+        """A log that is mostly garbage is said early, not after reading it
+        all: past GARBAGE_SCAN_BYTES, SourceError where more than
+        GARBAGE_SHARE of what was read is bytes skipped or records unread."""
+        position = self.position()
+        if self._garbage_checked or position < GARBAGE_SCAN_BYTES:
+            return
+        self._garbage_checked = True
+        skipped = self.counts.skipped_bytes
+        if not self.counts.messages:
+            raise SourceError(f"{self.url}: no message in its first {position // 1024} KiB "
+                              f"({self.counts.bad_records} bad records): not a log, or "
+                              "mostly garbage; not read further")
+        if skipped > GARBAGE_SHARE * position:
+            raise SourceError(f"{self.url}: mostly garbage: of its first {position // 1024} KiB, "
+                              f"{skipped // 1024} KiB are no record ({self.counts.messages} "
+                              "messages): not read further")
 
     def _read_link(self, blocking: bool):
         link = self.link
@@ -559,6 +624,8 @@ class MavlinkSource:
                 # Corrupt bytes; or a message id no dialect here knows, whose
                 # checksum cannot be checked (garbage passes as one).
                 counts.bad_records += 1
+                if self.log:
+                    counts.skipped_bytes += len(getattr(msg, "data", b"") or b"")
                 continue
             counts.messages += 1
             counts.by_type[mtype] += 1

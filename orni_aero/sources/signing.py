@@ -26,6 +26,9 @@ from orni_aero.sources.common import SourceError
 SIGNING_EPOCH, SIGNING_TICK_S = 1420070400, 1e-5
 #: The most bytes a key file may have (a passphrase is a line).
 MAX_KEY_FILE_BYTES = 4096
+#: A passphrase of this many hex digits or more, all hex, looks like a key
+#: mistyped (63 or 65 digits): taken as a passphrase, with a warning.
+HEX_LOOKING = 32
 
 
 def passphrase_key(passphrase: str) -> bytes:
@@ -40,6 +43,12 @@ def read_key_file(path: str) -> tuple[bytes, str | None]:
     name = "mavlink.signing.key_file"
     try:
         info = os.stat(path)
+    except OSError as exc:
+        # The value is not echoed: a passphrase put in the parameter by
+        # mistake (it takes the file's path) would be printed.
+        raise SourceError(f"{name}: cannot read the file it names ({exc.strerror or exc}); "
+                          "it takes the path of a key file, never the key itself") from None
+    try:
         if not stat.S_ISREG(info.st_mode):
             raise SourceError(f"{name}: {path} is not a regular file")
         with open(path, "rb") as f:
@@ -50,22 +59,28 @@ def read_key_file(path: str) -> tuple[bytes, str | None]:
         raise SourceError(f"{name}: {path}: more than {MAX_KEY_FILE_BYTES} bytes; expected a "
                           "passphrase or 64 hex digits")
     try:
-        text = data.decode("ascii").strip("\r\n")
+        # Whitespace around the line is no part of it (an editor's trailing
+        # space or newline would otherwise make another key).
+        text = data.decode("ascii").strip()
     except UnicodeDecodeError:
         raise SourceError(f"{name}: {path}: not ASCII text; expected a passphrase or 64 hex "
                           "digits") from None
     if not text or "\n" in text or any(c not in string.printable for c in text):
         raise SourceError(f"{name}: {path}: expected one line, a passphrase or 64 hex digits")
-    if len(text) == 64 and all(c in string.hexdigits for c in text):
+    hex_looking = all(c in string.hexdigits for c in text) and len(text) >= HEX_LOOKING
+    warnings = []
+    if len(text) == 64 and hex_looking:
         key = bytes.fromhex(text)
     else:
         key = passphrase_key(text)
-    warning = None
+        if hex_looking:
+            warnings.append(f"{name}: {path} holds {len(text)} hex digits, not a key's 64: "
+                            "taken as a passphrase (another key); check the file")
     if info.st_mode & (stat.S_IRGRP | stat.S_IROTH):
-        warning = (f"{name}: {path} is readable by others (mode "
+        warnings.append(f"{name}: {path} is readable by others (mode "
                    f"{stat.S_IMODE(info.st_mode):03o}): anyone who reads it can command the "
                    f"vehicle; chmod 600 {path}")
-    return key, warning
+    return key, "; ".join(warnings) or None
 
 
 def signing_timestamp(now: float | None = None) -> int:

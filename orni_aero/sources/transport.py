@@ -33,6 +33,7 @@ def open_link(url: str):
         def handle_disconnect(self):
             raise LinkLostError("the TCP connection was reset")
 
+    check_link_url(url)
     if url.startswith("tcp:"):
         return QuietTcp(url[4:], source_system=254, retries=0)
     listening = listening_udp_port(url)
@@ -45,6 +46,42 @@ def open_link(url: str):
         # bind of the port fails (Linux checks the flag of the bound socket).
         connection.port.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 0)
     return connection
+
+
+#: The network links pymavlink opens, by their URL's protocol.
+NETWORK_PROTOCOLS = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
+#: What a link URL may be, for an error to name.
+LINK_URL_FORMS = ("udpin:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT, "
+                  "tcpin:HOST:PORT, a serial device (/dev/ttyACM0 or /dev/ttyUSB0,57600), or a "
+                  "log file; HOST an IPv4 address or a name")
+
+
+def check_link_url(url: str) -> None:
+    """Refuse a link URL pymavlink would misread (SourceError, naming the
+    forms taken): an unknown protocol (``bogus:1.2.3.4:5``), a network URL
+    without a port, an IPv6 address (pymavlink's UDP and TCP links are IPv4
+    only), a host name that does not resolve (pymavlink's udpout would say
+    nothing and send nowhere)."""
+    protocol, colon, rest = url.partition(":")
+    if not colon or protocol.startswith(("/", ".")) or "/" in protocol:
+        return  # a device or file path (pymavlink opens it as serial)
+    if protocol not in NETWORK_PROTOCOLS:
+        if protocol.upper().startswith("COM") and protocol[3:].isdigit():
+            return  # a Windows serial port
+        raise SourceError(f"{url}: not a link URL ({protocol!r} is no protocol here); "
+                          f"expected {LINK_URL_FORMS}")
+    if rest.startswith("[") or rest.count(":") > 1:
+        raise SourceError(f"{url}: an IPv6 address: pymavlink's {protocol} links are IPv4 "
+                          f"only; use an IPv4 address or a host name ({LINK_URL_FORMS})")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise SourceError(f"{url}: expected {protocol}:HOST:PORT, PORT from 1 to 65535 "
+                          f"({LINK_URL_FORMS})")
+    try:
+        socket.getaddrinfo(host, int(port), socket.AF_INET)
+    except (OSError, UnicodeError) as exc:
+        raise SourceError(f"{url}: cannot resolve the host {host!r} to an IPv4 address: "
+                          f"{getattr(exc, 'strerror', None) or exc}") from None
 
 
 def listening_udp_port(url: str) -> tuple[str, int] | None:
@@ -77,7 +114,7 @@ def claim_udp_port(url: str, host: str, port: int) -> None:
 def network_endpoint(url: str) -> tuple[str, str, str] | None:
     """(protocol, host, port) of a network URL, None for another link."""
     protocol, _, rest = url.partition(":")
-    if protocol not in ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin"):
+    if protocol not in NETWORK_PROTOCOLS:
         return None
     host, _, port = rest.rpartition(":")
     return ("udp" if protocol.startswith("udp") else "tcp"), host, port

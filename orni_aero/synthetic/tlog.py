@@ -23,7 +23,7 @@ from orni_aero.config import Config, harmonic_triples, parse_flap_source
 from orni_aero.flap_angles import flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.onboard.inputs import MILLI_G
-from orni_aero.report import atomic_path
+from orni_aero.report import atomic_open
 from orni_aero.synthetic.flight import Segment, SyntheticFlight, specific_force, synthesize
 
 #: The built-in test flight (make-log's, and the tests'): steady flapping at
@@ -169,7 +169,7 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
                                    strict=True):
         add(t, source.encode(mav, float(t), raw_value(float(angle), float(frequency)), arg))
     records.sort(key=lambda r: r[0])
-    with atomic_path(path) as temporary, open(temporary, "wb") as f:
+    with atomic_open(path, "wb") as f:
         for t, msg in records:
             f.write(struct.pack(">Q", int((START_TIME + t) * 1e6)) + msg.pack(mav))
     return flight

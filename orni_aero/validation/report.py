@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from orni_aero.design.plots import save_figure
-from orni_aero.report import atomic_path
+from orni_aero.report import atomic_open
 from orni_aero.validation import yeo2011
 from orni_aero.validation.cases import Check
 from orni_aero.variants import VARIANTS
@@ -154,6 +154,6 @@ def write_markdown(checks: list[Check], details: dict, out: Path) -> Path:
              "`orni_aero/validation/data/uvlm_reference.json` (tools/uvlm_reference.py).", "",
              *table_lines(checks), ""]
     path = out / "validation.md"
-    with atomic_path(path) as temporary:
-        Path(temporary).write_text("\n".join(lines))
+    with atomic_open(path, "w") as f:
+        f.write("\n".join(lines))
     return path
