@@ -35,6 +35,8 @@ from orni_aero.design.sweep import MAX_SWEEP_POINTS
 from orni_aero.errors import InputError
 from orni_aero.flap_sources import FLAP_SOURCE_FORMS
 from orni_aero.onboard.inputs import INPUT_TOPICS
+from orni_aero.replay.campaign import FLIGHT_TIMEOUT_S
+from orni_aero.replay.fleet import WORKER_TIMEOUT_S  # Dask itself only when asked for
 from orni_aero.report import (
     PLOT_FORMATS,
     cell,
@@ -95,6 +97,12 @@ def _add_config_arguments(parser: argparse.ArgumentParser, node: str) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE",
                         help="override one key, e.g. --set kinematics.frequency_hz=5")
+
+
+def _add_worker_timeout(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--worker-timeout", type=bounded(float, 1, 86400), metavar="S",
+                        default=WORKER_TIMEOUT_S, help="with --scheduler: how long to wait "
+                        f"for a first Dask worker (default {WORKER_TIMEOUT_S:g} s)")
 
 
 def _config(args):
@@ -214,7 +222,7 @@ def cmd_optimize(args) -> int:
     try:
         if args.scheduler:
             from orni_aero.replay.fleet import Fleet, optimize_on
-            with Fleet(args.scheduler) as fleet:
+            with Fleet(args.scheduler, args.worker_timeout) as fleet:
                 fleet.announce(args.scheduler)
                 result = optimize_on(fleet, cfg)
         else:
@@ -242,7 +250,7 @@ def cmd_sweep(args) -> int:
     values = sweep_values(args.key, args.start, args.stop, args.n)
     if args.scheduler:
         from orni_aero.replay.fleet import Fleet, sweep_on
-        with Fleet(args.scheduler) as fleet:
+        with Fleet(args.scheduler, args.worker_timeout) as fleet:
             fleet.announce(args.scheduler)
             result = sweep_on(fleet, cfg, args.key, values)
     else:
@@ -440,7 +448,10 @@ def cmd_campaign(args, logs: list[str]) -> int:
     check_outputs(logs, names, args.out, args.bags, args.summary, args.config)
     if args.bags:
         refuse_bag_in_bag_folder(f"--out {args.out}", args.out)
-    if args.out and not args.scheduler:  # on a fleet, each worker makes it (and checks)
+    if args.out:  # here; on a fleet each worker also makes it (and so checks it)
+        if os.path.exists(args.out) and not os.path.isdir(args.out):
+            raise InputError(f"--out {args.out}: is a file; expected a folder (made if it "
+                             "does not exist)")
         try:
             Path(args.out).mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -482,7 +493,8 @@ def cmd_campaign(args, logs: list[str]) -> int:
         else:
             jobs = args.jobs or jobs_default()
             rows, interrupted = run_campaign(logs, args.config, args.overrides, args.node,
-                                             jobs, args.out, args.bags, say, names)
+                                             jobs, args.out, args.bags, say, names,
+                                             args.flight_timeout)
             finish(rows, interrupted, f"{jobs} jobs")
     if interrupted:
         return 128 + interrupted
@@ -491,16 +503,28 @@ def cmd_campaign(args, logs: list[str]) -> int:
 
 def _campaign_on_fleet(args, logs, names, say, finish):
     """The campaign on Dask's workers (orni_aero.replay.fleet): the inputs
-    checked on every worker first; a lost scheduler is exit 2 with the rows
-    so far in the summary."""
+    the client sees checked on every worker first (a log the client cannot
+    see either is a row, as in a local campaign); a lost scheduler is exit 2
+    with the rows so far in the summary; a signal while connecting, the
+    empty summary."""
+    from orni_aero.replay.campaign import Stopped
     from orni_aero.replay.fleet import Fleet, run_campaign_on
 
-    with Fleet(args.scheduler) as fleet:
+    try:
+        fleet = Fleet(args.scheduler, args.worker_timeout)
+    except Stopped as exc:
+        finish([], exc.signum, "not connected")
+        return [], exc.signum
+    with fleet:
         workers = fleet.announce(args.scheduler)
-        fleet.check_storage(logs + ([args.config] if args.config else []), args.out)
+        seen = [path for path in logs + ([args.config] if args.config else [])
+                if os.path.exists(path)]
+        fleet.check_storage([os.path.abspath(p) for p in seen],
+                            os.path.abspath(args.out) if args.out else None)
         try:
             rows, interrupted = run_campaign_on(fleet, logs, args.config, args.overrides,
-                                                args.node, args.out, args.bags, names, say)
+                                                args.node, args.out, args.bags, names, say,
+                                                args.flight_timeout)
         except InputError as exc:
             finish(getattr(exc, "rows", []), 0, f"{len(workers)} Dask workers, lost")
             raise
@@ -671,6 +695,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--scheduler", metavar="ADDRESS", help="the starts on Dask, an SLSQP run a "
                    "task: a scheduler (tcp://host:8786) or local:N; docs/fleet.md")
+    _add_worker_timeout(p)
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="cycle results as one numeric key varies")
@@ -684,6 +709,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="L/W, T/D, C_P and eta against KEY")
     p.add_argument("--scheduler", metavar="ADDRESS", help="the points on Dask, in chunks: a "
                    "scheduler (tcp://host:8786) or local:N; docs/fleet.md")
+    _add_worker_timeout(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figures", help="the paper's Figures 4-7 as PNG files")
@@ -728,6 +754,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a campaign on Dask: a running "
                    "scheduler (tcp://host:8786) or local:N (a LocalCluster of N worker "
                    "processes); docs/fleet.md")
+    _add_worker_timeout(p)
+    p.add_argument("--flight-timeout", type=bounded(float, 0, 1e6), metavar="S",
+                   default=FLIGHT_TIMEOUT_S, help="a campaign: a flight still replaying after "
+                   f"S seconds is stopped, a row (default {FLIGHT_TIMEOUT_S:g}; 0: no limit)")
     p.add_argument("--summary", metavar="FILE.csv", help="a campaign: one row per flight")
     p.add_argument("--out", metavar="DIR", help="a campaign: each log's CSV and plot, named "
                    "after the log")
@@ -779,8 +809,8 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"orni-aero: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C (130), or a campaign's SIGTERM (143)
+        return 128 + getattr(exc, "signum", signal.SIGINT)
     except Exception as exc:  # noqa: BLE001 - the last line of defence
         # A bug, not bad input: one line that says so (ORNI_AERO_DEBUG=1 for
         # the traceback), and an exit status of its own.

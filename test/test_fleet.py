@@ -143,47 +143,87 @@ def test_a_log_that_kills_its_worker_twice_is_a_failed_row_not_a_lost_campaign(t
     proc = subprocess.Popen([sys.executable, "-m", "orni_aero", "replay", good, str(doomed),
                              "--json", "--scheduler", local.scheduler_address],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    killed = kill_the_worker_running(client, "doomed", times=2)
+    # Twice among the others (KilledWorker at allowed-failures 1), then twice
+    # again when it is rerun alone (issue 35: a flight queued on a dying
+    # worker is rerun so, and only one that ends its worker alone is a row).
+    killed = kill_the_worker_running(client, "doomed", times=4)
     out, err = proc.communicate(timeout=240)
-    assert len(killed) == 2, err
+    assert len(killed) == 4, err
     rows = json.loads(out)["flights"]
     assert [r["log"] for r in rows] == [good, str(doomed)]
     assert rows[0]["exit_status"] == 0
     assert rows[1]["exit_status"] == 3, rows[1]
-    assert "the flight ended its worker: KilledWorker" in rows[1]["error"]
+    assert "the flight ended its worker, alone on it too: KilledWorker" in rows[1]["error"]
     assert proc.returncode == 1, err  # not every flight estimated; the campaign ran
 
 
-def test_a_worker_that_cannot_see_the_inputs_is_refused_by_name(tmp_path, cluster):
+def extra_worker(address: str, name: str, cwd, view: tuple | None = None):
+    """A worker process of its own (``dask worker``) joined to ``address``,
+    in working folder ``cwd``; with ``view`` (folder, other), in a mount
+    namespace of its own where ``folder`` shows ``other``'s files (a machine
+    whose storage holds other files under the same paths)."""
+    command = [os.path.join(os.path.dirname(sys.executable), "dask"), "worker", address,
+               "--nthreads", "1", "--no-dashboard", "--name", name]
+    if view is not None:
+        command = ["unshare", "-m", "sh", "-c", 'mount --bind "$0" "$1" && shift && exec "$@"',
+                   str(view[1]), str(view[0]), *command]
+    return subprocess.Popen(command, cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def test_workers_get_absolute_paths_and_one_that_sees_other_files_is_refused(tmp_path,
+                                                                            cluster):
+    """Issue 35, item 4: a relative path means the client's file on a worker
+    whose working folder is another (it was that folder's file); a worker
+    that sees another file under the path (its own storage), or none, is
+    refused by name before the first flight."""
     local, client = cluster
-    logs = flights(tmp_path, n=1)[:1]
+    logs_folder = tmp_path / "logs"
+    logs_folder.mkdir()
+    logs = flights(logs_folder, n=1)[:1]
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    # A third worker whose working folder is another: the relative path is no
-    # file there (as on a machine without the shared storage).
-    worker = subprocess.Popen([os.path.join(os.path.dirname(sys.executable), "dask"),
-                               "worker", local.scheduler_address, "--nthreads", "1",
-                               "--no-dashboard", "--name", "blind"],
-                              cwd=elsewhere, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    try:
-        client.wait_for_workers(3, timeout=60)
-        blind = [w for w, info in client.scheduler_info(n_workers=-1)["workers"].items()
-                 if info.get("name") == "blind"]
-        # The path relative to the working folder of this process, of the
-        # cluster's two workers and of the command; not of the third's.
-        relative = os.path.relpath(logs[0])
-        out = os.path.relpath(tmp_path / "out")
-        proc = subprocess.run([sys.executable, "-m", "orni_aero", "replay", relative,
-                               "--scheduler", local.scheduler_address, "--out", out],
-                              capture_output=True, text=True, timeout=120)
-    finally:
-        worker.terminate()
-        worker.wait(30)
-    assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert f"worker {blind[0]} cannot see {relative}" in proc.stderr, proc.stderr
-    assert proc.stderr.count("cannot see") == 1  # the two that can see it are not named
-    assert not (tmp_path / "out" / "good0.csv").exists()  # refused before the first flight
+    # The worker's own folder holds a different flight under the same relative name.
+    (elsewhere / "logs").mkdir()
+    write_tlog(str(elsewhere / "logs" / "good0.tlog"), load_config(),
+               [Segment(6.0, (5.0, 5.0), (8.0, 8.0))], flap_rate_hz=100.0)
+    relative = os.path.relpath(logs[0], tmp_path)
+    local_rows = json.loads(subprocess.run(
+        [sys.executable, "-m", "orni_aero", "replay", relative, relative, "--jobs", "1",
+         "--json"], cwd=tmp_path, capture_output=True, text=True, timeout=120).stdout)
+    other = tmp_path / "other"
+    other.mkdir()
+    write_tlog(str(other / "good0.tlog"), load_config(),
+               [Segment(3.0, (5.0, 5.0), (8.0, 8.0))], flap_rate_hz=100.0)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for name, view, said in (("elsewhere", None, None),
+                             ("another-storage", (logs_folder, other), "sees another"),
+                             ("no-storage", (logs_folder, empty), "cannot see")):
+        worker = extra_worker(local.scheduler_address, name, elsewhere, view)
+        try:
+            client.wait_for_workers(3, timeout=60)
+            joined = [w for w, info in client.scheduler_info(n_workers=-1)["workers"].items()
+                      if info.get("name") == name]
+            proc = subprocess.run([sys.executable, "-m", "orni_aero", "replay", relative,
+                                   relative, "--json", "--scheduler", local.scheduler_address,
+                                   "--out", "out"], cwd=tmp_path, capture_output=True,
+                                  text=True, timeout=120)
+        finally:
+            worker.terminate()
+            worker.wait(30)
+            deadline = time.monotonic() + 30
+            while len(client.scheduler_info(n_workers=-1)["workers"]) > 2 \
+                    and time.monotonic() < deadline:
+                time.sleep(0.1)
+        if said is None:
+            assert proc.returncode == 0, proc.stderr
+            assert json.loads(proc.stdout)["flights"] == local_rows["flights"]
+            assert "3 Dask workers" in proc.stderr
+        else:
+            assert proc.returncode == 2, proc.stdout + proc.stderr
+            assert f"worker {joined[0]} {said} {logs[0]}" in proc.stderr, proc.stderr
+            assert proc.stderr.count(said) == 1  # the two that see it are not named
 
 
 def test_sigterm_ends_a_fleet_campaign_with_the_summary_of_what_finished(tmp_path):

@@ -16,7 +16,7 @@ import math
 import multiprocessing
 import os
 import signal
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +35,12 @@ SUMMARY_COLUMNS = ("log", "output_name", "exit_status", "error", "duration_s", "
                    "calibration_cycles")
 #: Rows a worker keeps of each flight for the summary's means (evenly thinned).
 KEPT_ROWS = 20_000
+#: A campaign's default time limit a flight [s] (--flight-timeout; 0: none):
+#: an hour of log at 500 flap samples a second replays in about ten minutes.
+FLIGHT_TIMEOUT_S = 3600.0
+#: Past its limit, how long a flight's own check may take before its local
+#: worker is ended [s] (a read stuck where the replay cannot look at a clock).
+FLIGHT_TIMEOUT_GRACE_S = 10.0
 
 
 def _identity(path: str):
@@ -138,18 +144,24 @@ def check_outputs(logs: list[str], names: dict[str, str], out: str | None, bag: 
 
 
 def replay_one(log: str, config: str | None, overrides: list[str], node: str,
-               out: str | None, name: str, bag: bool) -> dict:
-    """One flight's summary row (in a worker): never raises."""
+               out: str | None, name: str, bag: bool,
+               flight_timeout_s: float = 0.0) -> dict:
+    """One flight's summary row (in a worker): never raises. A flight still
+    replaying ``flight_timeout_s`` after it started (0: no limit) is
+    stopped, a row with exit 2."""
+    import time
+
     from orni_aero.config import load_config
     from orni_aero.replay.driver import replay
 
+    deadline = time.monotonic() + flight_timeout_s if flight_timeout_s > 0 else None
     row = dict.fromkeys(SUMMARY_COLUMNS, "")
     row["log"], row["output_name"] = log, name
     try:
         cfg = load_config(config, overrides, node)
         outputs = flight_outputs(out, name, bag) if out else {}
         result = replay(log, cfg, csv_path=outputs.get("csv"), bag=outputs.get("bag"),
-                        keep_rows=KEPT_ROWS)
+                        keep_rows=KEPT_ROWS, deadline=deadline)
         summary = result.summary
         if out and summary["estimates"]:
             from orni_aero.design.plots import plot_replay
@@ -233,50 +245,154 @@ def _worker_start() -> None:
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
 
 
-def end_workers(pool: ProcessPoolExecutor) -> None:
-    """The flights in the air dropped, not waited for: the pool's workers
-    ended (Python 3.14's terminate_workers; before it, the worker processes
-    are this process's multiprocessing children)."""
-    terminate = getattr(pool, "terminate_workers", None)
-    if terminate is not None:
-        terminate()
-        return
-    workers = multiprocessing.active_children()
-    pool.shutdown(wait=False, cancel_futures=True)
-    for worker in workers:
-        worker.terminate()
-    for worker in workers:
-        worker.join(timeout=5.0)
+def _worker_main(conn) -> None:
+    """A worker process: replay_one for each flight it is sent, its row sent
+    back, until it is sent None."""
+    _worker_start()
+    while True:
+        try:
+            task = conn.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        conn.send(replay_one(*task))
+
+
+def partial_files(out: str | None, name: str, bag: bool) -> list[str]:
+    """The temporary files (report.OutputFile's ``.NAME.csv.XXXX.part.csv``)
+    that a flight's outputs in ``out`` may have left where its writer was
+    killed."""
+    if not out:
+        return []
+    found = []
+    for path in flight_outputs(out, name, bag).values():
+        where = Path(path)
+        found += glob.glob(os.path.join(glob.escape(str(where.parent)),
+                                        glob.escape(f".{where.name}.") + "*.part*"))
+    return found
+
+
+def remove_partial_files(out: str | None, name: str, bag: bool) -> None:
+    for path in partial_files(out, name, bag):
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+
+
+class FlightWorker:
+    """One worker process of a local campaign and the flight it replays: the
+    main process knows which flight a worker that dies (the out-of-memory
+    killer's SIGKILL) or overruns its time was replaying, so that flight
+    alone is a row and the others go on (a ProcessPoolExecutor breaks whole,
+    and cannot say which)."""
+
+    def __init__(self, context):
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_worker_main, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.log: str | None = None
+        self.started = 0.0
+
+    def give(self, log: str, task: tuple) -> None:
+        self.log, self.started = log, time.monotonic()
+        self.conn.send(task)
+
+    def end(self, kill: bool = False) -> None:
+        if self.process.is_alive():
+            if kill:
+                self.process.kill()
+            else:
+                self.process.terminate()
+        self.process.join(timeout=5.0)
+        self.conn.close()
+
+
+def _killed_row(log: str, name: str, why: str, status: int = 3) -> dict:
+    row = dict.fromkeys(SUMMARY_COLUMNS, "")
+    row.update(log=log, output_name=name, exit_status=status, error=why)
+    return row
 
 
 def run_campaign(logs: list[str], config: str | None, overrides: list[str], node: str,
                  jobs: int, out: str | None, bag: bool, on_row=None,
-                 names: dict[str, str] | None = None) -> tuple[list[dict], int]:
+                 names: dict[str, str] | None = None,
+                 flight_timeout_s: float = 0.0) -> tuple[list[dict], int]:
     """Every log's row, in the order of ``logs`` (``on_row(row)`` as each
     completes), and the signal that interrupted the campaign (0 if none;
-    SIGINT for Ctrl-C, SIGTERM, SIGHUP: the rows done so far)."""
+    SIGINT for Ctrl-C, SIGTERM, SIGHUP: the rows done so far). A flight
+    whose worker is killed is a row (exit 3), one past ``flight_timeout_s``
+    a row (exit 2), and the others go on on a new worker; no temporary file
+    of an unfinished flight is left in ``out``."""
+    from multiprocessing.connection import wait as wait_for
+
     names = names or output_names(logs)
+    context = multiprocessing.get_context()
+    queue = list(reversed(logs))
     rows: dict[str, dict] = {}
+    workers: list[FlightWorker] = []
     interrupted = 0
-    # No max_tasks_per_child: Python 3.11's pool hangs when it replaces a
-    # worker that retired (CPython gh-115634); memory is bounded without it.
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_start)
+
+    def finish(worker: FlightWorker, row: dict) -> None:
+        rows[worker.log] = row
+        worker.log = None
+        if on_row is not None:
+            on_row(row)
+
+    def lose(worker: FlightWorker, why: str, status: int = 3) -> None:
+        log = worker.log
+        worker.end(kill=True)
+        workers.remove(worker)
+        remove_partial_files(out, names[log], bag)
+        finish(worker, _killed_row(log, names[log], why, status))
+
     try:
-        pending = {pool.submit(replay_one, log, config, overrides, node, out, names[log], bag): log
-                   for log in logs}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                log = pending.pop(future)
-                rows[log] = future.result()
-                if on_row is not None:
-                    on_row(rows[log])
+        while queue or any(w.log for w in workers):
+            while queue and (len(workers) < jobs or any(w.log is None for w in workers)):
+                idle = next((w for w in workers if w.log is None), None)
+                if idle is None:
+                    idle = FlightWorker(context)
+                    workers.append(idle)
+                log = queue.pop()
+                idle.give(log, (log, config, overrides, node, out, names[log], bag,
+                                flight_timeout_s))
+            busy = [w for w in workers if w.log is not None]
+            timeout = None
+            if flight_timeout_s > 0:
+                # The worker's own deadline comes first; this one is for a
+                # flight stuck where the replay cannot look at the clock.
+                grace = flight_timeout_s + FLIGHT_TIMEOUT_GRACE_S
+                timeout = max(0.0, min(w.started + grace for w in busy) - time.monotonic())
+            ready = wait_for([w.conn for w in busy] + [w.process.sentinel for w in busy],
+                             timeout)
+            for worker in busy:
+                if worker.conn in ready:
+                    try:
+                        finish(worker, worker.conn.recv())
+                        continue
+                    except (EOFError, OSError):
+                        pass  # it died as it answered: below
+                if worker.conn in ready or worker.process.sentinel in ready:
+                    worker.process.join(timeout=5.0)
+                    code = worker.process.exitcode
+                    how = (f"signal {-code} ({signal.Signals(-code).name})"
+                           if code is not None and code < 0 else f"exit {code}")
+                    lose(worker, f"its worker was killed ({how}): the flight is lost, "
+                         "the campaign went on (out of memory?)")
+                elif flight_timeout_s > 0 and time.monotonic() > worker.started + \
+                        flight_timeout_s + FLIGHT_TIMEOUT_GRACE_S:
+                    lose(worker, f"stopped at its time limit (--flight-timeout "
+                         f"{flight_timeout_s:g} s); its worker ended", status=2)
     except KeyboardInterrupt as exc:
         interrupted = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
-        end_workers(pool)
     finally:
-        if not interrupted:
-            pool.shutdown(wait=True)
+        for worker in workers:
+            if worker.log is None and not interrupted:
+                with contextlib.suppress(OSError):
+                    worker.conn.send(None)
+            worker.end(kill=bool(interrupted or worker.log))
+            if worker.log is not None:
+                remove_partial_files(out, names[worker.log], bag)
     return [rows[log] for log in logs if log in rows], int(interrupted)
 
 

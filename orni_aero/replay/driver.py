@@ -181,7 +181,8 @@ def _row(t: float, result, estimator: AeroEstimator) -> ReplayRow:
 def replay(path: str, cfg: Config, flap_source: str | None = None,
            progress: bool = False, bag: str | None = None,
            topics: dict[str, str] | None = None, csv_path: str | None = None,
-           keep_rows: int | None = None, onboard_csv: str | None = None) -> ReplayResult:
+           keep_rows: int | None = None, onboard_csv: str | None = None,
+           deadline: float | None = None) -> ReplayResult:
     """Replay a MAVLink log (.tlog, .bin), a PX4 log (.ulg) or a rosbag2 bag
     of aero_node's input topics (``topics`` renames them) through the
     estimator.
@@ -197,7 +198,7 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
     replay that estimated: a failure leaves what stood there before. Where
     the log's time jumps (logs concatenated, a reboot), the estimator starts
     afresh. Raises SourceError when the log cannot be read or has no flap
-    samples."""
+    samples, and FlightTimeoutError past ``deadline`` (``time.monotonic()``)."""
     source = open_source(path, cfg, flap_source, topics)
     out = ReplayResult()
     extremes = Extremes()
@@ -213,7 +214,7 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         onboard = OnboardComparison(source) if OnboardComparison.applies(source) else None
         try:
             estimator, start, flap_range = _replay(source, cfg, progress, recorder, sinks,
-                                                   onboard)
+                                                   onboard, deadline)
         except OSError as exc:  # an output on a full disk, a log on a failing one
             raise InputError(f"{exc.filename or path}: {exc.strerror or exc}") from None
         _summarize(out, source, estimator, path, cfg, start, flap_range,
@@ -239,7 +240,12 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
     return out
 
 
-def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None):
+class FlightTimeoutError(InputError):
+    """A replay stopped at its deadline (a campaign's --flight-timeout)."""
+
+
+def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None,
+            deadline: float | None = None):
     estimator = AeroEstimator(cfg)
     bar = None
     if progress and source.size > 2_000_000:
@@ -273,10 +279,14 @@ def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None):
                                  estimator)
             if onboard is not None:
                 onboard.after_flap(result)
-        if bar is not None and n % 2000 == 0:
-            position = source.position()
-            bar.update(position - last_position)
-            last_position = position
+        if n % 2000 == 0:
+            if deadline is not None and time.monotonic() > deadline:
+                raise FlightTimeoutError(f"stopped at its time limit (--flight-timeout), "
+                                    f"{source.position() * 100 // max(source.size, 1)} % read")
+            if bar is not None:
+                position = source.position()
+                bar.update(position - last_position)
+                last_position = position
     if bar is not None:
         bar.close()
     return estimator, start, tuple(flap_range)

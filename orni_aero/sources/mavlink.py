@@ -125,7 +125,7 @@ def _refuse_garbage(path: str, tlog: bool) -> None:
         return  # a text log: DFReader_text's to judge
     else:
         found = b"\xa3\x95" in head
-    if head and not found:
+    if len(head) == GARBAGE_SCAN_BYTES and not found:  # a smaller one is read at once
         kind = "MAVLink frame" if tlog else "DataFlash record"
         raise SourceError(f"{path}: no {kind} starts in its first {len(head) // 1024} KiB: "
                           "not a log (or corrupt from its start)")
