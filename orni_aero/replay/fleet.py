@@ -75,8 +75,12 @@ def _quiet_dask_logs() -> None:
     """Dask's own log lines (a lost connection's tracebacks, reconnection
     attempts) are not this command's output: what went wrong is said once,
     by the command."""
-    for name in ("distributed", "tornado", "bokeh"):
-        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    families = ("distributed", "tornado", "bokeh")
+    # Dask's configuration gives some of its loggers levels of their own
+    # (distributed.client: warning): each one set, not the family's only.
+    for name in [*families, *logging.root.manager.loggerDict]:
+        if name.split(".")[0] in families:
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 def probe_scheduler(address: str, timeout: float) -> None:
