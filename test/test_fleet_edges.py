@@ -295,3 +295,16 @@ def test_a_stopped_fleet_campaign_writes_nothing_after_it_ends(tmp_path, process
     assert sorted(p.name for p in out.iterdir()) == expected, err
     time.sleep(12.0)  # the flights in the air would have ended by now
     assert sorted(p.name for p in out.iterdir()) == expected, err
+
+
+def test_an_existing_file_as_out_is_said_to_be_a_file(tmp_path):
+    """Item 15: not the shared-storage wording."""
+    log = long_flights(tmp_path, 1, seconds=2.0)[0]
+    taken = tmp_path / "taken"
+    taken.write_text("a file\n")
+    for where in (["--scheduler", "local:1"], ["--jobs", "1"]):
+        proc = run_cli("replay", log, log, *where, "--out", taken)
+        assert proc.returncode == 2, proc.stderr
+        assert f"--out {taken}: is a file; expected a folder" in proc.stderr
+        assert "shared storage" not in proc.stderr
+    assert taken.read_text() == "a file\n"
