@@ -164,4 +164,4 @@ def test_with_require_signed_unsigned_frames_never_reach_the_estimator_nor_the_a
     assert spoofed > 100 and sent_by_station > 20
     assert fake.heard[(255, "COMMAND_LONG")] == 0
     assert source.signing.rejected >= spoofed + sent_by_station - 5
-    assert int(values["unsigned frames dropped"]) == source.signing.rejected
+    assert int(values["frames refused: unsigned"]) == source.signing.rejections["unsigned"]

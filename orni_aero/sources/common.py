@@ -188,9 +188,13 @@ def link_problems(source, now: float) -> list[tuple[int, str]]:
     forward = source.forward
     if forward is not None and forward.exposed and forward.to_autopilot:
         problems.append((1, exposed_forward(forward.url)))
+    signing = source.signing
+    mismatch = signing.problem() if signing is not None else None
+    if mismatch is not None:
+        problems.append(mismatch)
     heard_for = now - link.target_since
-    if link.request_streams and heard_for > ANSWER_WITHIN_S and not link.acks \
-            and not link.timesync_answers:
+    if mismatch is None and link.request_streams and heard_for > ANSWER_WITHIN_S \
+            and not link.acks and not link.timesync_answers:
         problems.append((1, f"the autopilot answered none of the node's commands in "
                             f"{heard_for:.0f} s (no stream request acknowledged, no TIMESYNC "
                             "answered): does it reject them, e.g. enforcing MAVLink 2 "
@@ -256,7 +260,10 @@ def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
         f"on (link id {signing.link_id}; unsigned frames "
         f"{'dropped' if signing.require_signed else 'accepted'})")
     if signing is not None:
-        values["unsigned frames dropped"] = str(signing.rejected)
+        values.update({f"signed frames {reason}" if reason == "good" else
+                       f"frames refused: {reason}": str(signing.rejections[reason])
+                       for reason in ("good", "bad signature", "old timestamp",
+                                      "replayed timestamp", "unsigned")})
     identity = getattr(source, "identity", None)
     values["sending as system / component"] = (
         "not yet (the vehicle unheard: HEARTBEAT only)" if identity is None

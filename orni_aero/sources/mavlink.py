@@ -420,6 +420,8 @@ class MavlinkSource:
             self._connected()
         if link.target is not None and self._identity is None:
             self._take_identity()  # before anything but a HEARTBEAT goes out
+        if self.signing is not None:
+            self.signing.keep_time(now)
         link.tick(now)
         if link.target is not None and self.downlink is not None:
             self._downlink(now)
@@ -679,6 +681,8 @@ class MavlinkSource:
         None in the clock's first moments (autopilot.USE_AFTER_S)."""
         link = self.link
         link.heard(msg, mtype, received)
+        if mtype == "SYSTEM_TIME" and self.signing is not None:
+            self.signing.autopilot_time(msg.time_unix_usec)
         meter = self.rates.get(mtype)
         if meter is None:
             meter = self.rates[mtype] = RateMeter()
