@@ -327,7 +327,10 @@ class FakeAutopilot:
                 result = mavlink2.MAV_RESULT_ACCEPTED
                 self.rates[name] = 1e6 / msg.param2
                 self.interval_requests.append((now, name, 1e6 / msg.param2))
-            self._queue(now, self.mav.command_ack_encode(msg.command, result))
+            # Addressed to the requester, as ArduPilot's are.
+            self._queue(now, self.mav.command_ack_encode(msg.command, result, 0, 0,
+                                                         msg.get_srcSystem(),
+                                                         msg.get_srcComponent()))
         elif mtype == "REQUEST_DATA_STREAM":
             self.data_stream_requests.append((msg.req_stream_id, msg.req_message_rate))
             if msg.req_stream_id == mavlink2.MAV_DATA_STREAM_RC_CHANNELS:

@@ -175,7 +175,7 @@ def test_a_file_of_garbage_is_refused_at_once(tmp_path):
     ("bogus:1.2.3.4:5", "not a link URL ('bogus' is no protocol here); expected udpin:"),
     ("udpout:nosuchhost.invalid:14550", "cannot resolve the host 'nosuchhost.invalid'"),
     ("udpin:[::1]:14550", "an IPv6 address: pymavlink's udpin links are IPv4 only"),
-    ("udpin:0.0.0.0:", "expected udpin:HOST:PORT, PORT from 1 to 65535"),
+    ("udpin:0.0.0.0:", "expected udpin:HOST:PORT, PORT from 0 to 65535"),
     ("udpout:nosuchhost.invalid", "expected udpout:HOST:PORT"),
 ])
 def test_a_link_url_pymavlink_would_misread_is_refused_naming_the_forms(url, said):

@@ -119,3 +119,146 @@ def test_signing_timestamps_never_go_behind_a_clock_booted_in_1970(tmp_path, mon
     assert fake.parser.signing.goodsig_count > 10, fake.parser.signing.reject_count
     assert fake.interval_requests and fake.timesync_answered > 0
     assert (tmp_path / "signing.key.timestamp").read_text().strip().isdigit()
+
+
+def unsigned_source(port: int, *more: str) -> MavlinkSource:
+    return MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(overrides=list(more)))
+
+
+def heard_by(sock, seconds: float) -> bytes:
+    sock.settimeout(0.05)
+    got, end = b"", time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            got += sock.recv(65536)
+        except TimeoutError:
+            pass
+    return got
+
+
+def test_a_stranger_on_the_udpin_port_hears_nothing_once_the_autopilot_is_heard():
+    """Item 2 (was: one garbage byte brought 1,169 bytes of the node's
+    traffic in 4 s); a peer named in mavlink.udp_peers is still heard."""
+    import socket
+    port = free_udp_port()
+    friend = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    friend.bind(("127.0.0.1", 0))
+    source = unsigned_source(port, f"mavlink.udp_peers=127.0.0.1:{friend.getsockname()[1]}")
+    fake = FakeAutopilot(UdpTransport(port)).start()
+    reader = Reader(source)
+    stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        time.sleep(2.0)  # the autopilot heard
+        stranger.sendto(b"\x00", ("127.0.0.1", port))
+        friend.sendto(b"\x00", ("127.0.0.1", port))
+        overheard, friend_heard = heard_by(stranger, 4.0), heard_by(friend, 0.5)
+        flaps = len(reader.flaps)
+    finally:
+        fake.stop()
+        reader.stop()
+        stranger.close()
+        friend.close()
+    assert overheard == b"", len(overheard)
+    assert len(friend_heard) > 100  # the node's HEARTBEAT and requests reach the peer named
+    assert source.strangers >= 1 and flaps > 100
+
+
+def test_a_gimbal_heard_first_never_becomes_the_target():
+    """Item 3: a HEARTBEAT of 1/154 with MAV_AUTOPILOT_INVALID, before the
+    autopilot's, on its link."""
+    port = free_udp_port()
+    source = unsigned_source(port)
+    transport = UdpTransport(port)
+    gimbal = mavlink2.MAVLink(None, srcSystem=1, srcComponent=154)
+    reader = Reader(source)
+    for _ in range(3):
+        transport.send(gimbal.heartbeat_encode(mavlink2.MAV_TYPE_GIMBAL,
+                                               mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                               4).pack(gimbal))
+        time.sleep(0.1)
+    fake = FakeAutopilot(transport).start()
+    try:
+        time.sleep(1.5)
+        for _ in range(3):  # and once the autopilot is heard, from its system
+            transport.send(gimbal.heartbeat_encode(mavlink2.MAV_TYPE_GIMBAL,
+                                                   mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                   4).pack(gimbal))
+            time.sleep(0.1)
+        time.sleep(1.5)
+    finally:
+        fake.stop()
+        reader.stop()
+    assert source.link.target == (1, 1)
+    assert source.link.not_autopilot >= 3
+    assert fake.interval_requests  # the requests went to the autopilot, and were answered
+
+
+def test_an_acknowledgement_for_another_never_answers_the_nodes_request():
+    """Item 4: a COMMAND_ACK(FAILED) of SET_MESSAGE_INTERVAL addressed to
+    the ground station (255/190) is not the node's."""
+    port = free_udp_port()
+    source = unsigned_source(port)
+    fake = FakeAutopilot(UdpTransport(port)).start()
+    autopilot = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    reader = Reader(source)
+    try:
+        deadline = time.monotonic() + 5
+        while source.link.target is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        for _ in range(5):
+            fake.transport.send(autopilot.command_ack_encode(
+                mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink2.MAV_RESULT_FAILED, 0, 0, 255,
+                190).pack(autopilot))
+            time.sleep(0.05)
+        time.sleep(2.0)
+    finally:
+        fake.stop()
+        reader.stop()
+    assert source.link.acks_for_others == 5
+    assert "failed" not in source.link.acks, source.link.acks
+    assert all(r.state == "accepted" for r in source.link.streams.requests), \
+        source.link.streams.summary()
+
+
+def answers_to(fake, since: float, mtype: str) -> list:
+    return [m for t, m in fake.messages if t >= since and m.get_type() == mtype
+            and (m.get_srcSystem(), m.get_srcComponent()) == (1, 191)]
+
+
+def test_the_node_answers_as_a_component_and_nothing_addressed_to_others():
+    """Item 5: COMMAND_LONG and COMMAND_INT to 1/191 or broadcast get a
+    COMMAND_ACK (UNSUPPORTED); REQUEST_MESSAGE(PROTOCOL_VERSION) is
+    answered; a PING request is answered to the requester; a command for
+    the autopilot (1/1) is not the node's to answer."""
+    import orni_aero.sources.component  # noqa: F401 - PROTOCOL_VERSION known to the parser
+    port = free_udp_port()
+    source = unsigned_source(port)
+    fake = FakeAutopilot(UdpTransport(port)).start()
+    gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)  # through the autopilot
+    reader = Reader(source)
+    try:
+        deadline = time.monotonic() + 5
+        while source.identity is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        since = time.time()
+        send = fake.transport.send
+        send(gcs.command_long_encode(1, 191, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(gcs))
+        send(gcs.command_int_encode(1, 191, 0, 31000, 0, 0, 0, 0, 0, 0, 0, 0, 0).pack(gcs))
+        send(gcs.command_long_encode(1, 191, 512, 0, 300, 0, 0, 0, 0, 0, 0).pack(gcs))
+        send(gcs.command_long_encode(0, 0, 401, 0, 0, 0, 0, 0, 0, 0, 0).pack(gcs))  # broadcast
+        send(gcs.ping_encode(123456, 7, 0, 0).pack(gcs))
+        send(gcs.command_long_encode(1, 1, 402, 0, 0, 0, 0, 0, 0, 0, 0).pack(gcs))  # not ours
+        send(gcs.command_long_encode(1, 154, 403, 0, 0, 0, 0, 0, 0, 0, 0).pack(gcs))
+        time.sleep(1.0)
+    finally:
+        fake.stop()
+        reader.stop()
+    acks = {(a.command, a.result): (a.target_system, a.target_component)
+            for a in answers_to(fake, since, "COMMAND_ACK")}
+    assert acks == {(400, 3): (255, 190), (31000, 3): (255, 190), (512, 0): (255, 190),
+                    (401, 3): (255, 190)}, acks
+    versions = answers_to(fake, since, "PROTOCOL_VERSION")
+    assert len(versions) == 1 and versions[0].max_version == 200
+    pings = answers_to(fake, since, "PING")
+    assert [(p.time_usec, p.seq, p.target_system, p.target_component) for p in pings] == \
+        [(123456, 7, 255, 190)]

@@ -344,6 +344,19 @@ def pymavlink_counts(path):
         counts[msg.get_type()] += 1
 
 
+def tail_bytes(path) -> int:
+    """The bytes of a .tlog after the last record pymavlink reads (0 for
+    another log)."""
+    from pymavlink import mavutil
+    if path.suffix.lower() != ".tlog":
+        return 0
+    conn = mavutil.mavlogfile(str(path), robust_parsing=True)
+    end = 0
+    while conn.recv_msg() is not None:
+        end = conn.f.tell()
+    return path.stat().st_size - end
+
+
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} (real logs) is absent")
 @pytest.mark.parametrize("name", REAL_LOGS)
 def test_real_logs_replay_end_to_end(name):
@@ -354,7 +367,12 @@ def test_real_logs_replay_end_to_end(name):
     bad = expected.pop("BAD_DATA", 0)
     summary = result.summary
     assert summary["messages"] == sum(expected.values())
-    assert summary["bad_records"] == bad
+    # A record cut at the log's end (pymavlink drops it without a word) is
+    # one bad record more, and said (issue 35): the bytes after the last
+    # record pymavlink returns, counted independently here.
+    cut = int(tail_bytes(path) > 0)
+    assert summary["bad_records"] == bad + cut
+    assert any("truncated" in w for w in summary["warnings"]) == bool(cut)
     assert summary["message_types"] == dict(expected)
     assert summary["flap_samples"] == expected.get("SERVO_OUTPUT_RAW", expected.get("RCOU"))
     assert summary["duration_s"] > 1.0

@@ -163,5 +163,8 @@ def test_with_require_signed_unsigned_frames_never_reach_the_estimator_nor_the_a
     assert len(angles) > 100 and max(angles) < math.radians(35.0)  # none at 45 deg
     assert spoofed > 100 and sent_by_station > 20
     assert fake.heard[(255, "COMMAND_LONG")] == 0
-    assert source.signing.rejected >= spoofed + sent_by_station - 5
+    # The spoofer's datagrams come from another address than the autopilot's:
+    # dropped as a stranger's (issue 36) once the autopilot is heard, else
+    # as unsigned.
+    assert source.signing.rejected + source.strangers >= spoofed + sent_by_station - 5
     assert int(values["frames refused: unsigned"]) == source.signing.rejections["unsigned"]

@@ -352,6 +352,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "ground station or MAVROS) that every message of the live link "
                            "is forwarded to, and whose messages go to the autopilot ('-': "
                            "none)", max_chars=4096, read_only=True),
+        "udp_peers": Key("-", "a udpin mavlink.url: once the autopilot is heard the node "
+                         "sends to its address alone and drops datagrams from any other; "
+                         "these HOST:PORT addresses (comma-separated) are heard and sent to "
+                         "as well ('-': none)", max_chars=4096, read_only=True),
         "signing.key_file": Key("-", "MAVLink 2 signing: a file holding the key, as a "
                                 "passphrase (hashed with SHA-256, as MAVProxy's 'signing "
                                 "setup' and Mission Planner do) or 64 hex digits; every frame "

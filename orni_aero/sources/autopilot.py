@@ -395,6 +395,14 @@ class AutopilotLink:
         self.clock = AutopilotClock()
         self.health = LinkHealth()
         self.target: tuple[int, int] | None = None
+        #: (system, component) the node sends as, once known: a COMMAND_ACK
+        #: counts only where it is addressed so.
+        self.identity: tuple[int, int] | None = None
+        #: HEARTBEATs of the vehicle that are not its autopilot's (a gimbal,
+        #: a camera, another companion: MAV_AUTOPILOT_INVALID), and
+        #: COMMAND_ACKs addressed to others: never taken for the autopilot's.
+        self.not_autopilot = 0
+        self.acks_for_others = 0
         #: When the vehicle was first heard (wall-clock seconds; inf before).
         self.target_since = math.inf
         self.acks: dict[str, int] = {}
@@ -457,6 +465,12 @@ class AutopilotLink:
         """Every message of the chosen vehicle, at its receive time."""
         self.health.heard(now)
         if mtype == "HEARTBEAT":
+            if msg.autopilot == MAV_AUTOPILOT_INVALID or (
+                    self.target is not None and self.target != (msg.get_srcSystem(),
+                                                                msg.get_srcComponent())
+                    and now - self._last_vehicle_heartbeat <= RESTREAM_SILENCE_S):
+                self.not_autopilot += 1  # a gimbal, a camera: not the autopilot
+                return
             if self.target is None or now - self._last_vehicle_heartbeat > RESTREAM_SILENCE_S:
                 if self.target is None:
                     self.target_since = now
@@ -465,6 +479,10 @@ class AutopilotLink:
                 self._next_tick = -math.inf  # the requests at the next read
             self._last_vehicle_heartbeat = now
         elif mtype == "COMMAND_ACK" and msg.command == MAV_CMD_SET_MESSAGE_INTERVAL:
+            if (msg.target_system, msg.target_component) != self.identity \
+                    or (msg.get_srcSystem(), msg.get_srcComponent()) != self.target:
+                self.acks_for_others += 1  # another's (a ground station's request)
+                return
             name = MAV_RESULT.get(msg.result, f"result {msg.result}")
             self.acks[name] = self.acks.get(name, 0) + 1
             if self.request_streams and self.target is not None:

@@ -38,7 +38,12 @@ from orni_aero.flap_sources import FLAP_SOURCES, SERVO
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import carriers
 from orni_aero.onboard.outputs import TELEMETRY_NAMES
-from orni_aero.sources.autopilot import AutopilotClock, AutopilotLink, autopilot_time
+from orni_aero.sources.autopilot import (
+    RESTREAM_SILENCE_S,
+    AutopilotClock,
+    AutopilotLink,
+    autopilot_time,
+)
 from orni_aero.sources.common import (
     PROBLEM_WINDOW_S,
     SourceCounts,
@@ -52,6 +57,7 @@ from orni_aero.sources.transport import (
     RECONNECT_MIN_S,
     LinkLostError,
     open_link,
+    udp_peers,
 )
 from orni_aero.timing import RateMeter
 
@@ -75,6 +81,9 @@ ONBOARD_VALUES_KEPT = 65536
 VEHICLE_TYPES = {"HEARTBEAT", *carriers("mavlink"),
                  *(message for kind in FLAP_SOURCES.values() for message in kind.messages)}
 MAV_TYPE_GCS = 6
+#: A HEARTBEAT's autopilot field of a component that is no autopilot (a
+#: gimbal, a camera, a companion computer, a ground station).
+MAV_AUTOPILOT_INVALID = 8
 
 
 #: Servo messages are looked at for which channels carry values and change
@@ -212,6 +221,20 @@ class MavlinkSource:
         self.rates: dict[str, RateMeter] = {}
         self._autopilot_stamps = mav.time_stamps == "autopilot"
         self._source_system, self._source_component = mav.source_system, mav.source_component
+        #: The node as a component of the vehicle: its answers to what is
+        #: addressed to it (sources.component); a log has none.
+        self.component = None
+        if not self.log:
+            from orni_aero.sources.component import Component
+            self.component = Component()
+        #: udpin: the autopilot's address once heard (the node sends to it
+        #: alone, and drops datagrams from other addresses but
+        #: mavlink.udp_peers), and what was dropped.
+        self._udp_server = False
+        self._peer: tuple[str, int] | None = None
+        self._peer_heard = -math.inf
+        self._extra_peers = udp_peers(mav.udp_peers) if not self.log else set()
+        self.strangers = 0
         #: A .tlog stamped as live (mavlink.log_time_stamps autopilot): its clock.
         self._log_clock = (AutopilotClock() if self.log and url.lower().endswith(".tlog")
                            and mav.log_time_stamps == "autopilot" else None)
@@ -336,7 +359,8 @@ class MavlinkSource:
             if self._want_system is not None:
                 self.counts.system_id = self._want_system
             elif mtype in VEHICLE_TYPES and system not in (0, 255) and not (
-                    mtype == "HEARTBEAT" and getattr(msg, "type", None) == MAV_TYPE_GCS):
+                    mtype == "HEARTBEAT" and (getattr(msg, "type", None) == MAV_TYPE_GCS
+                                              or msg.autopilot == MAV_AUTOPILOT_INVALID)):
                 self.counts.system_id = system
             else:
                 return False
@@ -432,6 +456,9 @@ class MavlinkSource:
             if msg is not None and self.sent.on_link(msg):
                 self.echo_rate.note(now)
                 return None  # what the node sent, looped back by the network
+            if msg is not None and self.component.take(msg, self.connection.mav,
+                                                       self._signed(msg)):
+                return None  # the node's alone: answered, not forwarded
             if msg is not None and self.forward is not None:
                 self.forward.to_endpoint(msg)
             return msg
@@ -442,6 +469,11 @@ class MavlinkSource:
         except Exception:  # bytes pymavlink cannot decode: count them, go on
             self.counts.undecodable += 1
         return None
+
+    def _signed(self, msg) -> bool:
+        """Whether a frame may change the node's settings: signed and passed,
+        where the link is signed; any, where it is not."""
+        return self.signing is None or msg.get_signed()
 
     def _receive(self, timeout: float, blocking: bool):
         """The next message of the live link, or None (after ``timeout`` [s]
@@ -463,7 +495,10 @@ class MavlinkSource:
         # pymavlink, an exception (a wait on a port with data returns at once).
         if blocking and not connection.select(timeout):
             return None
-        data = connection.recv(READ_BYTES)
+        if self._udp_server:
+            data, address = self._receive_datagram(connection)
+        else:
+            data, address = connection.recv(READ_BYTES), None
         if not data:
             return None
         received = time.time()  # when the bytes were read, before the parsing
@@ -479,8 +514,46 @@ class MavlinkSource:
             return None
         for msg in messages:
             msg._timestamp = received
+            msg._peer = address
+        if address is not None and address == self._peer:
+            self._peer_heard = received
         self._parsed.extend(messages[1:])
         return messages[0]
+
+    def _receive_datagram(self, connection) -> tuple[bytes, tuple | None]:
+        """A datagram of a udpin link, and its sender. Once the autopilot is
+        heard, one from any other address (but mavlink.udp_peers) is dropped
+        and counted (``strangers``): pymavlink's udpin would answer every
+        address it ever heard from, so one stray byte made a stranger hear
+        all the node sends. After RESTREAM_SILENCE_S without the autopilot
+        the address is free again (it may come back on another port)."""
+        try:
+            data, address = connection.port.recvfrom(READ_BYTES)
+        except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+            return b"", None
+        peer = self._peer
+        if peer is not None and address != peer and address not in self._extra_peers:
+            if time.time() - self._peer_heard < RESTREAM_SILENCE_S:
+                self.strangers += 1
+                return b"", None
+            self._peer = None  # the autopilot silent: it may be heard anew
+            connection.clients.clear()
+        if peer is None:
+            connection.clients.add(address)  # as pymavlink: heard, so answered
+            connection.clients_last_alive[address] = time.time()
+        return data, address
+
+    def _lock_peer(self, address: tuple[str, int] | None) -> None:
+        """The autopilot is heard at ``address``: the node sends to it (and
+        to mavlink.udp_peers) alone."""
+        if not self._udp_server or address is None:
+            return
+        self._peer, self._peer_heard = address, time.time()
+        clients = self.connection.clients
+        clients.clear()
+        clients.update({address, *self._extra_peers})
+        for peer in clients:
+            self.connection.clients_last_alive[peer] = time.time()
 
     def _take_identity(self) -> None:
         """The vehicle is heard: the node sends as a component of it
@@ -492,6 +565,7 @@ class MavlinkSource:
         mav = connection.mav
         mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
         self._identity = (mav.srcSystem, mav.srcComponent)
+        self.component.identity = self.link.identity = self._identity
 
     @property
     def identity(self) -> tuple[int, int] | None:
@@ -530,9 +604,12 @@ class MavlinkSource:
             self.signing.set_up(connection, "link")
         mav = connection.mav
         mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
-        self._identity = None
+        self._identity = self.component.identity = self.link.identity = None
         mav.set_send_callback(self.sent.own)
         self._datagrams = isinstance(self.connection, mavutil.mavudp)
+        self._udp_server = self._datagrams and self.connection.udp_server
+        if self._udp_server and self._peer is not None:
+            self._lock_peer(self._peer)  # a reopened port: the autopilot as before
         self._framer = Framer()
         self.link.connected(self.connection)
 
@@ -680,7 +757,10 @@ class MavlinkSource:
         has one (and mavlink.time_stamps is autopilot), else its receive time;
         None in the clock's first moments (autopilot.USE_AFTER_S)."""
         link = self.link
+        target = link.target
         link.heard(msg, mtype, received)
+        if link.target != target:
+            self._lock_peer(getattr(msg, "_peer", None))
         if mtype == "SYSTEM_TIME" and self.signing is not None:
             self.signing.autopilot_time(msg.time_unix_usec)
         meter = self.rates.get(mtype)

@@ -74,14 +74,34 @@ def check_link_url(url: str) -> None:
         raise SourceError(f"{url}: an IPv6 address: pymavlink's {protocol} links are IPv4 "
                           f"only; use an IPv4 address or a host name ({LINK_URL_FORMS})")
     host, sep, port = rest.rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise SourceError(f"{url}: expected {protocol}:HOST:PORT, PORT from 1 to 65535 "
-                          f"({LINK_URL_FORMS})")
+    lowest = 0 if protocol in ("udpin", "udp", "tcpin") else 1  # 0: any free port, listening
+    if not sep or not host or not port.isdigit() or not lowest <= int(port) < 65536:
+        raise SourceError(f"{url}: expected {protocol}:HOST:PORT, PORT from {lowest} to "
+                          f"65535 ({LINK_URL_FORMS})")
     try:
         socket.getaddrinfo(host, int(port), socket.AF_INET)
     except (OSError, UnicodeError) as exc:
         raise SourceError(f"{url}: cannot resolve the host {host!r} to an IPv4 address: "
                           f"{getattr(exc, 'strerror', None) or exc}") from None
+
+
+def udp_peers(text: str) -> set[tuple[str, int]]:
+    """mavlink.udp_peers: the addresses ("HOST:PORT,HOST:PORT"; '-': none)
+    a udpin link also talks with once the autopilot is heard (a second
+    radio, a ground station sending to the node's port), as (IPv4, port)."""
+    peers = set()
+    for item in text.split(","):
+        item = item.strip()
+        if not item or item == "-":
+            continue
+        host, _, port = item.rpartition(":")
+        try:
+            address = socket.getaddrinfo(host, int(port), socket.AF_INET)[0][4]
+        except (OSError, ValueError, UnicodeError):
+            raise SourceError(f"mavlink.udp_peers: {item!r}: expected HOST:PORT, HOST an "
+                              "IPv4 address or a name that resolves") from None
+        peers.add((address[0], address[1]))
+    return peers
 
 
 def listening_udp_port(url: str) -> tuple[str, int] | None:
