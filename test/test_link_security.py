@@ -262,3 +262,44 @@ def test_the_node_answers_as_a_component_and_nothing_addressed_to_others():
     pings = answers_to(fake, since, "PING")
     assert [(p.time_usec, p.seq, p.target_system, p.target_component) for p in pings] == \
         [(123456, 7, 255, 190)]
+
+
+def test_everything_the_node_sends_counts_against_the_budget(tmp_path):
+    """Item 7: values, TIMESYNC, HEARTBEAT, commands and answers in one
+    account, by kind, within telemetry.max_bytes_per_s (the values thinned
+    first); measured on the node's own sends, signed, at the defaults."""
+    from common import feed_flight
+
+    from orni_aero.onboard.estimator import AeroEstimator, Estimate
+    from orni_aero.sources.telemetry import attach_downlink
+    from orni_aero.synthetic.flight import Segment, synthesize
+
+    cfg = load_config()
+    estimator = AeroEstimator(cfg)
+    estimates = [r for r in feed_flight(estimator, synthesize([Segment(2.0)], rate_hz=200.0))
+                 if isinstance(r, Estimate)]
+    port = free_udp_port()
+    source = signed_source(tmp_path, port)
+    downlink = attach_downlink(source, load_config(overrides=[
+        f"mavlink.signing.key_file={key_file(tmp_path)}"]))
+    fake = FakeAutopilot(UdpTransport(port), signing_key=KEY).start()
+    reader = Reader(source)
+    try:
+        end = time.monotonic() + 9.0
+        i = 0
+        while time.monotonic() < end:
+            downlink.offer(estimates[i % len(estimates)])  # a new estimate at 20 Hz
+            i += 1
+            time.sleep(0.05)
+        now = time.time()
+        total, kinds = source.sent_bytes.bytes_per_s(now), source.sent_bytes.by_kind(now)
+        _, _, values = source_status(source, now)
+    finally:
+        fake.stop()
+        reader.stop()
+    print(f"bytes a second by kind: {kinds} (total {total:.0f})")
+    assert total <= cfg.telemetry.max_bytes_per_s, kinds
+    assert {"values", "TIMESYNC", "HEARTBEAT"} <= set(kinds), kinds
+    assert kinds["values"] > 300  # most of the budget is the pilot's values
+    assert values["bytes sent a second: values"] == f"{kinds['values']:.0f}"
+    assert fake.heard[(1, "NAMED_VALUE_FLOAT")] > 50

@@ -79,7 +79,8 @@ def test_a_rate_beyond_the_budget_is_refused_with_the_numbers():
 
 
 def test_status_texts_say_each_change_once_at_most_every_interval():
-    texts = StatusTexts(min_interval_s=5.0)
+    texts = StatusTexts(min_interval_s=5.0, lasts_s=0.0)
+    texts.link_up(0.0)
     texts.update("flap", 2, "flap input lost", 0.0)  # never there yet: silent
     texts.update("airspeed", 2, "airspeed missing", 0.0)
     assert list(texts.out) == [(3, "Aero: airspeed missing")]
@@ -101,6 +102,26 @@ def test_status_texts_say_each_change_once_at_most_every_interval():
     assert not texts.out
     texts.update("stall", 1, "x" * 80, 30.0)
     assert len(texts.out[-1][1]) == STATUSTEXT_CHARS and texts.out[-1][0] == 4
+
+
+def test_no_condition_is_announced_before_its_input_was_due_nor_a_flicker():
+    """Issue 36, item 8: at link-up the airspeed has not come yet: no
+    "airspeed missing" until its timeout has run from link-up; a change
+    said only once it has lasted (CHANGE_LASTS_S), so a flicker says
+    nothing; and a real absence is still said."""
+    texts = StatusTexts(min_interval_s=5.0, due_s={"airspeed": 2.0})
+    texts.update("airspeed", 2, "airspeed missing", 0.0)  # before the link: nothing
+    texts.link_up(10.0)
+    for t in (10.0, 10.5, 11.0, 11.9):  # within its timeout of link-up
+        texts.update("airspeed", 2, "airspeed missing", t)
+    texts.update("airspeed", 0, "airspeed back", 12.0)  # it came: nothing was said
+    texts.update("stall", 1, "stall 40% of the span", 12.5)  # a flicker of 0.4 s
+    texts.update("stall", 0, "stall over", 12.9)
+    texts.flush(20.0)
+    assert not texts.out
+    for t in (30.0, 30.5, 31.0):  # gone for good: said once it has lasted 1 s
+        texts.update("airspeed", 2, "airspeed missing", t)
+    assert list(texts.out) == [(3, "Aero: airspeed missing")]
 
 
 def test_the_downlink_writes_the_latest_estimates_values_at_its_rate():

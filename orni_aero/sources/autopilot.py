@@ -363,7 +363,7 @@ class LinkHealth:
 
 #: How often the companion sends its HEARTBEAT and a TIMESYNC request [s]
 #: (TIMESYNC: 80 round trips a window, of which the fastest counts).
-HEARTBEAT_PERIOD_S, TIMESYNC_PERIOD_S = 1.0, 0.25
+HEARTBEAT_PERIOD_S, TIMESYNC_PERIOD_S, TIMESYNC_HELD_PERIOD_S = 1.0, 0.25, 0.5
 #: For TIMESYNC_BURST_S after the link opens or the autopilot reboots, round
 #: trips every TIMESYNC_BURST_PERIOD_S [s], so that the clock settles fast.
 TIMESYNC_BURST_S, TIMESYNC_BURST_PERIOD_S = 2.0, 0.05
@@ -442,7 +442,10 @@ class AutopilotLink:
             if self._burst_until == math.inf:
                 self._burst_until = now + TIMESYNC_BURST_S
             burst = now < self._burst_until  # round trips fast while the clock settles
-            self._next_timesync = now + (TIMESYNC_BURST_PERIOD_S if burst
+            # Once the clock holds its offset, round trips at half the rate:
+            # they cost the radio's budget (telemetry.max_bytes_per_s).
+            self._next_timesync = now + (TIMESYNC_BURST_PERIOD_S if burst else
+                                         TIMESYNC_HELD_PERIOD_S if self.clock.settled
                                          else TIMESYNC_PERIOD_S)
             ns = int(now * 1e9)
             self._timesync_sent = {ns: now}  # only the latest request is answered

@@ -268,11 +268,19 @@ def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
     values["sending as system / component"] = (
         "not yet (the vehicle unheard: HEARTBEAT only)" if identity is None
         else f"{identity[0]} / {identity[1]}")
+    sent_bytes = getattr(source, "sent_bytes", None)
+    if sent_bytes is not None:
+        values["bytes sent a second"] = f"{sent_bytes.bytes_per_s(now):.0f}"
+        values.update({f"bytes sent a second: {kind}": f"{rate:.0f}"
+                       for kind, rate in sent_bytes.by_kind(now).items()})
+    values["datagrams from strangers (dropped)"] = str(getattr(source, "strangers", 0))
     downlink = getattr(source, "downlink", None)
     if downlink is not None:
         values["telemetry bytes a second"] = f"{downlink.bytes_per_s(now):.0f}"
         values["telemetry budget [B/s]"] = f"{downlink.plan.max_bytes_per_s:g}"
         values.update({f"{kind} sent": str(n) for kind, n in downlink.sent.items()})
+        values.update({f"{kind} thinned for the budget": str(n)
+                       for kind, n in downlink.thinned.items()})
     return level, message, values
 
 

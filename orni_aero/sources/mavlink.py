@@ -52,6 +52,7 @@ from orni_aero.sources.common import (
 from orni_aero.sources.forwarding import Forwarder, SentMessages
 from orni_aero.sources.framing import Framer
 from orni_aero.sources.signing import link_signing
+from orni_aero.sources.telemetry import SentBytes
 from orni_aero.sources.transport import (
     RECONNECT_MAX_S,
     RECONNECT_MIN_S,
@@ -221,6 +222,8 @@ class MavlinkSource:
         self.rates: dict[str, RateMeter] = {}
         self._autopilot_stamps = mav.time_stamps == "autopilot"
         self._source_system, self._source_component = mav.source_system, mav.source_component
+        #: Every frame the node sends on the link, by kind, rated.
+        self.sent_bytes = SentBytes()
         #: The node as a component of the vehicle: its answers to what is
         #: addressed to it (sources.component); a log has none.
         self.component = None
@@ -470,6 +473,13 @@ class MavlinkSource:
             self.counts.undecodable += 1
         return None
 
+    def _sending(self, mavmsg, *_) -> None:
+        """pymavlink's send callback: each frame the node itself sends is
+        remembered (an echo of it is dropped) and counted against the
+        budget (telemetry.max_bytes_per_s)."""
+        self.sent.own(mavmsg)
+        self.sent_bytes.note(mavmsg)
+
     def _signed(self, msg) -> bool:
         """Whether a frame may change the node's settings: signed and passed,
         where the link is signed; any, where it is not."""
@@ -605,7 +615,7 @@ class MavlinkSource:
         mav = connection.mav
         mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
         self._identity = self.component.identity = self.link.identity = None
-        mav.set_send_callback(self.sent.own)
+        mav.set_send_callback(self._sending)
         self._datagrams = isinstance(self.connection, mavutil.mavudp)
         self._udp_server = self._datagrams and self.connection.udp_server
         if self._udp_server and self._peer is not None:

@@ -106,27 +106,48 @@ def pilot_conditions(snapshot) -> list[tuple[str, int, str]]:
     return out
 
 
+#: A condition is said only once it has lasted this long [s]: a flicker
+#: (an input late by a moment, then back) is not read aloud to the pilot.
+CHANGE_LASTS_S = 1.0
+
+
 class StatusTexts:
     """The changes a pilot must hear, as (severity, text) once each: a
-    diagnostic condition that starts or ends (``update``), at most one text
-    per kind every telemetry.statustext_min_interval_s (the latest change
-    waits and goes when the interval is over; a change undone meanwhile
-    sends nothing)."""
+    diagnostic condition that starts or ends (``update``) and lasts
+    ``lasts_s``, at most one text per kind every
+    telemetry.statustext_min_interval_s (the latest change waits and goes
+    when the interval is over; a change undone meanwhile sends nothing).
+    No condition is announced before its input was due: a kind of ``due_s``
+    (kind -> its timeout [s]) is not said to be wrong until that long after
+    the link came up (``link_up``); before it, nothing is said."""
 
     #: Kinds that are "lost" only once they were there: silent until first OK.
     SILENT_UNTIL_OK = frozenset({"flap", "tracker"})
 
-    def __init__(self, min_interval_s: float):
-        self.min_interval_s = min_interval_s
+    def __init__(self, min_interval_s: float, lasts_s: float = CHANGE_LASTS_S,
+                 due_s: dict[str, float] | None = None):
+        self.min_interval_s, self.lasts_s = min_interval_s, lasts_s
+        self.due_s = due_s or {}
+        self.started: float | None = None
         self._state: dict[str, tuple[int, str]] = {}   # kind -> (level, text) last sent
-        self._pending: dict[str, tuple[int, str]] = {}
+        self._pending: dict[str, tuple[int, str, float]] = {}  # ... and since when
         self._sent_at: dict[str, float] = {}
         self.out: deque[tuple[int, str]] = deque(maxlen=64)
+
+    def link_up(self, now: float) -> None:
+        """The link came up (the vehicle heard): the inputs' timeouts run
+        from now."""
+        if self.started is None:
+            self.started = now
 
     def update(self, kind: str, level: int, text: str, now: float) -> None:
         """The condition ``kind`` is now at ``level`` (0 OK, 1 WARN, 2
         ERROR), said by ``text`` (at most STATUSTEXT_CHARS with the prefix).
         A kind first seen at OK says nothing."""
+        if self.started is None:
+            return  # no link yet to say it on: its state is taken at link-up
+        if level and now - self.started < self.due_s.get(kind, 0.0):
+            return  # its input not due yet: no alarm
         if kind in self.SILENT_UNTIL_OK and kind not in self._state:
             if level == 0:
                 self._state[kind] = (0, text)
@@ -135,18 +156,66 @@ class StatusTexts:
         if (level, text) == current or (level == 0 and current[0] == 0):
             self._pending.pop(kind, None)
             return
-        self._pending[kind] = (level, text)
+        pending = self._pending.get(kind)
+        since = pending[2] if pending is not None and pending[:2] == (level, text) else now
+        self._pending[kind] = (level, text, since)
         self.flush(now)
 
     def flush(self, now: float) -> None:
-        for kind, (level, text) in list(self._pending.items()):
-            if now - self._sent_at.get(kind, -math.inf) < self.min_interval_s:
+        for kind, (level, text, since) in list(self._pending.items()):
+            if now - since < self.lasts_s or \
+                    now - self._sent_at.get(kind, -math.inf) < self.min_interval_s:
                 continue
             del self._pending[kind]
             self._state[kind] = (level, text)
             self._sent_at[kind] = now
             self.out.append((SEVERITY_OF_LEVEL[level],
                              (STATUSTEXT_PREFIX + text)[:STATUSTEXT_CHARS]))
+
+
+#: What the node sends, by kind, for the budget's account.
+SENT_KIND = {"NAMED_VALUE_FLOAT": "values", "STATUSTEXT": "texts", "TIMESYNC": "TIMESYNC",
+             "HEARTBEAT": "HEARTBEAT", "COMMAND_LONG": "commands",
+             "REQUEST_DATA_STREAM": "commands", "COMMAND_ACK": "answers", "PING": "answers",
+             "PROTOCOL_VERSION": "answers", "PARAM_VALUE": "parameters"}
+
+
+class SentBytes:
+    """Every frame the node itself sends on the link (pymavlink's send
+    callback: values, texts, TIMESYNC, HEARTBEAT, commands, answers,
+    parameters; not what it forwards), rated over BUDGET_WINDOW_S, by kind."""
+
+    def __init__(self, clock=None):
+        import time
+        self._clock = clock or time.time
+        self._window: deque[tuple[float, int, str]] = deque()
+        self._in_window = 0
+
+    def note(self, mavmsg, *_) -> None:
+        """pymavlink's send callback."""
+        now = self._clock()
+        n = len(mavmsg.get_msgbuf())
+        self._window.append((now, n, SENT_KIND.get(mavmsg.get_type(), "other")))
+        self._in_window += n
+        self._trim(now)
+
+    def _trim(self, now: float) -> None:
+        while self._window and self._window[0][0] < now - BUDGET_WINDOW_S:
+            self._in_window -= self._window.popleft()[1]
+
+    def in_window(self, now: float) -> int:
+        self._trim(now)
+        return self._in_window
+
+    def bytes_per_s(self, now: float) -> float:
+        return self.in_window(now) / BUDGET_WINDOW_S
+
+    def by_kind(self, now: float) -> dict[str, float]:
+        self._trim(now)
+        out: dict[str, float] = {}
+        for _, n, kind in self._window:
+            out[kind] = out.get(kind, 0.0) + n / BUDGET_WINDOW_S
+        return dict(sorted(out.items()))
 
 
 class Downlink:
@@ -156,14 +225,27 @@ class Downlink:
     pymavlink ``mav`` (``extra``: writers of the same bytes, the forward
     endpoint); the bytes sent are rated over BUDGET_WINDOW_S."""
 
-    def __init__(self, plan: TelemetryPlan, texts: StatusTexts):
+    def __init__(self, plan: TelemetryPlan, texts: StatusTexts,
+                 link_bytes: SentBytes | None = None):
         self.plan, self.texts = plan, texts
         self._period = 1.0 / plan.rate_hz if plan.rate_hz > 0 else math.inf
         self._next = -math.inf
         self._latest = None
         self._sent_estimate = None
         self.sent = {"NAMED_VALUE_FLOAT": 0, "STATUSTEXT": 0}
+        #: Values not sent, and texts dropped, to keep within the budget.
+        self.thinned = {"values": 0, "texts": 0}
         self._bytes: deque[tuple[float, int]] = deque()
+        #: Everything the node sends on the link, the budget's account (its
+        #: own sends alone where none is given).
+        self.link_bytes = link_bytes
+
+    def _room(self, now: float, n: int) -> bool:
+        """Whether ``n`` bytes more keep the link's bytes within the budget
+        over the window."""
+        sent = (self.link_bytes.in_window(now) if self.link_bytes is not None
+                else sum(b for _, b in self._bytes))
+        return sent + n <= self.plan.max_bytes_per_s * BUDGET_WINDOW_S
 
     def offer(self, estimate) -> None:
         """The latest estimate (any thread: a reference swap)."""
@@ -184,9 +266,14 @@ class Downlink:
         """Send what is due; ``boot_ms_of(estimate)``: the time_boot_ms its
         values go with."""
         texts = self.texts
+        texts.link_up(now)
         texts.flush(now)
+        signed = self.plan.signed
         while texts.out:
             severity, text = texts.out.popleft()
+            if not self._room(now, frame_bytes(STATUSTEXT_PAYLOAD, signed)):
+                self.thinned["texts"] += 1  # over the budget even with the values thinned
+                continue
             self._send(now, mav, mav.statustext_encode(severity, text.encode()), extra,
                        "STATUSTEXT")
         if now < self._next:
@@ -195,9 +282,15 @@ class Downlink:
         estimate = self._latest
         if estimate is None or estimate is self._sent_estimate:
             return
+        values = telemetry_values(estimate)
+        # The values give way first: a text may still go out within the budget.
+        if not self._room(now, len(values) * frame_bytes(NAMED_VALUE_FLOAT_PAYLOAD, signed)
+                          + frame_bytes(STATUSTEXT_PAYLOAD, signed)):
+            self.thinned["values"] += 1
+            return
         self._sent_estimate = estimate
         autopilot_ms = boot_ms_of(estimate)
-        for name, value in telemetry_values(estimate):
+        for name, value in values:
             self._send(now, mav, mav.named_value_float_encode(autopilot_ms, name.encode(),
                                                               value), extra,
                        "NAMED_VALUE_FLOAT")
@@ -220,6 +313,9 @@ def attach_downlink(source, cfg: Config) -> Downlink | None:
         return None
     signed = getattr(source, "signing", None) is not None
     downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, signed),
-                        StatusTexts(cfg.telemetry.statustext_min_interval_s))
+                        StatusTexts(cfg.telemetry.statustext_min_interval_s,
+                                    due_s={"airspeed": cfg.inputs.airspeed_error_timeout_s,
+                                           "flap": cfg.inputs.flap_error_timeout_s}),
+                        getattr(source, "sent_bytes", None))
     source.downlink = downlink
     return downlink
