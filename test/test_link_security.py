@@ -303,3 +303,82 @@ def test_everything_the_node_sends_counts_against_the_budget(tmp_path):
     assert kinds["values"] > 300  # most of the budget is the pilot's values
     assert values["bytes sent a second: values"] == f"{kinds['values']:.0f}"
     assert fake.heard[(1, "NAMED_VALUE_FLOAT")] > 50
+
+
+def raw_frame(msgid: int, payload: bytes, system: int = 1, component: int = 1) -> bytes:
+    """A MAVLink 2 frame of a message id no dialect here knows (its checksum
+    as its sender's dialect would make it: not checkable here)."""
+    header = bytes([0xFD, len(payload), 0, 0, 7, system, component,
+                    msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16])
+    return header + payload + b"\x12\x34"
+
+
+def test_forwarding_routes_as_a_router_does():
+    """Item 10: a frame of an unknown id goes on raw; a ground station's
+    command for a system not on the autopilot's side (42/1) and one for the
+    node itself do not go to the autopilot (the node's is answered on the
+    endpoint); SETUP_SIGNING never goes to the endpoint."""
+    import socket
+    port = free_udp_port()
+    station = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    station.bind(("127.0.0.1", 0))
+    station.settimeout(0.05)
+    source = unsigned_source(port, "mavlink.forward_url=udpout:127.0.0.1:"
+                             f"{station.getsockname()[1]}")
+    fake = FakeAutopilot(UdpTransport(port)).start()
+    reader = Reader(source)
+    gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    autopilot = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    unknown = raw_frame(44000, b"orni-aero raw frame")  # in no dialect, "all" neither
+    received = b""
+    try:
+        deadline = time.monotonic() + 5
+        node = None
+        while time.monotonic() < deadline and (node is None or source.identity is None):
+            try:
+                data, node = station.recvfrom(65536)
+                received += data
+            except TimeoutError:
+                pass
+        fake.transport.send(unknown)
+        fake.transport.send(autopilot.setup_signing_encode(255, 190, bytes(range(32)),
+                                                           12345).pack(autopilot))
+        for _ in range(2):  # the station heard first (as its HEARTBEATs are, at 1 Hz)
+            station.sendto(gcs.heartbeat_encode(6, 8, 0, 0, 4).pack(gcs), node)
+            time.sleep(0.2)
+        since = time.time()
+        for _ in range(3):
+            station.sendto(gcs.heartbeat_encode(6, 8, 0, 0, 4).pack(gcs), node)
+            station.sendto(gcs.command_long_encode(42, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+                           .pack(gcs), node)
+            station.sendto(gcs.command_long_encode(1, 191, 401, 0, 0, 0, 0, 0, 0, 0, 0)
+                           .pack(gcs), node)
+            station.sendto(gcs.command_long_encode(1, 1, 402, 0, 0, 0, 0, 0, 0, 0, 0)
+                           .pack(gcs), node)
+            time.sleep(0.1)
+        station.sendto(gcs.heartbeat_encode(6, 8, 0, 0, 4).pack(gcs), node)
+        end = time.monotonic() + 1.5
+        while time.monotonic() < end:
+            try:
+                received += station.recv(65536)
+            except TimeoutError:
+                pass
+    finally:
+        fake.stop()
+        reader.stop()
+        station.close()
+    commands = [m.command for t, m in fake.messages if t >= since
+                and m.get_type() == "COMMAND_LONG" and m.get_srcSystem() == 255]
+    # Only the one for the autopilot (one of them at least: pymavlink's udpout
+    # endpoint may hand over the first of its datagrams twice, the second
+    # then dropped as an echo of the first with its neighbours).
+    assert commands and set(commands) == {402}, commands
+    assert unknown in received  # the unknown id's frame, byte for byte
+    parser = mavlink2.MAVLink(None)
+    parser.robust_parsing = True
+    heard = [m for m in parser.parse_buffer(received) or [] if m.get_type() != "BAD_DATA"]
+    assert not [m for m in heard if m.get_type() == "SETUP_SIGNING"]
+    acks = [m for m in heard if m.get_type() == "COMMAND_ACK" and m.command == 401]
+    assert len(acks) == 3 and all((m.get_srcSystem(), m.get_srcComponent()) == (1, 191)
+                                  for m in acks)
+    assert source.forward.routes.no_route >= 3

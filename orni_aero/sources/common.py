@@ -41,6 +41,8 @@ class SourceCounts:
 
     messages: int = 0
     bad_records: int = 0
+    #: A live link's frames of message ids the dialect lacks (forwarded raw).
+    unknown_ids: int = 0
     undecodable: int = 0
     other_system: int = 0
     #: Messages of an autopilot clock's first moments, not used (their

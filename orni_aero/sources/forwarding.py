@@ -138,6 +138,33 @@ class SentMessages:
         return True
 
 
+#: Never forwarded to the endpoint: it carries a signing key in clear.
+NEVER_TO_ENDPOINT = frozenset({"SETUP_SIGNING"})
+
+
+class Routes:
+    """Where a targeted message goes, as a MAVLink router sends it
+    (mavlink-router, ArduPilot's routing): to the side where its target
+    system was seen (the link: the autopilot's side; the endpoint: the
+    ground station's), never to the other, and nowhere while that system is
+    unseen (``no_route`` counts them). A message that names no target, or
+    system 0, goes everywhere."""
+
+    def __init__(self):
+        self.seen = {"link": set(), "endpoint": set()}
+        self.no_route = 0
+
+    def heard(self, side: str, msg) -> None:
+        self.seen[side].add(msg.get_srcSystem())
+
+    def goes(self, msg, side: str) -> bool:
+        system = getattr(msg, "target_system", 0)
+        if not system or system in self.seen[side]:
+            return True
+        self.no_route += 1
+        return False
+
+
 class Forwarder:
     """The forward endpoint of a live link: what the link receives goes to it
     (``to_endpoint``), what it sends goes to the link (``to_link``), both as
@@ -162,6 +189,10 @@ class Forwarder:
         self.url, self.sent, self.echo_rate = url, sent, echo_rate
         self.to_autopilot = to_autopilot
         self.forwarded = [0, 0]  # messages to the endpoint, and from it
+        self.routes = Routes()
+        #: The node's own component (sources.component), given by the
+        #: source: what the endpoint addresses to the node is answered there.
+        self.component = None
         #: What the endpoint sent that mavlink.forward_to_autopilot kept back.
         self.held_back = 0
         #: Whether anyone beyond this machine can reach it, unsigned (said at
@@ -169,7 +200,11 @@ class Forwarder:
         self.exposed = not self.signed and self.listens_beyond_loopback()
 
     def to_endpoint(self, msg) -> None:
-        """A message of the link, as its bytes, to the endpoint."""
+        """A message of the link, as its bytes, to the endpoint: a targeted
+        one only where its target was seen there (Routes), never
+        SETUP_SIGNING."""
+        if msg.get_type() in NEVER_TO_ENDPOINT or not self.routes.goes(msg, "endpoint"):
+            return
         buffer = bytes(msg.get_msgbuf())
         try:
             self.endpoint.write(buffer)
@@ -194,9 +229,15 @@ class Forwarder:
             if self.sent.from_endpoint(msg):
                 self.echo_rate.note(time.time())
                 continue
+            self.routes.heard("endpoint", msg)
+            if self.component is not None and self.component.take(
+                    msg, self.endpoint.mav, not self.signed or msg.get_signed()):
+                continue  # the node's alone: answered on the endpoint, not forwarded
             if not self.to_autopilot:  # a listener: read (a udpin peer is learnt so), kept
                 self.held_back += 1
                 continue
+            if not self.routes.goes(msg, "link"):
+                continue  # for a system not on the autopilot's side (counted)
             buffer = bytes(msg.get_msgbuf())
             try:
                 connection.write(buffer)

@@ -90,8 +90,13 @@ class Framer:
                     continue
                 msg = None
             # An unknown message id has no checksum that can be checked:
-            # garbage passes as one, so it is no frame to skip over.
-            if msg is None or msg.get_type().startswith("UNKNOWN_"):
+            # garbage passes as one. It is a frame (forwarded raw, as a router
+            # does) only where it ends the data or the next frame starts right
+            # after it; else it is no frame to skip over.
+            if msg is not None and msg.get_type().startswith("UNKNOWN_") and not (
+                    i + size == n or data[i + size] in (MAGIC_V1, MAGIC_V2)):
+                msg = None
+            if msg is None:
                 bad += 1
                 i += 1
                 continue

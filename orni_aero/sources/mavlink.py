@@ -258,6 +258,7 @@ class MavlinkSource:
         if not self.log and mav.forward_url != "-":
             self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate,
                                      mav.forward_to_autopilot, self.signing)
+            self.forward.component = self.component
         #: The estimates down the link (sources.telemetry.Downlink), given
         #: by aero_node; sent by the reader (one thread owns the connection).
         self.downlink = None
@@ -463,6 +464,7 @@ class MavlinkSource:
                                                        self._signed(msg)):
                 return None  # the node's alone: answered, not forwarded
             if msg is not None and self.forward is not None:
+                self.forward.routes.heard("link", msg)
                 self.forward.to_endpoint(msg)
             return msg
         except LinkLostError as exc:
@@ -576,6 +578,9 @@ class MavlinkSource:
         mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
         self._identity = (mav.srcSystem, mav.srcComponent)
         self.component.identity = self.link.identity = self._identity
+        if self.forward is not None:  # its answers there are the node's too
+            endpoint = self.forward.endpoint
+            endpoint.mav.srcSystem, endpoint.mav.srcComponent = self._identity
 
     @property
     def identity(self) -> tuple[int, int] | None:
@@ -709,6 +714,9 @@ class MavlinkSource:
                     return
                 continue
             mtype = msg.get_type()
+            if mtype.startswith("UNKNOWN_") and not self.log:
+                counts.unknown_ids += 1  # a live link's raw frame: forwarded, not read
+                continue
             if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN_"):
                 # Corrupt bytes; or a message id no dialect here knows, whose
                 # checksum cannot be checked (garbage passes as one).
