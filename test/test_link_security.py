@@ -382,3 +382,108 @@ def test_forwarding_routes_as_a_router_does():
     assert len(acks) == 3 and all((m.get_srcSystem(), m.get_srcComponent()) == (1, 191)
                                   for m in acks)
     assert source.forward.routes.no_route >= 3
+
+
+class Settings:
+    """A configuration that a ParameterServer sets (as the node's ROS
+    parameters do, through the schema's checks)."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+
+    def set(self, key, value):
+        try:
+            self.cfg = self.cfg.with_values({key: value})
+        except Exception as exc:  # noqa: BLE001 - the reason is the answer
+            return str(exc)
+        return None
+
+
+def parameter_link(tmp_path, signed: bool = False):
+    from orni_aero.sources.parameters import ParameterServer
+    port = free_udp_port()
+    source = signed_source(tmp_path, port) if signed else unsigned_source(port)
+    settings = Settings(load_config())
+    source.serve_parameters(ParameterServer(lambda: settings.cfg, settings.set, signed))
+    fake = FakeAutopilot(UdpTransport(port), **({"signing_key": KEY} if signed else {}))
+    fake.start()
+    reader = Reader(source)
+    deadline = time.monotonic() + 5
+    while source.identity is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return source, settings, fake, reader
+
+
+def node_messages(fake, since: float, mtype: str) -> list:
+    return [m for t, m in fake.messages if t >= since and m.get_type() == mtype
+            and m.get_srcComponent() == 191]
+
+
+def test_the_parameter_protocol_serves_the_nodes_table(tmp_path):
+    """Item 6 with raw pymavlink: the list with a consistent count and
+    index, a read by name and by index, a set that takes effect, one out of
+    range and one of a read-only key answered with the unchanged value and
+    a STATUSTEXT naming why."""
+    from orni_aero.sources.parameters import MAVLINK_PARAMETERS
+    source, settings, fake, reader = parameter_link(tmp_path)
+    gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    send = fake.transport.send
+    try:
+        since = time.time()
+        send(gcs.param_request_list_encode(1, 191).pack(gcs))
+        time.sleep(0.5)
+        listed = node_messages(fake, since, "PARAM_VALUE")
+        since = time.time()
+        send(gcs.param_request_read_encode(1, 191, b"AERO_STALL_WARN", -1).pack(gcs))
+        send(gcs.param_request_read_encode(1, 191, b"", 0).pack(gcs))
+        time.sleep(0.5)
+        read = node_messages(fake, since, "PARAM_VALUE")
+        since = time.time()
+        send(gcs.param_set_encode(1, 191, b"AERO_TLM_RATE", 3.0, 9).pack(gcs))
+        time.sleep(0.5)
+        set_ok = node_messages(fake, since, "PARAM_VALUE")
+        since = time.time()
+        send(gcs.param_set_encode(1, 191, b"AERO_TLM_RATE", 500.0, 9).pack(gcs))
+        send(gcs.param_set_encode(1, 191, b"AERO_TLM_BUDGET", 5000.0, 9).pack(gcs))
+        send(gcs.param_set_encode(1, 1, b"AERO_TLM_RATE", 7.0, 9).pack(gcs))  # another's
+        time.sleep(0.5)
+        refused = node_messages(fake, since, "PARAM_VALUE")
+        texts = [m.text for m in node_messages(fake, since, "STATUSTEXT")]
+    finally:
+        fake.stop()
+        reader.stop()
+    n = len(MAVLINK_PARAMETERS)
+    listed.sort(key=lambda m: m.param_index)  # the fake's link jitters their order
+    assert [(m.param_id, m.param_index, m.param_count) for m in listed] == \
+        [(p.mavlink_id, i, n) for i, p in enumerate(MAVLINK_PARAMETERS)]
+    assert {m.param_id: m.param_type for m in listed}["AERO_CAL_APPLY"] == 6  # INT32
+    assert sorted((m.param_id, round(m.param_value, 6)) for m in read) == \
+        sorted([("AERO_STALL_WARN", 0.3), (MAVLINK_PARAMETERS[0].mavlink_id, 2.0)])
+    assert [(m.param_id, m.param_value) for m in set_ok] == [("AERO_TLM_RATE", 3.0)]
+    assert settings.cfg.telemetry.rate_hz == 3.0
+    assert sorted((m.param_id, m.param_value) for m in refused) == \
+        [("AERO_TLM_BUDGET", 640.0), ("AERO_TLM_RATE", 3.0)]
+    assert sorted(texts) == ["Aero: AERO_TLM_BUDGET not set: read-only",
+                             "Aero: AERO_TLM_RATE not set: range [0.01, 50]"], texts
+
+
+def test_on_a_signed_link_only_a_signed_frame_sets_a_parameter(tmp_path):
+    source, settings, fake, reader = parameter_link(tmp_path, signed=True)
+    unsigned = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    try:
+        time.sleep(0.5)
+        since = time.time()
+        # Through the autopilot's link, unsigned (an autopilot that relays
+        # what it takes unsigned, or a spoofer on its address).
+        source.signing.require_signed = False  # read, so that the answer is the test
+        fake.transport.send(unsigned.param_set_encode(1, 191, b"AERO_TLM_RATE", 4.0,
+                                                      9).pack(unsigned))
+        time.sleep(0.5)
+        answers = node_messages(fake, since, "PARAM_VALUE")
+        texts = [m.text for m in node_messages(fake, since, "STATUSTEXT")]
+    finally:
+        fake.stop()
+        reader.stop()
+    assert settings.cfg.telemetry.rate_hz == 2.0
+    assert [(m.param_id, m.param_value) for m in answers] == [("AERO_TLM_RATE", 2.0)]
+    assert texts == ["Aero: AERO_TLM_RATE not set: unsigned"]

@@ -195,3 +195,60 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
                                capture_output=True, text=True, timeout=120)
     assert "aero_node's own estimates in it" in inspected.stdout and "AeroLift" in \
         inspected.stdout, inspected.stdout
+
+
+def test_a_ground_stations_param_set_takes_effect_and_ros_sees_it(domain):
+    """Issue 36, item 6, with the installed aero_node: PARAM_SET of
+    AERO_TLM_RATE over the autopilot's link (as a ground station's, routed
+    by the autopilot) answers PARAM_VALUE with the new value, the values
+    then come at that rate, and the node's ROS parameter (what `ros2 param
+    get` reads) is the same; one out of range leaves it, said in a text."""
+    import time
+
+    from fake_autopilot import FakeAutopilot, UdpTransport
+    from helpers import RosPeer
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+    from rcl_interfaces.srv import GetParameters
+
+    port = free_port()
+    node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:=udpin:127.0.0.1:{port}"])
+    peer = RosPeer(domain)
+    fake = None
+    try:
+        peer.wait_for(lambda: peer.node.count_publishers("aero/wind_wrench") > 0, 20,
+                      "aero_node")
+        fake = FakeAutopilot(UdpTransport(port), seed=3).start()
+        peer.spin(3.0)  # heard, estimating
+        gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+        since = time.time()
+        fake.transport.send(gcs.param_set_encode(1, 191, b"AERO_TLM_RATE", 2.5, 9).pack(gcs))
+        fake.transport.send(gcs.param_set_encode(1, 191, b"AERO_TXT_INTVL", 9.0, 9).pack(gcs))
+        peer.spin(0.5)
+        # Beyond the budget (7 values x 30 bytes x 5 Hz > 640 B/s): the node refuses.
+        fake.transport.send(gcs.param_set_encode(1, 191, b"AERO_TLM_RATE", 5.0, 9).pack(gcs))
+        fake.transport.send(gcs.param_set_encode(1, 191, b"AERO_STALL_WARN", 7.0,
+                                                 9).pack(gcs))
+        peer.spin(4.0)
+        client = peer.node.create_client(GetParameters, "/aero_node/get_parameters")
+        peer.wait_for(client.service_is_ready, 20, "aero_node's parameter service")
+        future = client.call_async(GetParameters.Request(
+            names=["telemetry.rate_hz", "telemetry.stall_warning",
+                   "telemetry.statustext_min_interval_s"]))
+        peer.wait_for(future.done, 20, "the parameters")
+        ros_values = [v.double_value for v in future.result().values]
+    finally:
+        if fake is not None:
+            fake.stop()
+        peer.close()
+        node.stop()
+    answers = [(m.param_id, round(m.param_value, 6)) for t, m in fake.messages
+               if t >= since and m.get_type() == "PARAM_VALUE"]
+    assert sorted(answers) == [("AERO_STALL_WARN", 0.3), ("AERO_TLM_RATE", 2.5),
+                               ("AERO_TLM_RATE", 2.5), ("AERO_TXT_INTVL", 9.0)], answers
+    assert ros_values == [2.5, pytest.approx(0.3), 9.0]
+    times = [t for t, m in fake.messages if t >= since + 1.5
+             and m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "AeroLift"]
+    assert (len(times) - 1) / (times[-1] - times[0]) == pytest.approx(2.5, rel=0.2)
+    texts = [m.text for t, m in fake.messages if t >= since and m.get_type() == "STATUSTEXT"]
+    assert "Aero: AERO_STALL_WARN not set: range [0, 1]" in texts, texts
+    assert "Aero: AERO_TLM_RATE not set: over the budget" in texts, texts

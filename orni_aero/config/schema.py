@@ -39,6 +39,7 @@ class Key:
     zero: bool = False  # numbers: 0 is valid too, below the range (0: off)
     read_only: bool = False  # taken at start only: a ROS node refuses changes
     kind_name: str | None = None  # a structured value with a checker of its own
+    mavlink: str | None = None  # its MAVLink parameter id (sources.parameters), if any
 
     @property
     def kind(self) -> type:
@@ -381,22 +382,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "telemetry": {
         "rate_hz": _num(2.0, "aero_node on a live mavlink.url: the cycle means sent to the "
                         "autopilot (and forward_url) as NAMED_VALUE_FLOAT this often "
-                        "(0: none)", low=0.01, high=50, zero=True, read_only=True),
+                        "(0: none)", low=0.01, high=50, zero=True, mavlink="AERO_TLM_RATE"),
         "max_bytes_per_s": _num(640.0, "the downlink's budget: a rate whose values need "
                                 "more is refused at start (a ninth of a 57600-baud radio)",
-                                low=1, high=1e6, read_only=True),
+                                low=1, high=1e6, read_only=True, mavlink="AERO_TLM_BUDGET"),
         "stall_warning": _num(0.3, "a STATUSTEXT warning when the cycle's stalled share of "
-                              "the span exceeds this", low=0, high=1, read_only=True),
+                              "the span exceeds this", low=0, high=1,
+                              mavlink="AERO_STALL_WARN"),
         "statustext_min_interval_s": _num(5.0, "at most one STATUSTEXT of a kind this often",
-                                          low=0, high=3600, read_only=True),
+                                          low=0, high=3600, mavlink="AERO_TXT_INTVL"),
     },
     "calibration": {
         "time_constant_s": _num(30.0, "forgetting time of the calibration from flight "
                                 "(recursive least squares over cycle means)", low=0.1,
-                                high=86400),
+                                high=86400, mavlink="AERO_CAL_TAU"),
         "apply": Key(False, "scale the published lift with the calibration's lift factor "
                      "while the fit is trusted (within its bounds and consistent; else the "
-                     "model's lift is published and diagnostics say why)"),
+                     "model's lift is published and diagnostics say why)",
+                     mavlink="AERO_CAL_APPLY"),
         "lift_factor_range": Key([0.5, 2.0], "the lift factors a fit may have: one outside "
                                  "is refused, never applied (an accelerometer upside down "
                                  "gives about -1)", length=2, low=0.01, high=100),
@@ -432,11 +435,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
 
 def schema_markdown() -> str:
     """The schema as the Markdown table of docs/configuration.md (a test
-    keeps the two the same): key, default, what is allowed, meaning."""
+    keeps the two the same): key, default, what is allowed, meaning, and
+    its MAVLink parameter id (the node's parameter protocol)."""
     def cell(text: Any) -> str:
         return str(text).replace("|", "\\|")
 
-    rows = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    rows = ["| key | default | allowed | meaning | MAVLink |", "|---|---|---|---|---|"]
     for section, keys in SCHEMA.items():
         for leaf, key in keys.items():
             default = key.default
@@ -444,6 +448,8 @@ def schema_markdown() -> str:
                 default = str(default).lower()
             elif isinstance(default, float):
                 default = f"{default:g}"
+            mavlink = f"`{key.mavlink}`" + (" (read-only)" if key.read_only else "") \
+                if key.mavlink else ""
             rows.append(f"| `{section}.{leaf}` | {cell(default)} | {cell(key.allowed())} | "
-                        f"{cell(key.help)} |")
+                        f"{cell(key.help)} | {mavlink} |")
     return "\n".join(rows) + "\n"

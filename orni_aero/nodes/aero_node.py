@@ -26,6 +26,7 @@ import time
 import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
     QoSProfile,
@@ -58,7 +59,8 @@ from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
 from orni_aero.sources.common import exposed_forward
 from orni_aero.sources.opening import open_source
-from orni_aero.sources.telemetry import attach_downlink
+from orni_aero.sources.parameters import ParameterServer
+from orni_aero.sources.telemetry import attach_downlink, telemetry_plan
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -78,7 +80,7 @@ class AeroNode(Node):
         self.stamps = StampGate(self.cfg.inputs.max_future_s, self.cfg.inputs.max_past_s)
         # The inputs may arrive on a thread of their own; the estimator is shared.
         self._lock = threading.Lock()
-        watch_config(self, lambda: self.cfg, self._reconfigure, check_onboard)
+        watch_config(self, lambda: self.cfg, self._reconfigure, self._check)
         # The latest published instant and its stamp, one tuple so that the
         # timer thread reads a matching pair.
         self._published: tuple[Estimate, int, int] | None = None
@@ -128,8 +130,13 @@ class AeroNode(Node):
         node's freshness is judged by it, and /clock is published from it
         for the tools and nodes on sim time; the node ends with the log."""
         self.source = open_source(self.cfg.mavlink.url, self.cfg, live=True)
-        # A live link: the estimates down to the pilot (sources/telemetry.py).
+        # A live link: the estimates down to the pilot (sources/telemetry.py),
+        # and the node's tunables on the MAVLink parameter protocol.
         self.downlink = attach_downlink(self.source, self.cfg)
+        if getattr(self.source, "component", None) is not None:  # a live MAVLink link
+            self.source.serve_parameters(ParameterServer(
+                lambda: self.cfg, self._set_from_mavlink,
+                signing=getattr(self.source, "signing", None) is not None))
         forward = getattr(self.source, "forward", None)
         for warning in (getattr(self.source, "signing_warning", None),
                         exposed_forward(forward.url) if forward is not None
@@ -175,6 +182,19 @@ class AeroNode(Node):
         self._timers = [self.create_timer(1.0 / d.rate_hz, self.publish_diagnostics),
                         self.create_timer(1.0 / d.mean_rate_hz, self.publish_means)]
 
+    def _check(self, cfg: Config) -> None:
+        """A changed configuration the node can run on (ConfigError else):
+        the model on board, the downlink within its budget."""
+        check_onboard(cfg)
+        if self.downlink is not None:
+            telemetry_plan(cfg, self.downlink.plan.names, self.downlink.plan.signed)
+
+    def _set_from_mavlink(self, key: str, value) -> str | None:
+        """A PARAM_SET from the ground station, as a ROS parameter change (the
+        same checks; ``ros2 param get`` then shows it): None, or why not."""
+        result = self.set_parameters([Parameter(key, value=value)])[0]
+        return None if result.successful else result.reason
+
     def _reconfigure(self, cfg: Config) -> None:
         rates_changed = (cfg.diagnostics.rate_hz != self.cfg.diagnostics.rate_hz
                          or cfg.diagnostics.mean_rate_hz != self.cfg.diagnostics.mean_rate_hz)
@@ -184,6 +204,8 @@ class AeroNode(Node):
         with self._lock:
             self.estimator.configure(cfg)
             self._apply_to_outputs(cfg)
+        if self.downlink is not None:
+            self.downlink.configure(cfg)  # checked within the budget already
         if rates_changed:
             self._start_timers()
         self.get_logger().info("parameters changed: configuration applied")

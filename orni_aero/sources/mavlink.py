@@ -475,6 +475,12 @@ class MavlinkSource:
             self.counts.undecodable += 1
         return None
 
+    def serve_parameters(self, server) -> None:
+        """The node's tunables on the MAVLink parameter protocol
+        (sources.parameters.ParameterServer), answered as its component."""
+        if self.component is not None:
+            self.component.parameters = server
+
     def _sending(self, mavmsg, *_) -> None:
         """pymavlink's send callback: each frame the node itself sends is
         remembered (an echo of it is dropped) and counted against the

@@ -240,6 +240,16 @@ class Downlink:
         #: own sends alone where none is given).
         self.link_bytes = link_bytes
 
+    def configure(self, cfg: Config) -> None:
+        """A changed configuration (a ROS parameter, a MAVLink PARAM_SET):
+        the rate and the texts' interval at once. ConfigError where the
+        values would exceed the budget (the change is refused)."""
+        plan = telemetry_plan(cfg, self.plan.names, self.plan.signed)
+        self.plan = plan
+        self._period = 1.0 / plan.rate_hz if plan.rate_hz > 0 else math.inf
+        self._next = -math.inf
+        self.texts.min_interval_s = cfg.telemetry.statustext_min_interval_s
+
     def _room(self, now: float, n: int) -> bool:
         """Whether ``n`` bytes more keep the link's bytes within the budget
         over the window."""
