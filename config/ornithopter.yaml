@@ -135,12 +135,13 @@
       log_time_stamps: logged       # a .tlog replayed: logged, or autopilot (as live)
       forward_url: "-"              # e.g. udpout:127.0.0.1:14550: every message both ways
       forward_to_autopilot: true    # false: forward_url's endpoint only listens
+      udp_peers: "-"                # udpin: HOST:PORT,... heard beside the autopilot's
       signing:                      # MAVLink 2 signing of every frame the node sends
         key_file: "-"               # a passphrase or 64 hex digits in a file; "-": unsigned
         link_id: 0
         require_signed: false       # true: unsigned frames in are dropped, counted
     telemetry:                      # aero_node on a live link: the estimates to the pilot
-      rate_hz: 2.0                  # NAMED_VALUE_FLOAT of the cycle means; 0: none
+      rate_hz: 2.0                  # NAMED_VALUE_FLOAT of the cycle means; 0: none (AERO_TLM_RATE)
       max_bytes_per_s: 640.0        # a rate that needs more is refused at start
       stall_warning: 0.3            # STATUSTEXT when the stalled share exceeds this
       statustext_min_interval_s: 5.0
