@@ -308,3 +308,46 @@ def test_an_existing_file_as_out_is_said_to_be_a_file(tmp_path):
         assert f"--out {taken}: is a file; expected a folder" in proc.stderr
         assert "shared storage" not in proc.stderr
     assert taken.read_text() == "a file\n"
+
+
+@pytest.mark.parametrize("delay", [1.0, 2.0])
+def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(delay):
+    """Item 17's first: Ctrl-C in `local:N`'s startup."""
+    proc = subprocess.Popen([*ORNI_AERO, "optimize", "--scheduler", "local:2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err, err
+
+
+def test_a_flight_queued_on_a_dying_worker_is_no_culprit(tmp_path, processes):
+    """Item 17's last: a scheduler that gives up on a task at its worker's
+    first death (allowed-failures 0) fails the flight queued behind the
+    doomed one too; rerun alone, the innocent one replays (exit 0), and the
+    doomed one, killing its worker again, is the row that says so."""
+    from distributed import Client
+    from test_fleet import kill_the_worker_running
+
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    processes.start([DASK, "scheduler", "--port", str(port), "--no-dashboard"], cwd=tmp_path,
+                    env=os.environ | {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"})
+    processes.worker(address, tmp_path)  # one thread: the second flight queued on it
+    doomed = tmp_path / "doomed.tlog"
+    write_tlog(str(doomed), load_config(), [Segment(60.0, (4.0, 4.0), (7.0, 7.0))],
+               flap_rate_hz=200.0)
+    innocent = long_flights(tmp_path, 1, seconds=4.0)[0]
+    with Client(address, timeout=60) as client:
+        client.wait_for_workers(1, timeout=60)
+        proc = subprocess.Popen([*ORNI_AERO, "replay", str(doomed), innocent, "--json",
+                                 "--scheduler", address], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        killed = kill_the_worker_running(client, "doomed", times=2)
+        out, err = proc.communicate(timeout=240)
+    assert len(killed) == 2, err
+    rows = json.loads(out)["flights"]
+    assert [r["log"] for r in rows] == [str(doomed), innocent]
+    assert rows[0]["exit_status"] == 3 and "alone on it too" in rows[0]["error"], rows[0]
+    assert rows[1]["exit_status"] == 0, rows[1]
