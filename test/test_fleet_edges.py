@@ -322,28 +322,32 @@ def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(delay):
     assert "Traceback" not in err, err
 
 
-def test_a_flight_queued_on_a_dying_worker_is_no_culprit(tmp_path, processes):
-    """Item 17's last: a scheduler that gives up on a task at its worker's
-    first death (allowed-failures 0) fails the flight queued behind the
-    doomed one too; rerun alone, the innocent one replays (exit 0), and the
-    doomed one, killing its worker again, is the row that says so."""
-    from distributed import Client
+def test_a_flight_queued_on_a_dying_worker_is_no_culprit(tmp_path):
+    """Item 17's last: a scheduler that sends every task to its worker at
+    once (worker-saturation inf) and gives up on a task at its worker's first
+    death (allowed-failures 0) fails the flight queued behind the doomed one
+    too; rerun alone, the innocent one replays (exit 0), and the doomed one,
+    killing its worker again, is the row that says so."""
+    import dask
+    from distributed import Client, LocalCluster
     from test_fleet import kill_the_worker_running
 
-    port = free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    processes.start([DASK, "scheduler", "--port", str(port), "--no-dashboard"], cwd=tmp_path,
-                    env=os.environ | {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"})
-    processes.worker(address, tmp_path)  # one thread: the second flight queued on it
     doomed = tmp_path / "doomed.tlog"
     write_tlog(str(doomed), load_config(), [Segment(60.0, (4.0, 4.0), (7.0, 7.0))],
                flap_rate_hz=200.0)
     innocent = long_flights(tmp_path, 1, seconds=4.0)[0]
-    with Client(address, timeout=60) as client:
-        client.wait_for_workers(1, timeout=60)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "distributed.scheduler.worker-saturation": float("inf")}), \
+            LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                         dashboard_address=None) as local, Client(local) as client:
         proc = subprocess.Popen([*ORNI_AERO, "replay", str(doomed), innocent, "--json",
-                                 "--scheduler", address], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
+                                 "--scheduler", local.scheduler_address],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and sum(
+                len(keys) for keys in client.processing().values()) < 2:
+            time.sleep(0.02)
+        assert sum(len(keys) for keys in client.processing().values()) == 2  # both on it
         killed = kill_the_worker_running(client, "doomed", times=2)
         out, err = proc.communicate(timeout=240)
     assert len(killed) == 2, err
