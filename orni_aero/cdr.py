@@ -96,13 +96,17 @@ def header_stamp(buffer: bytes) -> tuple[int, int]:
 #: twist (linear x, y, z, angular x, y, z); Imu's orientation (x, y, z, w),
 #: its covariance, angular velocity, covariance, linear acceleration,
 #: covariance (fixed-size arrays: no length before them).
-TWIST_DOUBLES, IMU_DOUBLES = 6, 37
-_DOUBLES = {n: struct.Struct(f"<{n}d") for n in (TWIST_DOUBLES, IMU_DOUBLES)}
+#: The doubles after the header of the stamped messages read here: a
+#: TwistStamped's 6, an Imu's 37, a FluidPressure's or Temperature's 2 (the
+#: value and its variance).
+TWIST_DOUBLES, IMU_DOUBLES, SCALAR_DOUBLES = 6, 37, 2
+_DOUBLES = {n: struct.Struct(f"<{n}d") for n in (TWIST_DOUBLES, IMU_DOUBLES, SCALAR_DOUBLES)}
 
 
 def stamped_doubles(buffer: bytes, count: int) -> tuple[int, int, tuple] | None:
     """(sec, nanosec, the ``count`` doubles after the header) of a serialized
-    stamped message whose body is doubles alone (TwistStamped: 6, Imu: 37),
+    stamped message whose body is doubles alone (TwistStamped: 6, Imu: 37,
+    FluidPressure and Temperature: 2),
     or None when the buffer is not little-endian XCDR1.
 
     Raises ValueError when the buffer ends before the fields it announces."""

@@ -30,6 +30,7 @@ from typing import Any
 from orni_aero.aero.frames import euler_of_quaternion, pitch_from_quaternion, quaternion_rep103
 from orni_aero.cdr import (
     IMU_DOUBLES,
+    SCALAR_DOUBLES,
     TWIST_DOUBLES,
     imu_cdr,
     joint_position,
@@ -194,7 +195,7 @@ def _imu_accel_cdr(buffer: bytes, joint: bytes):
 
 def _scalar_cdr(buffer: bytes, joint: bytes) -> float:
     """FluidPressure, Temperature: the value after an (empty-framed) header."""
-    return stamped_doubles(buffer, 2)[2][0]
+    return stamped_doubles(buffer, SCALAR_DOUBLES)[2][0]
 
 
 def _flap_packer(names: Names):
