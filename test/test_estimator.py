@@ -206,6 +206,42 @@ def test_stale_airspeed_and_imu_fallback():
     assert not fresh and pitch == pytest.approx(math.radians(4.0))
 
 
+def test_a_configured_value_standing_in_for_a_stale_input_is_a_warn_naming_it():
+    """Issue 37, item 7: the imu heard, then older than its timeout, while
+    flap and airspeed go on: the estimates use kinematics.body_pitch_deg,
+    and the inputs status is WARN saying so (it was OK); an imu never heard
+    is the configuration's assumption, said at OK. Air data the same."""
+    from common import feed_flight
+
+    from orni_aero.onboard.diagnostics import INPUTS, inputs_status
+
+    cfg = load_config()
+    flight = synthesize([Segment(4.0, (4.0, 4.0))], seed=9)
+    estimator = AeroEstimator(cfg)
+    for t, angle, speed in zip(flight.time, flight.flap_angle, flight.airspeed, strict=True):
+        estimator.airspeed_sample(t, speed)
+        if t <= 2.0:  # the imu falls silent half way
+            estimator.pitch_sample(t, math.radians(4.0))
+        estimator.flap_sample(t, angle)
+    estimator.air_data_sample(float(flight.time[0]), pressure_pa=90000.0, temperature_c=20.0)
+    now = float(flight.time[-1])
+    assert estimator.estimating(now)
+    name, level, message, values = inputs_status(estimator.snapshot(now))
+    assert name == INPUTS and level == 1, message
+    assert "imu stale: angle of attack from kinematics.body_pitch_deg" in message
+    assert values["body pitch source"] == "parameter"
+    never = AeroEstimator(cfg)
+    feed_flight(never, flight)
+    level, message = inputs_status(never.snapshot(now))[1:3]
+    assert level == 0 and "no imu: angle of attack from kinematics.body_pitch_deg" in message
+    # Air data heard once, stale later (its timeout 5 s): WARN naming it.
+    later = now + cfg.inputs.air_data_timeout_s
+    estimator.airspeed_sample(later, float(flight.airspeed[-1]))
+    estimator.flap_sample(later, 0.1)
+    message = inputs_status(estimator.snapshot(later))[2]
+    assert "air data stale: density from air.density_kg_m3" in message
+
+
 def test_density_from_pressure_and_temperature():
     assert density_from_air_data(101325.0, 15.0) == pytest.approx(1.225, rel=1e-3)
     cfg = load_config()

@@ -127,7 +127,7 @@ def test_estimates_match_the_offline_model(domain):
     assert tracker.message == "locked", (values, last["aero_node: inputs"].message)
     assert float(values["frequency [Hz]"]) == pytest.approx(F, rel=0.01)
     assert last["aero_node: inputs"].level == b"\x00", last["aero_node: inputs"].message
-    assert "no fresh climb rate: level flight assumed" in last["aero_node: inputs"].message
+    assert "no climb rate: level flight assumed" in last["aero_node: inputs"].message
 
 
 def check_strip_markers(array, model, flight, wrench):
@@ -196,7 +196,12 @@ def test_joint_states_without_the_flap_joint_are_counted_never_published(live_ae
             live.flight.flap.publish(msg)
             live.peer.spin(0.005)
     assert live.outputs_during(other_joint_only, 0.2) == []
-    assert int(live.values(INPUTS)["samples without the flap joint"]) >= 20
+    status = live.status(INPUTS)
+    assert int({kv.key: kv.value for kv in status.values}["samples without the flap joint"]) \
+        >= 20
+    # A second publisher on the flap topic is a WARN naming the count (issue 37, item 7).
+    assert status.level == b"\x01" and "flap messages without the flap joint" in \
+        status.message, status.message
 
 
 @pytest.mark.parametrize("airspeed", [0.0, -3.0, math.nan, 1e308, 1e-300])

@@ -289,10 +289,11 @@ class AeroNode(Node):
         now = self._now()
         with self._lock:
             snapshot = self.estimator.snapshot(now)
+            topics = self.topic_inputs
             statuses = with_estimate_policy(estimator_statuses(snapshot), snapshot,
-                                            self.topic_inputs.missing_joint
-                                            if self.topic_inputs else 0,
-                                            self.stamps if self.source is None else None)
+                                            topics.missing_joint if topics else 0,
+                                            self.stamps if self.source is None else None,
+                                            topics is not None and topics.without_joint_lately())
         if self.downlink is not None:
             self.downlink.hear(snapshot)
         if self.source is not None:

@@ -9,6 +9,8 @@ the stamp is unset) and judged by the clock, then handed on."""
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from functools import partial
 
@@ -28,6 +30,10 @@ from orni_aero.timing import StampGate, stamp_seconds
 INPUT_DEPTH = 100
 
 
+#: Flap messages without the flap joint warn while one came this recently [s].
+JOINTLESS_WINDOW_S = 5.0
+
+
 class TopicInputs:
     """Calls ``deliver(sec, nanosec, t, values)`` for each input message whose
     stamp is accepted, with the (kind, value) pairs it carries (at least
@@ -36,6 +42,7 @@ class TopicInputs:
     def __init__(self, node: Node, cfg, stamps: StampGate, deliver: Callable):
         self._node, self._stamps, self._deliver = node, stamps, deliver
         self.missing_joint = 0
+        self.missing_joint_at = -math.inf  # when the latest came (monotonic)
         self.configure(cfg)
         sensor = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_DEPTH,
                             reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -80,11 +87,17 @@ class TopicInputs:
         self._stamped(msg.header.stamp.sec, msg.header.stamp.nanosec,
                       [(i.kind, i.from_message(msg, self._joint)) for i in carried])
 
+    def without_joint_lately(self) -> bool:
+        """Whether flap messages without the flap joint came in the last
+        JOINTLESS_WINDOW_S (another publisher on the topic, now)."""
+        return time.monotonic() - self.missing_joint_at < JOINTLESS_WINDOW_S
+
     def _stamped(self, sec: int, nanosec: int, values: list) -> None:
         present = [(kind, value) for kind, value in values if value is not None]
         if not present:
             if values[0][0] == FLAP:
                 self.missing_joint += 1
+                self.missing_joint_at = time.monotonic()
             return
         clock = self._node.get_clock()
         if stamp_seconds(sec, nanosec) <= 0.0:  # unset: the receive time

@@ -86,11 +86,25 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
                    "invalid velocity samples": str(c.invalid_velocity),
                    "model failures": str(c.model_failures),
                    "tracker restarts": str(snapshot.tracker_restarts)})
-    if not imu_fresh and level == OK:
-        problems.append("no fresh imu: angle of attack from kinematics.body_pitch_deg")
-    if imu_fresh and not climb_fresh and level == OK:
-        problems.append("no fresh climb rate: level flight assumed (angle of attack = "
-                        "attitude pitch)")
+    # A configured value standing in for an input that came and went stale
+    # is a WARN naming the input: the estimates are made, but of a value the
+    # flight may no longer have (its pitch, its air). One never heard is the
+    # configuration's assumption, said at OK.
+    for fresh, heard, stale, assumed in (
+            (imu_fresh, snapshot.imu_heard, "imu stale: angle of attack from "
+             "kinematics.body_pitch_deg", "no imu: angle of attack from "
+             "kinematics.body_pitch_deg"),
+            (air_fresh, snapshot.air_data_heard, "air data stale: density from "
+             "air.density_kg_m3", None),
+            (climb_fresh or not imu_fresh, snapshot.climb_heard, "climb rate stale: level "
+             "flight assumed (angle of attack = attitude pitch)", "no climb rate: level "
+             "flight assumed (angle of attack = attitude pitch)")):
+        if fresh:
+            continue
+        if heard:
+            level, problems = max(level, WARN), problems + [stale]
+        elif assumed and level == OK:
+            problems.append(assumed)
     message = "; ".join(problems) if problems else FRESH
     return (INPUTS, level, message, values)
 
@@ -270,17 +284,25 @@ def calibration_status(snapshot: EstimatorSnapshot) -> Status:
 
 def with_estimate_policy(statuses: list[Status], snapshot: EstimatorSnapshot,
                          samples_without_joint: int = 0,
-                         stamps: StampGate | None = None) -> list[Status]:
+                         stamps: StampGate | None = None,
+                         without_joint_lately: bool = False) -> list[Status]:
     """The statuses a node publishes: the inputs status says why no estimate
     is made (WARN at least while samples are refused, ERROR when no recent
     flap sample came at all) and counts flap messages without the flap
-    joint."""
+    joint (WARN while they come: ``without_joint_lately``)."""
     refusal, now = snapshot.last_refusal, snapshot.now
     out = []
     for name, level, message, values in statuses:
         if name == INPUTS:
             if samples_without_joint:
                 values["samples without the flap joint"] = str(samples_without_joint)
+            if without_joint_lately:
+                # Another publisher on the flap topic (its samples lack the
+                # flap joint): the flap input is not the one source it should be.
+                level = max(level, WARN)
+                message = (f"{samples_without_joint} flap messages without the flap joint "
+                           "(another publisher on the flap topic?)"
+                           + ("" if message == FRESH else f"; {message}"))
             if refusal is not None and level < ERROR:
                 level = max(level, WARN)
                 message = "no estimates: " + "; ".join(refusal.reasons)

@@ -316,6 +316,12 @@ class EstimatorSnapshot:
     imu_fresh: bool
     air_data_fresh: bool
     climb_fresh: bool
+    #: Whether each optional input was ever heard: one heard and now stale
+    #: has a configured value standing in for it (a WARN), one never heard
+    #: is an assumption of the configuration (said, at OK).
+    imu_heard: bool
+    air_data_heard: bool
+    climb_heard: bool
     counters: Counters
     tracker_restarts: int
     last_flap_estimate: FlapEstimate | None
@@ -786,7 +792,12 @@ class AeroEstimator:
             airspeed=dataclasses.replace(self.airspeed),
             rates={name: meter.rate(now) for name, meter in self.rates.items()},
             imu_fresh=self.attitude_pitch_at(now)[1], air_data_fresh=self.density_at(now)[1],
-            climb_fresh=self.climb_fresh(now), counters=dataclasses.replace(self.counters),
+            climb_fresh=self.climb_fresh(now),
+            imu_heard=math.isfinite(self.pitch.age(now)),
+            air_data_heard=math.isfinite(self.pressure.age(now))
+            or math.isfinite(self.temperature.age(now)),
+            climb_heard=math.isfinite(self.climb.age(now)),
+            counters=dataclasses.replace(self.counters),
             tracker_restarts=self.tracker.restarts,
             last_flap_estimate=self.last_flap_estimate, last_estimate=estimate,
             last_refusal=self.last_refusal,
