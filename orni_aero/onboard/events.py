@@ -21,7 +21,6 @@ from typing import Any, Protocol, runtime_checkable
 FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",
                                                    "pressure", "temperature")
 CLIMB, ACCEL = "climb", "accel"
-KINDS = (FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE, CLIMB, ACCEL)
 
 
 @dataclass(slots=True)

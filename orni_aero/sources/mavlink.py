@@ -797,12 +797,9 @@ class MavlinkSource:
         if autopilot is None:
             return received
         reboots = link.clock.reboots
-        t = link.clock.local_time(autopilot, received)
+        t = self._settled(link.clock, link.clock.local_time(autopilot, received))
         if link.clock.reboots != reboots:
             link.rebooted()
-        if not link.clock.settled:
-            self.counts.clock_settling += 1
-            return None
         return t
 
     def _log_time(self, msg, mtype: str, logged: float) -> float:
@@ -815,11 +812,15 @@ class MavlinkSource:
         autopilot = autopilot_time(msg, mtype, clock.last_autopilot_time)
         if autopilot is None:
             return logged
-        t = clock.local_time(autopilot, logged)
-        if not clock.settled:
-            self.counts.clock_settling += 1
-            return None
-        return t
+        return self._settled(clock, clock.local_time(autopilot, logged))
+
+    def _settled(self, clock: AutopilotClock, t: float) -> float | None:
+        """``t``, or None (counted) in the clock's first moments after a
+        (re)start (autopilot.USE_AFTER_S), live and in a log alike."""
+        if clock.settled:
+            return t
+        self.counts.clock_settling += 1
+        return None
 
     def stamping(self) -> str:
         """What live samples are stamped with, for diagnostics."""
