@@ -42,9 +42,10 @@ def free_port() -> int:
 
 
 def fly(domain, tmp_path, node_signed: bool, station_key: str | None,
-        seconds: float = 9.0) -> list:
+        seconds: float = 11.0) -> list:
     """aero_node on a fake autopilot for ``seconds``, its flap servo silent
-    after 6 s, MAVProxy on forward_url (keyed with ``station_key``, if any,
+    after 6 s (a text goes out once its change has lasted a second: the
+    flight goes on for 5 s more), MAVProxy on forward_url (keyed with ``station_key``, if any,
     and then accepting signed frames only): the messages of MAVProxy's .tlog
     from component 191, with their logging times."""
     from pymavlink import mavutil

@@ -108,10 +108,15 @@ class Component:
         self.parameters = parameters
         self.answered: Counter = Counter()
 
-    def take(self, msg, mav, signed: bool = True) -> bool:
+    def take(self, msg, mav, signed: bool = True, send=None) -> bool:
         """Answer ``msg`` if it is for the node; True if it was the node's
-        alone. ``signed``: whether the frame passed a signature check (or no
-        signing is configured): only then may it set a parameter."""
+        alone. The answers are made with ``mav`` (the link's: its ids, its
+        sequence and its signing's one stream of timestamps) and sent by
+        ``send(message)`` (default ``mav.send``: on the link; the forward
+        endpoint writes the same bytes there instead). ``signed``: whether
+        the frame passed a signature check (or no signing is configured):
+        only then may it set a parameter."""
+        out = _Answers(mav, send or mav.send)
         identity = self.identity
         if identity is None:
             return False
@@ -120,32 +125,39 @@ class Component:
             whom = addressed_to(target_of(msg), identity)
             if whom is None:
                 return False
-            self._command(msg, mav)
+            self._command(msg, out)
             return whom == "node"
         if mtype == "PING":
             if msg.target_system == 0 and msg.target_component == 0:
-                mav.ping_send(msg.time_usec, msg.seq, msg.get_srcSystem(),
-                              msg.get_srcComponent())
+                out.send(mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(),
+                                         msg.get_srcComponent()))
                 self.answered["PING"] += 1
             return addressed_to(target_of(msg), identity) == "node"
         if mtype in PARAMETER_MESSAGES and self.parameters is not None:
             whom = addressed_to(target_of(msg), identity)
             if whom is None:
                 return False
-            if self.parameters.take(msg, mav, signed):
+            if self.parameters.take(msg, out, signed):
                 self.answered[mtype] += 1
             return whom == "node"
         return False
 
-    def _command(self, msg, mav) -> None:
+    def _command(self, msg, out: _Answers) -> None:
         command = msg.command
         result = MAV_RESULT_UNSUPPORTED
         if command == MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == \
                 MAVLINK_MSG_ID_PROTOCOL_VERSION:
-            mav.send(ProtocolVersionMessage(PROTOCOL_VERSION, MIN_PROTOCOL_VERSION,
+            out.send(ProtocolVersionMessage(PROTOCOL_VERSION, MIN_PROTOCOL_VERSION,
                                             PROTOCOL_VERSION, [0] * 8, [0] * 8))
             result = MAV_RESULT_ACCEPTED
             self.answered["PROTOCOL_VERSION"] += 1
-        mav.command_ack_send(command, result, 0, 0, msg.get_srcSystem(),
-                             msg.get_srcComponent())
+        out.send(out.mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(),
+                                            msg.get_srcComponent()))
         self.answered["COMMAND_ACK"] += 1
+
+
+class _Answers:
+    """How answers go out: encoded with ``mav``, sent with ``send``."""
+
+    def __init__(self, mav, send):
+        self.mav, self.send = mav, send

@@ -231,7 +231,8 @@ class Forwarder:
                 continue
             self.routes.heard("endpoint", msg)
             if self.component is not None and self.component.take(
-                    msg, self.endpoint.mav, not self.signed or msg.get_signed()):
+                    msg, connection.mav, not self.signed or msg.get_signed(),
+                    lambda answer: self._answer(answer, connection.mav)):
                 continue  # the node's alone: answered on the endpoint, not forwarded
             if not self.to_autopilot:  # a listener: read (a udpin peer is learnt so), kept
                 self.held_back += 1
@@ -245,6 +246,23 @@ class Forwarder:
             except OSError:
                 return
             self.sent.add(buffer, time.monotonic())
+
+    def _answer(self, answer, mav) -> None:
+        """The node's answer to the endpoint: packed by the link's MAVLink
+        (its ids, sequence and signing: one stream of timestamps for every
+        frame of the node's, wherever it goes), written to the endpoint, and
+        counted by the link's send callback (the budget, the echoes)."""
+        buffer = answer.pack(mav)  # as MAVLink.send does, but to the endpoint
+        mav.seq = (mav.seq + 1) % 256
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(buffer)
+        if mav.send_callback is not None:
+            mav.send_callback(answer, *(mav.send_callback_args or ()),
+                              **(mav.send_callback_kwargs or {}))
+        try:
+            self.endpoint.write(buffer)
+        except OSError:
+            pass
 
     def close(self) -> None:
         self.endpoint.close()

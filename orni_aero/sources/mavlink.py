@@ -584,9 +584,6 @@ class MavlinkSource:
         mav.srcSystem, mav.srcComponent = connection.source_system, self._source_component
         self._identity = (mav.srcSystem, mav.srcComponent)
         self.component.identity = self.link.identity = self._identity
-        if self.forward is not None:  # its answers there are the node's too
-            endpoint = self.forward.endpoint
-            endpoint.mav.srcSystem, endpoint.mav.srcComponent = self._identity
 
     @property
     def identity(self) -> tuple[int, int] | None:

@@ -73,18 +73,19 @@ class ParameterServer:
         value = self.current().get(parameter.key)
         return float(value) if not isinstance(value, bool) else float(int(value))
 
-    def _send(self, mav, parameter: MavlinkParameter) -> None:
+    def _send(self, out, parameter: MavlinkParameter) -> None:
         index = MAVLINK_PARAMETERS.index(parameter)
-        mav.param_value_send(parameter.mavlink_id.encode(), self._value(parameter),
-                             parameter.param_type, len(MAVLINK_PARAMETERS), index)
+        out.send(out.mav.param_value_encode(parameter.mavlink_id.encode(),
+                                            self._value(parameter), parameter.param_type,
+                                            len(MAVLINK_PARAMETERS), index))
 
-    def take(self, msg, mav, signed: bool) -> bool:
-        """Answer a parameter message on ``mav``; True where it was one of
-        the node's."""
+    def take(self, msg, out, signed: bool) -> bool:
+        """Answer a parameter message through ``out`` (``out.mav`` encodes,
+        ``out.send`` sends); True where it was one of the node's."""
         mtype = msg.get_type()
         if mtype == "PARAM_REQUEST_LIST":
             for parameter in MAVLINK_PARAMETERS:
-                self._send(mav, parameter)
+                self._send(out, parameter)
             return True
         if mtype == "PARAM_REQUEST_READ":
             parameter = self._named(msg.param_id)
@@ -92,7 +93,7 @@ class ParameterServer:
                 parameter = MAVLINK_PARAMETERS[msg.param_index]
             if parameter is None:
                 return False
-            self._send(mav, parameter)
+            self._send(out, parameter)
             return True
         if mtype == "PARAM_SET":
             parameter = self._named(msg.param_id)
@@ -101,9 +102,9 @@ class ParameterServer:
             why = self._set(parameter, msg.param_value, signed)
             if why is not None:
                 self.refused += 1
-                mav.statustext_send(MAV_SEVERITY_WARNING,
-                                    f"Aero: {parameter.mavlink_id} {why}"[:50].encode())
-            self._send(mav, parameter)  # the value now, changed or not
+                out.send(out.mav.statustext_encode(
+                    MAV_SEVERITY_WARNING, f"Aero: {parameter.mavlink_id} {why}"[:50].encode()))
+            self._send(out, parameter)  # the value now, changed or not
             return True
         return False
 
