@@ -257,9 +257,9 @@ def test_a_flight_over_its_time_limit_is_a_row(tmp_path):
     (exit 2) beside the flights that finish."""
     short = long_flights(tmp_path, 1, seconds=2.0)[0]
     long = tmp_path / "long.tlog"
-    write_tlog(str(long), load_config(), [Segment(120.0, (4.0, 4.0), (7.0, 7.0))],
+    write_tlog(str(long), load_config(), [Segment(40.0, (4.0, 4.0), (7.0, 7.0))],
                flap_rate_hz=200.0)
-    proc = run_cli("replay", short, long, "--jobs", "2", "--flight-timeout", "2", "--json",
+    proc = run_cli("replay", short, long, "--jobs", "2", "--flight-timeout", "1", "--json",
                    "--out", tmp_path / "out")
     rows = json.loads(proc.stdout)["flights"]
     assert rows[0]["exit_status"] == 0, rows[0]
@@ -293,7 +293,7 @@ def test_a_stopped_fleet_campaign_writes_nothing_after_it_ends(tmp_path, process
     assert finished, lines
     expected = sorted(f"{Path(log).stem}.{ext}" for log in finished for ext in ("csv", "png"))
     assert sorted(p.name for p in out.iterdir()) == expected, err
-    time.sleep(12.0)  # the flights in the air would have ended by now
+    time.sleep(8.0)  # the flights in the air would have ended by now (a 20 s log: ~4 s)
     assert sorted(p.name for p in out.iterdir()) == expected, err
 
 

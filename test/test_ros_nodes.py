@@ -199,9 +199,10 @@ def test_joint_states_without_the_flap_joint_are_counted_never_published(live_ae
     status = live.status(INPUTS)
     assert int({kv.key: kv.value for kv in status.values}["samples without the flap joint"]) \
         >= 20
-    # A second publisher on the flap topic is a WARN naming the count (issue 37, item 7).
-    assert status.level == b"\x01" and "flap messages without the flap joint" in \
-        status.message, status.message
+    # A second publisher on the flap topic is a WARN at least (here an ERROR
+    # too: no flap sample came), naming the count (issue 37, item 7).
+    assert status.level in (b"\x01", b"\x02") and "flap messages without the flap joint" \
+        in status.message, status.message
 
 
 @pytest.mark.parametrize("airspeed", [0.0, -3.0, math.nan, 1e308, 1e-300])

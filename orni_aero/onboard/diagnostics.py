@@ -296,19 +296,19 @@ def with_estimate_policy(statuses: list[Status], snapshot: EstimatorSnapshot,
         if name == INPUTS:
             if samples_without_joint:
                 values["samples without the flap joint"] = str(samples_without_joint)
-            if without_joint_lately:
-                # Another publisher on the flap topic (its samples lack the
-                # flap joint): the flap input is not the one source it should be.
-                level = max(level, WARN)
-                message = (f"{samples_without_joint} flap messages without the flap joint "
-                           "(another publisher on the flap topic?)"
-                           + ("" if message == FRESH else f"; {message}"))
             if refusal is not None and level < ERROR:
                 level = max(level, WARN)
                 message = "no estimates: " + "; ".join(refusal.reasons)
             elif refusal is None and not snapshot.estimating:
                 level = ERROR
                 message = "no estimates: no recent flap sample"
+            if without_joint_lately:
+                # Another publisher on the flap topic (its samples lack the
+                # flap joint): the flap input is not the one source it should be.
+                level = max(level, WARN)
+                lately = (f"{samples_without_joint} flap messages without the flap joint "
+                          "(another publisher on the flap topic?)")
+                message = lately if message == FRESH else f"{message}; {lately}"
             if stamps is not None:  # stamps far from the clock
                 values.update(stamps.values())
                 problem = stamps.problem(now)
