@@ -318,7 +318,9 @@ def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(delay):
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    # 130, or the signal's own death where Dask's startup had the default
+    # handler in place: a shell says 130 of both.
+    assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, err)
     assert "Traceback" not in err, err
 
 
