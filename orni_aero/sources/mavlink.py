@@ -390,7 +390,8 @@ class MavlinkSource:
                 if self.position() >= self._size:
                     return None
                 continue
-            self._check_garbage()
+            if not self._garbage_checked:  # the first MiB only: off the hot path after
+                self._check_garbage()
             if msg is None and not self._dataflash:
                 self._note_cut_record()
             elif not self._dataflash:
