@@ -17,7 +17,7 @@ Each :class:`FlapSourceKind` holds what every part of the package needs of
 its kind: the spec's form and channel range (``config``), its MAVLink
 messages with their fields, stream group and autopilot-time field (the
 sources and the link), its DataFlash records and ULog topic (the log
-readers), its raw unit (the decoder ``aircraft`` builds), its encoder (the
+readers), its raw unit (the decoder ``flap_angles`` builds), its encoder (the
 synthetic logs) and every source a message holds (``inspect``). A fourth
 kind is a fourth entry here, its test in test/test_flap_sources.py and a
 row in docs/mavlink.md.

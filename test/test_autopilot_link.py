@@ -25,17 +25,10 @@ from fake_autopilot import (
 )
 
 from orni_aero.config import load_config
+from orni_aero.link.autopilot import SILENCE_ERROR_S, SILENCE_WARN_S, LinkHealth
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.tracker import FlapTracker, TrackerState
-from orni_aero.sources.autopilot import (
-    HOLD_S,
-    SILENCE_ERROR_S,
-    SILENCE_WARN_S,
-    USE_AFTER_S,
-    AutopilotClock,
-    LinkHealth,
-    autopilot_time,
-)
+from orni_aero.sources.autopilot_clock import HOLD_S, USE_AFTER_S, AutopilotClock, autopilot_time
 from orni_aero.sources.mavlink import MavlinkSource
 
 pytestmark = pytest.mark.edges

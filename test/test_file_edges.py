@@ -22,8 +22,8 @@ import yaml
 from common import run_cli
 
 from orni_aero.config import load_config
+from orni_aero.link.transport import check_link_url
 from orni_aero.sources.common import SourceError
-from orni_aero.sources.transport import check_link_url
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
 

@@ -19,7 +19,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from orni_aero.config import ConfigError, load_config, parse_flap_source
 from orni_aero.flap_angles import flap_decoder, flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCE_FORMS, FLAP_SOURCES, parse
-from orni_aero.sources.autopilot import AUTOPILOT_TIME, DATA_STREAM_OF
+from orni_aero.link.autopilot import DATA_STREAM_OF
+from orni_aero.sources.autopilot_clock import AUTOPILOT_TIME
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "mavlink.md"
 #: One argument of each kind, and the edges of its range.

@@ -32,7 +32,7 @@ LAYERS = [
     ("aircraft", 2), ("flap_angles", 2),
     ("onboard", 3), ("design", 3), ("validation", 3),
     ("synthetic.flight", 3),
-    ("sources", 4),
+    ("sources", 4), ("link", 4),
     ("replay", 5), ("synthetic", 5),
     ("nodes", 6), ("cli", 6), ("__main__", 6),
 ]
@@ -314,3 +314,35 @@ def test_what_is_ros_is_told_by_origin():
     assert [origin(m) for m in ("rclpy", "std_msgs", "ament_index_python", "tf2_ros",
                                 "numpy", "yaml", "rosbags", "json")] == \
         ["ros", "ros", "ros", "ros", "other", "other", "other", "stdlib"]
+
+
+def test_a_log_replay_imports_nothing_of_the_live_link(tmp_path):
+    """Reading a log is the readers' work alone: an in-process replay of a
+    .tlog through the command's own entry point (a fresh interpreter, so no
+    other test's imports count) leaves no module of orni_aero.link loaded,
+    while opening a live link loads them (the check can fail)."""
+    import subprocess
+    import textwrap
+    script = textwrap.dedent("""
+        import sys
+        from orni_aero.cli import main
+        from orni_aero.config import load_config
+        from orni_aero.synthetic.flight import Segment
+        from orni_aero.synthetic.tlog import write_tlog
+        log = sys.argv[1]
+        write_tlog(log, load_config(), [Segment(2.0, (4.0, 4.0), (7.0, 7.0))], seed=1)
+        try:
+            main(["replay", log, "--csv", log + ".csv"])
+        except SystemExit as end:
+            assert not end.code, end.code
+        print(sorted(m for m in sys.modules if m.startswith("orni_aero.link")))
+        from orni_aero.sources.mavlink import MavlinkSource
+        MavlinkSource("udpin:127.0.0.1:0", load_config()).stop()
+        print("orni_aero.link.transport" in sys.modules)
+    """)
+    done = subprocess.run([sys.executable, "-c", script, str(tmp_path / "f.tlog")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    replayed, opened = done.stdout.splitlines()[-2:]
+    assert replayed == "[]", done.stdout
+    assert opened == "True"

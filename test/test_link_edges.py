@@ -18,9 +18,9 @@ from fake_autopilot import FakeAutopilot, UdpTransport
 from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import load_config
+from orni_aero.link.forwarding import SEQUENCE_WRAP, SentMessages, same_endpoint
 from orni_aero.onboard.diagnostics import INPUTS, with_input_problems
 from orni_aero.sources.common import SourceError, link_problems, source_status
-from orni_aero.sources.forwarding import SEQUENCE_WRAP, SentMessages, same_endpoint
 from orni_aero.sources.mavlink import MavlinkSource
 
 SENDER = textwrap.dedent("""

@@ -17,10 +17,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import load_config
-from orni_aero.sources import signing as signing_module
+from orni_aero.link import signing as signing_module
+from orni_aero.link.signing import SIGNING_TICK_S, STORE_MARGIN_S, SigningClock
 from orni_aero.sources.common import source_status
 from orni_aero.sources.mavlink import MavlinkSource
-from orni_aero.sources.signing import SIGNING_TICK_S, STORE_MARGIN_S, SigningClock
 
 pytestmark = pytest.mark.edges
 
@@ -230,7 +230,7 @@ def test_the_node_answers_as_a_component_and_nothing_addressed_to_others():
     COMMAND_ACK (UNSUPPORTED); REQUEST_MESSAGE(PROTOCOL_VERSION) is
     answered; a PING request is answered to the requester; a command for
     the autopilot (1/1) is not the node's to answer."""
-    import orni_aero.sources.component  # noqa: F401 - PROTOCOL_VERSION known to the parser
+    import orni_aero.link.component  # noqa: F401 - PROTOCOL_VERSION known to the parser
     port = free_udp_port()
     source = unsigned_source(port)
     fake = FakeAutopilot(UdpTransport(port)).start()
@@ -270,8 +270,8 @@ def test_everything_the_node_sends_counts_against_the_budget(tmp_path):
     first); measured on the node's own sends, signed, at the defaults."""
     from common import feed_flight
 
+    from orni_aero.link.telemetry import attach_downlink
     from orni_aero.onboard.estimator import AeroEstimator, Estimate
-    from orni_aero.sources.telemetry import attach_downlink
     from orni_aero.synthetic.flight import Segment, synthesize
 
     cfg = load_config()
@@ -400,7 +400,7 @@ class Settings:
 
 
 def parameter_link(tmp_path, signed: bool = False):
-    from orni_aero.sources.parameters import ParameterServer
+    from orni_aero.link.parameters import ParameterServer
     port = free_udp_port()
     source = signed_source(tmp_path, port) if signed else unsigned_source(port)
     settings = Settings(load_config())
@@ -424,7 +424,7 @@ def test_the_parameter_protocol_serves_the_nodes_table(tmp_path):
     index, a read by name and by index, a set that takes effect, one out of
     range and one of a read-only key answered with the unchanged value and
     a STATUSTEXT naming why."""
-    from orni_aero.sources.parameters import MAVLINK_PARAMETERS
+    from orni_aero.link.parameters import MAVLINK_PARAMETERS
     source, settings, fake, reader = parameter_link(tmp_path)
     gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
     send = fake.transport.send

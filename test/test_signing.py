@@ -23,9 +23,9 @@ from fake_autopilot import FakeAutopilot, UdpTransport
 from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import ConfigError, load_config
+from orni_aero.link.signing import read_key_file
 from orni_aero.sources.common import SourceError, link_problems, source_status
 from orni_aero.sources.mavlink import MavlinkSource
-from orni_aero.sources.signing import read_key_file
 
 pytestmark = pytest.mark.edges
 

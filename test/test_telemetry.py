@@ -14,20 +14,20 @@ from common import feed_flight
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from orni_aero.config import ConfigError, load_config
-from orni_aero.onboard.estimator import AeroEstimator, Estimate
-from orni_aero.onboard.outputs import (
-    OUTPUTS,
-    TELEMETRY_NAME_CHARS,
-    TELEMETRY_NAMES,
-    telemetry_values,
-)
-from orni_aero.sources.telemetry import (
+from orni_aero.link.telemetry import (
     NAMED_VALUE_FLOAT_PAYLOAD,
     STATUSTEXT_CHARS,
     Downlink,
     StatusTexts,
     frame_bytes,
     telemetry_plan,
+)
+from orni_aero.onboard.estimator import AeroEstimator, Estimate
+from orni_aero.onboard.outputs import (
+    OUTPUTS,
+    TELEMETRY_NAME_CHARS,
+    TELEMETRY_NAMES,
+    telemetry_values,
 )
 from orni_aero.synthetic.flight import Segment, synthesize
 

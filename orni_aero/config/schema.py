@@ -39,7 +39,7 @@ class Key:
     zero: bool = False  # numbers: 0 is valid too, below the range (0: off)
     read_only: bool = False  # taken at start only: a ROS node refuses changes
     kind_name: str | None = None  # a structured value with a checker of its own
-    mavlink: str | None = None  # its MAVLink parameter id (sources.parameters), if any
+    mavlink: str | None = None  # its MAVLink parameter id (link.parameters), if any
 
     @property
     def kind(self) -> type:

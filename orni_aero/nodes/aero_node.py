@@ -3,12 +3,10 @@
 """aero_node: live lift, thrust, power and stall state from flap angle and
 airspeed. A thin adapter over :class:`orni_aero.onboard.estimator.AeroEstimator`.
 
-Inputs (sensor-data QoS): ``flap_state`` (sensor_msgs/JointState, joint
-``inputs.flap_joint``), ``airspeed`` (geometry_msgs/TwistStamped,
-twist.linear.x), optional ``velocity`` (TwistStamped in a local level ENU
-frame: twist.linear.z is the climb rate), ``imu`` (sensor_msgs/Imu:
-orientation gives the attitude pitch, linear_acceleration the specific
-force), ``air_pressure`` and ``air_temperature``. Outputs (reliable): see the
+Inputs (sensor-data QoS): the topics of the inputs table
+(:data:`orni_aero.onboard.inputs.INPUTS`: ``flap_state``, ``airspeed``,
+``velocity``, ``imu``, ``air_pressure``, ``air_temperature``; the README's
+topic table). Outputs (reliable): see the
 README's topic table; ``aero/wrench*`` in body axes, ``aero/wind_wrench*`` in
 wind axes. Every flap sample that gives an estimate publishes the
 instantaneous wrench, power and stall share at the sample's time stamp; the
@@ -37,7 +35,11 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import Config
-from orni_aero.nodes.mavlink_io import (
+from orni_aero.link.parameters import ParameterServer
+from orni_aero.link.telemetry import attach_downlink, telemetry_plan
+from orni_aero.nodes.parameters import declare_config, watch_config
+from orni_aero.nodes.run import run_node
+from orni_aero.nodes.source_reading import (
     InputPublishers,
     LinkLogger,
     SourceReader,
@@ -46,8 +48,6 @@ from orni_aero.nodes.mavlink_io import (
     source_statuses,
     to_stamp,
 )
-from orni_aero.nodes.parameters import declare_config, watch_config
-from orni_aero.nodes.run import run_node
 from orni_aero.nodes.strip_markers import StripMarkers
 from orni_aero.nodes.topic_inputs import TopicInputs
 from orni_aero.onboard.diagnostics import (
@@ -59,8 +59,6 @@ from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
 from orni_aero.sources.common import exposed_forward
 from orni_aero.sources.opening import open_source
-from orni_aero.sources.parameters import ParameterServer
-from orni_aero.sources.telemetry import attach_downlink, telemetry_plan
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -130,7 +128,7 @@ class AeroNode(Node):
         node's freshness is judged by it, and /clock is published from it
         for the tools and nodes on sim time; the node ends with the log."""
         self.source = open_source(self.cfg.mavlink.url, self.cfg, live=True)
-        # A live link: the estimates down to the pilot (sources/telemetry.py),
+        # A live link: the estimates down to the pilot (link/telemetry.py),
         # and the node's tunables on the MAVLink parameter protocol.
         self.downlink = attach_downlink(self.source, self.cfg)
         if getattr(self.source, "component", None) is not None:  # a live MAVLink link

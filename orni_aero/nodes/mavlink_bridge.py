@@ -41,15 +41,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import ConfigError
-from orni_aero.nodes.mavlink_io import (
+from orni_aero.nodes.parameters import declare_config
+from orni_aero.nodes.run import run_node
+from orni_aero.nodes.source_reading import (
     InputPublishers,
     LinkLogger,
     SourceReader,
     diagnostic_array,
     source_statuses,
 )
-from orni_aero.nodes.parameters import declare_config
-from orni_aero.nodes.run import run_node
 from orni_aero.onboard.diagnostics import named
 from orni_aero.sources.opening import open_source
 

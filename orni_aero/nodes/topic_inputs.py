@@ -21,7 +21,7 @@ from rclpy.serialization import deserialize_message
 
 from orni_aero.cdr import header_stamp
 from orni_aero.nodes.input_thread import InputThread
-from orni_aero.nodes.mavlink_io import message_class
+from orni_aero.nodes.source_reading import message_class
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.inputs import INPUT_TOPICS, cdr_ok, inputs_of_topic
 from orni_aero.timing import StampGate, stamp_seconds

@@ -340,6 +340,10 @@ class AeroEstimator:
 
     def __init__(self, cfg: Config):
         self.counters = Counters()
+        self._start(cfg, restarts=0)
+
+    def _start(self, cfg: Config, restarts: int) -> None:
+        """Every input, the tracking and the calibration as at start."""
         self.flap = Sample()
         self.airspeed = Sample()
         self.pitch = Sample()
@@ -357,6 +361,7 @@ class AeroEstimator:
         self.calibration: Calibration | None = None
         self._calibration_settings: tuple | None = None
         self.configure(cfg)
+        self.tracker.restarts = restarts
 
     def configure(self, cfg: Config) -> None:
         """Take a (validated) configuration; keeps the tracker if its settings
@@ -408,26 +413,19 @@ class AeroEstimator:
     def start_afresh(self) -> None:
         """Forget every input, the tracking and the calibration, as at start,
         keeping the counters (a log whose time went back: another flight)."""
-        counters, restarts = self.counters, self.tracker.restarts + 1
-        self.__init__(self.cfg)
-        self.counters, self.tracker.restarts = counters, restarts
+        self._start(self.cfg, restarts=self.tracker.restarts + 1)
 
     # -- inputs -------------------------------------------------------------
 
     def feed(self, event: Event) -> Estimate | Refusal | None:
-        """One input event (what every source yields): a flap sample's
-        estimate or refusal, None for the other inputs (kept for the next)."""
-        kind = event.kind
-        if kind == FLAP:  # the per-sample path: no table lookup
-            return self.flap_sample(event.time, event.value)
-        method, arguments = _INPUT_METHODS[kind]
-        method(self, event.time, *arguments(event.value))
-        return None
+        """One input event (what every source yields): :meth:`sample`."""
+        return self.sample(event.kind, event.time, event.value)
 
     def sample(self, kind: str, time: float, value) -> Estimate | Refusal | None:
         """An input of ``kind`` (``onboard/events.py``) at ``time`` [s], to its
-        method below."""
-        if kind == FLAP:
+        method below: a flap sample's estimate or refusal, None for the other
+        inputs (kept for the next)."""
+        if kind == FLAP:  # the per-sample path: no table lookup
             return self.flap_sample(time, value)
         method, arguments = _INPUT_METHODS[kind]
         method(self, time, *arguments(value))

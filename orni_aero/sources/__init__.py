@@ -5,9 +5,9 @@ they share.
 
 * ``common``: counts, errors, the trust a log's time gets, pacing, status;
 * ``mavlink``: MAVLink links and logs (.tlog, DataFlash .bin/.log) over
-  pymavlink; ``transport`` opens its live links, ``framing`` splits their
-  bytes into frames, ``autopilot`` talks to the autopilot on them (clock,
-  streams, health), ``forwarding`` shares them with a ground station;
+  pymavlink, messages to events, a live link's (on orni_aero.link, which
+  it imports only then) and a log's alike; ``autopilot_clock`` reads the
+  autopilot's time of a message;
 * ``ulog``: PX4 logs; ``bag``: rosbag2 bags (MCAP through ``mcap_reader``,
   written by ``mcap_writer``; sqlite3 through rosbags);
 * ``opening``: ``open_source``, the one a URL or path names.

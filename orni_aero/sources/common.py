@@ -46,7 +46,7 @@ class SourceCounts:
     undecodable: int = 0
     other_system: int = 0
     #: Messages of an autopilot clock's first moments, not used (their
-    #: stamps' offset was still being found: sources/autopilot.USE_AFTER_S).
+    #: stamps' offset was still being found: sources/autopilot_clock.USE_AFTER_S).
     clock_settling: int = 0
     by_type: Counter = field(default_factory=Counter)
     events: Counter = field(default_factory=Counter)

@@ -3,20 +3,17 @@
 """Estimator inputs from MAVLink, over pymavlink: live links (udp, tcp,
 serial URLs as pymavlink takes them) and logs (.tlog, DataFlash .bin).
 
-Mapping (MAVLink message / DataFlash record):
+Which message and record carries which input, in which unit, is the inputs
+table's (:data:`orni_aero.onboard.inputs.INPUTS`: each input's MAVLink and
+DataFlash carriers; docs/mavlink.md shows it); the flap angle's, from
+``mavlink.flap_source``, the messages and records of its kind in
+:mod:`orni_aero.flap_sources`, through the decoder
+:func:`orni_aero.flap_angles.flap_decoder` builds.
 
-* airspeed: VFR_HUD.airspeed or AIRSPEED.airspeed / ARSP.Airspeed, CTUN.As;
-* attitude (body pitch, and roll and yaw for the imu topic): ATTITUDE / ATT
-  (degrees in DataFlash);
-* air data: SCALED_PRESSURE.press_abs (hPa) and .temperature (cdegC) /
-  BARO.Press (Pa) and .Temp (degC);
-* climb rate: VFR_HUD.climb, else LOCAL_POSITION_NED.vz or
-  GLOBAL_POSITION_INT.vz (down positive) / XKF1.VD (down), else BARO.CRt;
-* specific force: SCALED_IMU, SCALED_IMU2 (mG), HIGHRES_IMU (m/s^2) / IMU
-  AccX, AccY, AccZ (m/s^2), all FRD, as REP 103 FLU;
-* flap angle, from ``mavlink.flap_source``: the messages and records of its
-  kind in :mod:`orni_aero.flap_sources` (servo:N, named:NAME, rpm:N),
-  through the decoder :func:`orni_aero.aircraft.flap_decoder` builds.
+A log's reading imports nothing of :mod:`orni_aero.link` (the live link's
+transport, framing, signing, forwarding, autopilot and downlink): those are
+imported where a live link is opened, in :meth:`MavlinkSource._open_live`
+and the methods only a live link calls.
 
 Messages from other systems (and components, if one is chosen), corrupt
 records (pymavlink's BAD_DATA) and records that fail to decode are counted,
@@ -38,27 +35,11 @@ from orni_aero.flap_sources import FLAP_SOURCES, SERVO
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import carriers
 from orni_aero.onboard.outputs import TELEMETRY_NAMES
-from orni_aero.sources.autopilot import (
-    RESTREAM_SILENCE_S,
-    AutopilotClock,
-    AutopilotLink,
-    autopilot_time,
-)
+from orni_aero.sources.autopilot_clock import AutopilotClock, autopilot_time
 from orni_aero.sources.common import (
     PROBLEM_WINDOW_S,
     SourceCounts,
     SourceError,
-)
-from orni_aero.sources.forwarding import Forwarder, SentMessages
-from orni_aero.sources.framing import Framer
-from orni_aero.sources.signing import link_signing
-from orni_aero.sources.telemetry import SentBytes
-from orni_aero.sources.transport import (
-    RECONNECT_MAX_S,
-    RECONNECT_MIN_S,
-    LinkLostError,
-    open_link,
-    udp_peers,
 )
 from orni_aero.timing import RateMeter
 
@@ -120,6 +101,16 @@ def open_log(path: str):
         return DFReader.DFReader_text(path)
     raise SourceError(f"{path}: not a DataFlash text log (a .log file starts with FMT "
                       "lines)")
+
+
+def _opened(open_url, url: str):
+    """``open_url(url)``, its failure a SourceError."""
+    try:
+        return open_url(url)
+    except SourceError:
+        raise
+    except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
+        raise SourceError(f"{url}: cannot open: {exc}") from None
 
 
 def _refuse_garbage(path: str, tlog: bool) -> None:
@@ -198,70 +189,36 @@ class MavlinkSource:
                               "telemetry log (.tlog), an ArduPilot DataFlash log (.bin, "
                               ".log), a PX4 log (.ulg) or a rosbag2 bag (.mcap, .db3, a "
                               "bag folder)")
-        try:
-            self.connection = open_log(url) if self.log else open_link(url)
-        except SourceError:
-            raise
-        except Exception as exc:  # pymavlink raises many kinds for a bad URL/file
-            raise SourceError(f"{url}: cannot open: {exc}") from None
         self._dataflash = self.log and not url.lower().endswith(".tlog")
         self._handlers = self._input_handlers("dataflash" if self._dataflash else "mavlink")
-        #: What the node sent lately (relayed either way, or its own): a
-        #: message seen again is an echo, however it came back.
-        self.sent = SentMessages()
         #: Messages parsed from the link's last read and not yet returned.
         self._parsed: deque = deque()
-        self._framer = Framer()
-        self._datagrams = False
         #: Bad records of the live link, and echoes, in time: their rates.
         self.bad_rate = RateMeter(window_s=PROBLEM_WINDOW_S)
         self.echo_rate = RateMeter(window_s=PROBLEM_WINDOW_S)
         # A live link: the autopilot's clock, the streams asked of it, the
         # link's health, and the receive rate of each message of the vehicle.
-        self.link: AutopilotLink | None = None
+        self.link = None
         self.rates: dict[str, RateMeter] = {}
-        self._autopilot_stamps = mav.time_stamps == "autopilot"
-        self._source_system, self._source_component = mav.source_system, mav.source_component
-        #: Every frame the node sends on the link, by kind, rated.
-        self.sent_bytes = SentBytes()
-        #: The node as a component of the vehicle: its answers to what is
-        #: addressed to it (sources.component); a log has none.
-        self.component = None
-        if not self.log:
-            from orni_aero.sources.component import Component
-            self.component = Component()
-        #: udpin: the autopilot's address once heard (the node sends to it
-        #: alone, and drops datagrams from other addresses but
-        #: mavlink.udp_peers), and what was dropped.
-        self._udp_server = False
-        self._peer: tuple[str, int] | None = None
-        self._peer_heard = -math.inf
-        self._extra_peers = udp_peers(mav.udp_peers) if not self.log else set()
+        #: What the node sent lately (relayed either way, or its own), every
+        #: frame it sends by kind, its answers as a component of the vehicle,
+        #: MAVLink 2 signing (and a warning about its key file for the node
+        #: to say), the forward endpoint: a live link's alone (_open_live).
+        self.sent = self.sent_bytes = self.component = None
+        self.signing = self.signing_warning = None
+        self.forward = None
+        self.forward_url = mav.forward_url
         self.strangers = 0
+        #: The node's own system and component: what it sends as on a link,
+        #: and how a log tells its values from others'.
+        self._source_system, self._source_component = mav.source_system, mav.source_component
+        self._identity: tuple[int, int] | None = None
+        #: The estimates down the link (link.telemetry.Downlink), given
+        #: by aero_node; sent by the reader (one thread owns the connection).
+        self.downlink = None
         #: A .tlog stamped as live (mavlink.log_time_stamps autopilot): its clock.
         self._log_clock = (AutopilotClock() if self.log and url.lower().endswith(".tlog")
                            and mav.log_time_stamps == "autopilot" else None)
-        self._identity: tuple[int, int] | None = None
-        self._reconnect_delay = RECONNECT_MIN_S
-        self._reconnect_at = math.inf
-        #: MAVLink 2 signing of a live link (mavlink.signing.*), and a warning
-        #: about its key file for the node to say.
-        self.signing, self.signing_warning = (None, None) if self.log else link_signing(cfg)
-        if not self.log:
-            self.link = AutopilotLink(stream_rates(mav.stream_rates),
-                                      self._flap.stream_message(self.flap_arg),
-                                      mav.request_streams)
-            self._connected()
-        #: mavlink.forward_url: a ground station or MAVROS sharing the link.
-        self.forward: Forwarder | None = None
-        self.forward_url = mav.forward_url
-        if not self.log and mav.forward_url != "-":
-            self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate,
-                                     mav.forward_to_autopilot, self.signing)
-            self.forward.component = self.component
-        #: The estimates down the link (sources.telemetry.Downlink), given
-        #: by aero_node; sent by the reader (one thread owns the connection).
-        self.downlink = None
         #: The autopilot time [ms] of the latest flap sample (None: unknown),
         #: and of the latest ones by their time, for the downlink.
         self.flap_boot_ms: int | None = None
@@ -276,6 +233,53 @@ class MavlinkSource:
         self.truncated = False
         self._record_end = 0
         self._garbage_checked = False
+        if self.log:
+            self.connection = _opened(open_log, url)
+        else:
+            self._open_live(cfg)
+
+    def _open_live(self, cfg: Config) -> None:
+        """Open the live link and set up all that is said on it."""
+        from orni_aero.link.autopilot import AutopilotLink
+        from orni_aero.link.component import Component
+        from orni_aero.link.forwarding import Forwarder, SentMessages
+        from orni_aero.link.framing import Framer
+        from orni_aero.link.signing import link_signing
+        from orni_aero.link.telemetry import SentBytes
+        from orni_aero.link.transport import RECONNECT_MIN_S, open_link, udp_peers
+
+        mav = cfg.mavlink
+        self.connection = _opened(open_link, self.url)
+        #: A message seen again that the node sent is an echo, however it
+        #: came back.
+        self.sent = SentMessages()
+        self._framer = Framer()
+        self._datagrams = False
+        self._autopilot_stamps = mav.time_stamps == "autopilot"
+        self.sent_bytes = SentBytes()
+        #: The node as a component of the vehicle: its answers to what is
+        #: addressed to it (link.component).
+        self.component = Component()
+        #: udpin: the autopilot's address once heard (the node sends to it
+        #: alone, and drops datagrams from other addresses but
+        #: mavlink.udp_peers), and what was dropped.
+        self._udp_server = False
+        self._peer: tuple[str, int] | None = None
+        self._peer_heard = -math.inf
+        self._extra_peers = udp_peers(mav.udp_peers)
+        self._reconnect_delay = RECONNECT_MIN_S
+        self._reconnect_at = math.inf
+        #: MAVLink 2 signing of a live link (mavlink.signing.*).
+        self.signing, self.signing_warning = link_signing(cfg)
+        self.link = AutopilotLink(stream_rates(mav.stream_rates),
+                                  self._flap.stream_message(self.flap_arg),
+                                  mav.request_streams)
+        self._connected()
+        #: mavlink.forward_url: a ground station or MAVROS sharing the link.
+        if mav.forward_url != "-":
+            self.forward = Forwarder(self.url, mav.forward_url, self.sent, self.echo_rate,
+                                     mav.forward_to_autopilot, self.signing)
+            self.forward.component = self.component
 
     @property
     def forwarded(self) -> list[int]:
@@ -434,6 +438,7 @@ class MavlinkSource:
                               "messages): not read further")
 
     def _read_link(self, blocking: bool):
+        from orni_aero.link.transport import RECONNECT_MIN_S, LinkLostError, open_link
         link = self.link
         now = time.time()
         if link.health.state != "connected":
@@ -478,7 +483,7 @@ class MavlinkSource:
 
     def serve_parameters(self, server) -> None:
         """The node's tunables on the MAVLink parameter protocol
-        (sources.parameters.ParameterServer), answered as its component."""
+        (link.parameters.ParameterServer), answered as its component."""
         if self.component is not None:
             self.component.parameters = server
 
@@ -546,6 +551,7 @@ class MavlinkSource:
         address it ever heard from, so one stray byte made a stranger hear
         all the node sends. After RESTREAM_SILENCE_S without the autopilot
         the address is free again (it may come back on another port)."""
+        from orni_aero.link.autopilot import RESTREAM_SILENCE_S
         try:
             data, address = connection.port.recvfrom(READ_BYTES)
         except (BlockingIOError, InterruptedError, ConnectionRefusedError):
@@ -614,6 +620,8 @@ class MavlinkSource:
         vehicle is heard the node sends only its HEARTBEAT, as system 254
         unless mavlink.source_system says otherwise."""
         from pymavlink import mavutil
+
+        from orni_aero.link.framing import Framer
         connection = self.connection
         # On the connection too: pymavlink makes a new MAVLink from them when
         # the link turns out to speak MAVLink 2.
@@ -634,10 +642,11 @@ class MavlinkSource:
 
     @property
     def forward_echoes(self) -> int:
-        return self.sent.echoes
+        return self.sent.echoes if self.sent is not None else 0
 
     def _lost(self, why: str, now: float) -> None:
         """The link failed: close it, and try again after the backoff."""
+        from orni_aero.link.transport import RECONNECT_MAX_S
         if self.link.health.state == "connected":
             self.link.lost(why)
         try:

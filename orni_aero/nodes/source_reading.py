@@ -1,6 +1,7 @@
 # Copyright 2026 orni_aero developers
 # SPDX-License-Identifier: Apache-2.0
-"""What mavlink_bridge and aero_node (reading MAVLink itself) share on the ROS
+"""What mavlink_bridge and aero_node (reading mavlink.url itself: a MAVLink
+link or log, a PX4 log or a bag) share on the ROS
 side: the reader of ``mavlink.url``'s source (:class:`SourceReader`: the
 wait for a log's first subscriber, its pace and /clock, the end of a log),
 the input events as aero_node's input messages, the source's diagnostics

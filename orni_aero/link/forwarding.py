@@ -11,8 +11,8 @@ from __future__ import annotations
 import socket
 import time
 
+from orni_aero.link.transport import listening_udp_port, network_endpoint, open_link
 from orni_aero.sources.common import SourceError
-from orni_aero.sources.transport import listening_udp_port, network_endpoint, open_link
 
 
 def _addresses(host: str) -> set[str] | None:
@@ -190,7 +190,7 @@ class Forwarder:
         self.to_autopilot = to_autopilot
         self.forwarded = [0, 0]  # messages to the endpoint, and from it
         self.routes = Routes()
-        #: The node's own component (sources.component), given by the
+        #: The node's own component (link.component), given by the
         #: source: what the endpoint addresses to the node is answered there.
         self.component = None
         #: What the endpoint sent that mavlink.forward_to_autopilot kept back.

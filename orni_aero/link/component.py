@@ -10,7 +10,7 @@ protocols).
   MAV_RESULT_UNSUPPORTED.
 * A PING request (target 0/0) is answered with a PING to the requester.
 * The parameter protocol serves the node's tunables
-  (:mod:`orni_aero.sources.parameters`), where a parameter table is given.
+  (:mod:`orni_aero.link.parameters`), where a parameter table is given.
 * Nothing addressed to another component is answered.
 """
 
