@@ -113,3 +113,23 @@ def test_the_documented_table_is_the_schema():
     # Every cross-key rule is named there, in the order it is checked.
     places = [docs.find(f"`{rule.__name__}`") for rule in RULES]
     assert -1 not in places and places == sorted(places)
+
+
+def test_the_documented_table_is_regenerated_by_the_config_command(tmp_path):
+    """`python -m orni_aero.config PAGE` writes the schema's table in place of
+    a stale one, keeping the prose around it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from orni_aero.config import schema_markdown
+    page = (Path(__file__).resolve().parents[1] / "docs" / "configuration.md").read_text()
+    table = schema_markdown()
+    stale = tmp_path / "configuration.md"
+    rows = table.splitlines()
+    stale.write_text(page.replace(table, "\n".join(rows[:5] + rows[6:]) + "\n"))
+    assert table not in stale.read_text()
+    done = subprocess.run([sys.executable, "-m", "orni_aero.config", str(stale)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert stale.read_text() == page
