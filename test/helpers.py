@@ -28,6 +28,14 @@ from orni_aero.timing import seconds_stamp, stamp_seconds
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "config" / "ornithopter.yaml"
 _domains = itertools.count()
+#: The started executables' output, for failures; gone when the suite ends.
+_LOGS = tempfile.TemporaryDirectory(prefix="orni_aero-test-logs-")
+#: The one timeout every spin_once of the harness passes. rclpy's executor
+#: keeps its iterator over the ready callbacks only while spin_once is called
+#: with the same arguments; a new timeout starts a new wait from the first
+#: subscription, so varying timeouts serve the first ready one and starve the
+#: rest (issue 37, item 8).
+SPIN_TIMEOUT_S = 0.002
 
 
 def installed(name: str) -> Path:
@@ -36,8 +44,12 @@ def installed(name: str) -> Path:
 
 
 def next_domain() -> int:
-    # 1..100, spread by process id so that parallel runs rarely meet.
-    return 1 + (os.getpid() * 7 + next(_domains)) % 100
+    """A domain no other test of this run is on. Under pytest-xdist each
+    worker (gw0, gw1, ...) has its own band of 40 domains, so parallel tests
+    never meet; within a band, the process id spreads concurrent runs."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    band = int(worker[2:]) % 5 if worker[2:].isdigit() else 0
+    return 1 + band * 40 + (os.getpid() * 7 + next(_domains)) % 40
 
 
 class NodeProcess:
@@ -45,7 +57,7 @@ class NodeProcess:
 
     def __init__(self, name: str, domain: int, args: list[str] = ()):
         self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{name}-", suffix=".log",
-                                               delete=False)
+                                               dir=_LOGS.name, delete=False)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
         self.process = subprocess.Popen(
@@ -98,27 +110,32 @@ class RosPeer:
         return self.node.create_publisher(msg_type, topic, qos)
 
     def collect(self, msg_type, topic: str) -> list:
-        """Keep (receive time, message) of a reliable output topic."""
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        """Keep (receive time, message) of every message of a reliable output
+        topic."""
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         store = self.received.setdefault(topic, [])
-        # A deep queue: on a busy machine this process's executor lags the
-        # node's 200 Hz outputs by a burst at times.
+        # Keep all: on a busy machine this process's executor lags the node's
+        # 200 Hz outputs by a burst at times, and a test needs every message.
         self.node.create_subscription(
             msg_type, topic, lambda msg: store.append((time.monotonic(), msg)),
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
         return store
+
+    def spin_once(self) -> None:
+        """Serve one ready callback (or wait SPIN_TIMEOUT_S for one), fairly."""
+        self.executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+            self.spin_once()
 
     def wait_for(self, predicate, timeout: float, what: str) -> None:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if predicate():
                 return
-            self.executor.spin_once(timeout_sec=0.02)
+            self.spin_once()
         raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
     def close(self) -> None:
@@ -233,8 +250,7 @@ class Flight:
                 count += 1
                 next_send += 1.0 / rate
                 while time.monotonic() < next_send:
-                    self.peer.executor.spin_once(
-                        timeout_sec=max(0.0, next_send - time.monotonic()))
+                    self.peer.spin_once()
         finally:
             if collecting:
                 gc.enable()

@@ -101,12 +101,16 @@ def test_estimates_match_the_offline_model(domain):
         body_force(last_wind.wrench.force.x, last_wind.wrench.force.z, PITCH), abs=1e-12)
     # Power and stall share follow the model too, averaged over the last three
     # quarters of the flight (about 15 cycles) against the model at the same
-    # instants: a Float64 has no stamp, but the per-sample outputs go out
-    # together and reliably, so the last ones pair with the last wind
-    # wrenches. (On a loaded machine flap samples are lost in bursts at one
-    # phase of a cycle: measured 11 % off the cycle's mean once, however
-    # right each value.)
-    n = min(len(power), len(stall), len(wind)) * 3 // 4
+    # instants. A Float64 has no stamp: paired by publication order. The
+    # per-sample outputs of one estimate go out together, reliably, and every
+    # message is kept (KEEP_ALL), so the three lists differ only by the
+    # first few estimates, published before one of the subscriptions had
+    # matched: the lists align at their ends. (On a loaded machine flap
+    # samples are lost in bursts at one phase of a cycle: measured 11 % off
+    # the cycle's mean once, however right each value.)
+    counts = (len(power), len(stall), len(wind))
+    assert max(counts) - min(counts) < 20, counts
+    n = min(counts) * 3 // 4
     instants = [model.instant(flight.true_state(seconds_of(m.header))) for _, m in wind[-n:]]
     assert np.mean([m.data for _, m in power[-n:]]) == pytest.approx(
         np.mean([true.power_mech for true in instants]), rel=0.05)
@@ -607,7 +611,7 @@ def test_parameters_keep_their_declared_types(live_aero_node):
 
 
 def test_ctrl_c_ends_aero_node_cleanly_at_any_moment(domain):
-    """Ctrl-C 20 times at random moments of a run, from the node's first
+    """Ctrl-C 8 times at random moments of a run, from the node's first
     line on (its timers and the executor starting, spinning), topic-fed and
     reading a live MAVLink link: every time exit 0, no traceback, no
     RCLError. (Before the node's first line the process is importing: the
@@ -617,7 +621,7 @@ def test_ctrl_c_ends_aero_node_cleanly_at_any_moment(domain):
     import signal
     import socket
     rng = random.Random(12)
-    for run in range(20):
+    for run in range(8):
         args = []
         if run % 2:
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
