@@ -36,7 +36,10 @@ from orni_aero.errors import InputError
 from orni_aero.flap_sources import FLAP_SOURCE_FORMS
 from orni_aero.onboard.inputs import INPUT_TOPICS
 from orni_aero.replay.campaign import FLIGHT_TIMEOUT_S
-from orni_aero.replay.fleet import WORKER_TIMEOUT_S  # Dask itself only when asked for
+from orni_aero.replay.fleet import (  # Dask itself only when asked for
+    CONNECT_TIMEOUT_S,
+    WORKER_TIMEOUT_S,
+)
 from orni_aero.report import (
     PLOT_FORMATS,
     cell,
@@ -99,7 +102,10 @@ def _add_config_arguments(parser: argparse.ArgumentParser, node: str) -> None:
                         help="override one key, e.g. --set kinematics.frequency_hz=5")
 
 
-def _add_worker_timeout(parser: argparse.ArgumentParser) -> None:
+def _add_fleet_timeouts(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--connect-timeout", type=bounded(float, 1, 3600), metavar="S",
+                        default=CONNECT_TIMEOUT_S, help="with --scheduler: how long to wait "
+                        f"for the scheduler to answer (default {CONNECT_TIMEOUT_S:g} s)")
     parser.add_argument("--worker-timeout", type=bounded(float, 1, 86400), metavar="S",
                         default=WORKER_TIMEOUT_S, help="with --scheduler: how long to wait "
                         f"for a first Dask worker (default {WORKER_TIMEOUT_S:g} s)")
@@ -222,7 +228,7 @@ def cmd_optimize(args) -> int:
     try:
         if args.scheduler:
             from orni_aero.replay.fleet import Fleet, optimize_on
-            with Fleet(args.scheduler, args.worker_timeout) as fleet:
+            with Fleet(args.scheduler, args.worker_timeout, args.connect_timeout) as fleet:
                 fleet.announce(args.scheduler)
                 result = optimize_on(fleet, cfg)
         else:
@@ -250,7 +256,7 @@ def cmd_sweep(args) -> int:
     values = sweep_values(args.key, args.start, args.stop, args.n)
     if args.scheduler:
         from orni_aero.replay.fleet import Fleet, sweep_on
-        with Fleet(args.scheduler, args.worker_timeout) as fleet:
+        with Fleet(args.scheduler, args.worker_timeout, args.connect_timeout) as fleet:
             fleet.announce(args.scheduler)
             result = sweep_on(fleet, cfg, args.key, values)
     else:
@@ -511,7 +517,7 @@ def _campaign_on_fleet(args, logs, names, say, finish):
     from orni_aero.replay.fleet import Fleet, run_campaign_on
 
     try:
-        fleet = Fleet(args.scheduler, args.worker_timeout)
+        fleet = Fleet(args.scheduler, args.worker_timeout, args.connect_timeout)
     except Stopped as exc:
         finish([], exc.signum, "not connected")
         return [], exc.signum
@@ -695,7 +701,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--scheduler", metavar="ADDRESS", help="the starts on Dask, an SLSQP run a "
                    "task: a scheduler (tcp://host:8786) or local:N; docs/fleet.md")
-    _add_worker_timeout(p)
+    _add_fleet_timeouts(p)
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="cycle results as one numeric key varies")
@@ -709,7 +715,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="L/W, T/D, C_P and eta against KEY")
     p.add_argument("--scheduler", metavar="ADDRESS", help="the points on Dask, in chunks: a "
                    "scheduler (tcp://host:8786) or local:N; docs/fleet.md")
-    _add_worker_timeout(p)
+    _add_fleet_timeouts(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figures", help="the paper's Figures 4-7 as PNG files")
@@ -754,7 +760,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a campaign on Dask: a running "
                    "scheduler (tcp://host:8786) or local:N (a LocalCluster of N worker "
                    "processes); docs/fleet.md")
-    _add_worker_timeout(p)
+    _add_fleet_timeouts(p)
     p.add_argument("--flight-timeout", type=bounded(float, 0, 1e6), metavar="S",
                    default=FLIGHT_TIMEOUT_S, help="a campaign: a flight still replaying after "
                    f"S seconds is stopped, a row (default {FLIGHT_TIMEOUT_S:g}; 0: no limit)")

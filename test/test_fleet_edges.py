@@ -112,7 +112,8 @@ def test_a_malformed_scheduler_address_is_exit_2_naming_the_forms(address, tmp_p
 def test_an_address_that_is_no_scheduler_is_exit_2_within_the_timeout(tmp_path):
     """Item 8 and item 17's: an HTTP server, a port that accepts and never
     answers, a refused port and a host that does not resolve: exit 2 with
-    what is wrong, within the connect timeout (30 s), never a hang."""
+    what is wrong, within the connect timeout (--connect-timeout, 3 s here),
+    never a hang."""
     http_server = http.server.ThreadingHTTPServer(("127.0.0.1", 0),
                                                   http.server.SimpleHTTPRequestHandler)
     threading.Thread(target=http_server.serve_forever, daemon=True).start()
@@ -122,16 +123,17 @@ def test_an_address_that_is_no_scheduler_is_exit_2_within_the_timeout(tmp_path):
     try:
         cases = [(f"tcp://127.0.0.1:{http_server.server_address[1]}", "not a Dask scheduler"),
                  (f"tcp://127.0.0.1:{silent.getsockname()[1]}", "not a Dask scheduler (no "
-                  "answer within 30 s)"),
+                  "answer within 3 s)"),
                  (f"tcp://127.0.0.1:{free_port()}", "connection refused"),
                  ("tcp://nosuchhost.invalid:8786", "cannot resolve the host")]
         for address, said in cases:
             started = time.monotonic()
-            proc = run_cli("optimize", "--scheduler", address, timeout=120)
+            proc = run_cli("optimize", "--scheduler", address, "--connect-timeout", "3",
+                           timeout=120)
             took = time.monotonic() - started
             assert proc.returncode == 2, (address, proc.stderr)
             assert said in proc.stderr, (address, proc.stderr)
-            assert took < 60, (address, took)
+            assert took < 30, (address, took)
     finally:
         http_server.shutdown()
         silent.close()

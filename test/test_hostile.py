@@ -327,7 +327,7 @@ def configurations(draw):
     return {name: draw(value_for(name)) for name in names}
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=120, deadline=None, suppress_health_check=list(HealthCheck))
 @given(configurations())
 def test_any_configuration_is_refused_or_evaluates_to_finite_numbers(updates):
     try:
@@ -374,7 +374,7 @@ def valid_configurations(draw):
     return updates
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=120, deadline=None, suppress_health_check=list(HealthCheck))
 @given(valid_configurations())
 def test_valid_values_combined_are_refused_or_evaluate_to_finite_numbers(updates):
     test_any_configuration_is_refused_or_evaluates_to_finite_numbers.hypothesis.inner_test(

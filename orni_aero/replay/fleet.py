@@ -33,7 +33,8 @@ from pathlib import Path
 from orni_aero.errors import InputError
 
 #: How long to wait for a scheduler to answer (its TCP connection and Dask's
-#: handshake both), and for a LocalCluster's workers to start [s].
+#: handshake both; --connect-timeout), and for a LocalCluster's workers to
+#: start [s].
 CONNECT_TIMEOUT_S = 30.0
 #: How long a command waits for a first worker to join the scheduler [s]
 #: (--worker-timeout).
@@ -153,10 +154,12 @@ def _flat_schema(schema, prefix: str = ""):
 class Fleet:
     """A Dask client on ``scheduler`` (an address, or ``local:N``), used as a
     context: the LocalCluster it started, if any, is closed after. Before it
-    is used: a worker has joined (within ``worker_timeout``), and every
-    worker runs this package's version and schema."""
+    is used: the scheduler answered (within ``connect_timeout``), a worker
+    has joined (within ``worker_timeout``), and every worker runs this
+    package's version and schema."""
 
-    def __init__(self, scheduler: str, worker_timeout: float = WORKER_TIMEOUT_S):
+    def __init__(self, scheduler: str, worker_timeout: float = WORKER_TIMEOUT_S,
+                 connect_timeout: float = CONNECT_TIMEOUT_S):
         address, local_workers = parse_scheduler(scheduler)
         try:
             import dask
@@ -184,9 +187,9 @@ class Fleet:
                 raise
             address = self.cluster.scheduler_address
         else:
-            probe_scheduler(address, CONNECT_TIMEOUT_S)
+            probe_scheduler(address, connect_timeout)
         try:
-            self.client = Client(address, timeout=CONNECT_TIMEOUT_S)
+            self.client = Client(address, timeout=connect_timeout)
         except (OSError, TimeoutError) as exc:
             self._close_cluster()
             raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
