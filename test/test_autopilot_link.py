@@ -85,7 +85,7 @@ def test_streams_requested_and_autopilot_stamps_as_good_as_an_ideal_clock():
     time.sleep(10.0)
     reader.stop()
     fake.stop()
-    link = source.link
+    link = source.link.autopilot
     # Each stream of mavlink.stream_rates asked for, accepted, and asked for
     # again after the reboot (the autopilot forgot them).
     asked = [(name, rate) for _, name, rate in fake.interval_requests]
@@ -96,8 +96,8 @@ def test_streams_requested_and_autopilot_stamps_as_good_as_an_ideal_clock():
     assert link.acks == {"accepted": 10}
     assert link.clock.reboots == 1 and fake.heartbeats_heard >= 8
     assert fake.timesync_answered > 10 and link.timesync_answers > 10
-    assert source.rates["SERVO_OUTPUT_RAW"].rate() == pytest.approx(200.0, rel=0.1)
-    assert source.rates["ATTITUDE"].rate() == pytest.approx(50.0, rel=0.15)
+    assert source.link.rates["SERVO_OUTPUT_RAW"].rate() == pytest.approx(200.0, rel=0.1)
+    assert source.link.rates["ATTITUDE"].rate() == pytest.approx(50.0, rel=0.15)
     # The tracker on the bridge's stamps against the tracker on the true
     # sample times (an ideal clock), before and after the reboot.
     t0 = fake.t0
@@ -125,12 +125,12 @@ def test_a_refused_interval_falls_back_to_request_data_stream():
     time.sleep(3.0)
     reader.stop()
     fake.stop()
-    assert source.link.acks == {"unsupported": 5}
+    assert source.link.autopilot.acks == {"unsupported": 5}
     assert (3, 200) in fake.data_stream_requests  # MAV_DATA_STREAM_RC_CHANNELS
-    states = source.link.streams.summary()
+    states = source.link.autopilot.streams.summary()
     assert states["request SERVO_OUTPUT_RAW 200 Hz"] == (
         "unsupported; REQUEST_DATA_STREAM 3 at 200 Hz sent")
-    assert source.rates["SERVO_OUTPUT_RAW"].rate() == pytest.approx(200.0, rel=0.1)
+    assert source.link.rates["SERVO_OUTPUT_RAW"].rate() == pytest.approx(200.0, rel=0.1)
 
 
 def test_listen_only_sends_nothing():
@@ -144,7 +144,7 @@ def test_listen_only_sends_nothing():
     fake.stop()
     assert fake.heartbeats_heard == 0 and fake.interval_requests == []
     assert fake.timesync_answered == 0
-    assert source.rates["SERVO_OUTPUT_RAW"].rate() == pytest.approx(4.0, rel=0.25)
+    assert source.link.rates["SERVO_OUTPUT_RAW"].rate() == pytest.approx(4.0, rel=0.25)
     assert len(reader.flaps) > 5
 
 
@@ -156,14 +156,14 @@ def test_a_tcp_server_that_goes_away_and_comes_back():
     try:
         time.sleep(3.0)  # the clock's first 1.5 s are not used (autopilot.USE_AFTER_S)
         before = len(reader.flaps)
-        assert before > 100 and source.link.health.state == "connected"
+        assert before > 100 and source.link.autopilot.health.state == "connected"
         transport.stop()
         cpu = time.process_time()
         time.sleep(3.0)
         # Down: no busy loop (the backoff waits), the state says so, once.
         assert time.process_time() - cpu < 1.5
-        assert source.link.health.state.startswith("lost")
-        assert source.link.health.losses == 1
+        assert source.link.autopilot.health.state.startswith("lost")
+        assert source.link.autopilot.health.losses == 1
         during = len(reader.flaps)
         transport.start()
         # Back within the backoff (at most 5 s between attempts), and flowing.
@@ -173,7 +173,8 @@ def test_a_tcp_server_that_goes_away_and_comes_back():
     finally:
         reader.stop()
         fake.stop()
-    assert source.link.health.state == "connected" and source.link.health.losses == 1
+    health = source.link.autopilot.health
+    assert health.state == "connected" and health.losses == 1
     assert len(reader.flaps) > during + 200
     # Asked again on the new connection.
     assert sum(name == "SERVO_OUTPUT_RAW" for _, name, _ in fake.interval_requests) == 2
@@ -215,7 +216,8 @@ def test_garbage_datagrams_are_bad_data_not_other_systems():
     # Most datagrams give a bad record; bytes that look like the start of a
     # frame may join the next datagram's into one.
     assert counts.bad_records >= 300
-    assert source.link.health.last_message != source.link.health.last_message  # none heard
+    last = source.link.autopilot.health.last_message
+    assert last != last  # NaN: none heard
 
 
 def test_every_message_is_forwarded_both_ways():
@@ -248,7 +250,7 @@ def test_every_message_is_forwarded_both_ways():
     assert fake.heard[(255, "HEARTBEAT")] >= 2
     # The bridge's own requests go to the autopilot only, and are answered.
     assert ("SERVO_OUTPUT_RAW", 200.0) in [(n, r) for _, n, r in fake.interval_requests]
-    assert source.forwarded[0] > 200 and source.forwarded[1] >= 4
+    assert source.link.forwarded[0] > 200 and source.link.forwarded[1] >= 4
 
 
 # --- the rules, in closed form ----------------------------------------------------

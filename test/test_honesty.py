@@ -530,7 +530,7 @@ def test_messages_that_come_back_from_the_forward_endpoint_are_not_forwarded_aga
         source.read()
     stop.set()
     source.stop()
-    assert source.forwarded[0] == 40 and source.forward_echoes >= 30
+    assert source.link.forwarded[0] == 40 and source.link.forward_echoes >= 30
 
 
 def test_a_configuration_that_cannot_run_in_real_time_is_refused_on_board_and_warned_of(

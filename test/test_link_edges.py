@@ -20,7 +20,7 @@ from test_autopilot_link import Reader, free_udp_port
 from orni_aero.config import load_config
 from orni_aero.link.forwarding import SEQUENCE_WRAP, SentMessages, same_endpoint
 from orni_aero.onboard.diagnostics import INPUTS, with_input_problems
-from orni_aero.sources.common import SourceError, link_problems, source_status
+from orni_aero.sources.common import SourceError, source_status
 from orni_aero.sources.mavlink import MavlinkSource
 
 SENDER = textwrap.dedent("""
@@ -60,7 +60,7 @@ def test_garbage_beside_valid_traffic_costs_no_valid_frame():
     time.sleep(0.3)
     now = time.time()
     level, message, values = source_status(source, now)
-    problems = link_problems(source, now)
+    problems = source.link.problems(now)
     reader.stop()
     sent = int(sender.stdout)
     got = source.counts.by_type["SERVO_OUTPUT_RAW"]
@@ -108,14 +108,14 @@ def test_the_forwarder_never_echoes_what_comes_back():
     reader.stop()
     echo.kill()
     echo.wait()
-    assert source.forwarded[0] > 500
+    assert source.link.forwarded[0] > 500
     # Its own messages (component 1; the node sends as the vehicle's 191)
     # never came back.
     came_back = {m.get_type() for _, m in fake.messages
                  if (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)}
     assert not came_back, came_back
-    assert source.forward_echoes >= 0.95 * source.forwarded[0]
-    assert source.forwarded[1] == 0  # nothing the endpoint sent was its own
+    assert source.link.forward_echoes >= 0.95 * source.link.forwarded[0]
+    assert source.link.forwarded[1] == 0  # nothing the endpoint sent was its own
     assert level == 2 and "that the node sent come back" in message
     # The flap stream kept its rate: the loop cost the link nothing.
     assert source.counts.by_type["SERVO_OUTPUT_RAW"] >= 0.97 * len(fake.flap_samples)
@@ -276,13 +276,13 @@ def test_a_forward_endpoint_that_only_listens_never_reaches_the_autopilot(to_aut
     fake.stop()
     reader.stop()
     station.close()
-    assert heard > 50 and source.forwarded[0] >= heard
+    assert heard > 50 and source.link.forwarded[0] >= heard
     arms = fake.heard[(255, "COMMAND_LONG")]
     if to_autopilot:
-        assert arms > 20 and source.forward.held_back == 0
+        assert arms > 20 and source.link.forward.held_back == 0
     else:
-        assert arms == 0 and source.forwarded[1] == 0
-        assert source.forward.held_back > 20
+        assert arms == 0 and source.link.forwarded[1] == 0
+        assert source.link.forward.held_back > 20
 
 
 def test_a_forward_endpoint_that_listens_beyond_this_machine_is_a_warning():
@@ -294,11 +294,11 @@ def test_a_forward_endpoint_that_listens_beyond_this_machine_is_a_warning():
             overrides=["mavlink.request_streams=false", f"mavlink.forward_url={forward}",
                        *more]))
         try:
-            source.link.target_since = time.time()
-            return [text for _, text in link_problems(source, time.time())]
+            source.link.autopilot.target_since = time.time()
+            return [text for _, text in source.link.problems(time.time())]
         finally:
             source.stop()
-            source.connection.close()
+            source.link.connection.close()
 
     exposed = problems(f"udpin:0.0.0.0:{free_udp_port()}")
     assert any("listens beyond this machine, unsigned" in p for p in exposed), exposed

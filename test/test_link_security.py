@@ -71,8 +71,8 @@ def test_a_forged_frame_changes_no_stream_state(tmp_path):
         fake.stop()
         reader.stop()
     assert before > 50 and after > 0.8 * 50 * 2.0, (before, after)  # its 50 Hz servo goes on
-    assert source.signing.rejections["bad signature"] == 1
-    assert source.signing.rejections["replayed timestamp"] == 0
+    assert source.link.signing.rejections["bad signature"] == 1
+    assert source.link.signing.rejections["replayed timestamp"] == 0
     assert values["frames refused: bad signature"] == "1"
     assert "silent" not in message
 
@@ -108,7 +108,7 @@ def test_signing_timestamps_never_go_behind_a_clock_booted_in_1970(tmp_path, mon
     (tmp_path / "signing.key.timestamp").unlink()  # and without it: the autopilot's time
     port = free_udp_port()
     source = signed_source(tmp_path, port)
-    assert source.connection.mav.signing.timestamp < 10_000  # in 1970
+    assert source.link.connection.mav.signing.timestamp < 10_000  # in 1970
     fake = FakeAutopilot(UdpTransport(port), signing_key=KEY).start()
     reader = Reader(source)
     try:
@@ -160,7 +160,7 @@ def test_a_stranger_on_the_udpin_port_hears_nothing_once_the_autopilot_is_heard(
         friend.close()
     assert overheard == b"", len(overheard)
     assert len(friend_heard) > 100  # the node's HEARTBEAT and requests reach the peer named
-    assert source.strangers >= 1 and flaps > 100
+    assert source.link.strangers >= 1 and flaps > 100
 
 
 def test_a_gimbal_heard_first_never_becomes_the_target():
@@ -188,8 +188,8 @@ def test_a_gimbal_heard_first_never_becomes_the_target():
     finally:
         fake.stop()
         reader.stop()
-    assert source.link.target == (1, 1)
-    assert source.link.not_autopilot >= 3
+    assert source.link.autopilot.target == (1, 1)
+    assert source.link.autopilot.not_autopilot >= 3
     assert fake.interval_requests  # the requests went to the autopilot, and were answered
 
 
@@ -203,7 +203,7 @@ def test_an_acknowledgement_for_another_never_answers_the_nodes_request():
     reader = Reader(source)
     try:
         deadline = time.monotonic() + 5
-        while source.link.target is None and time.monotonic() < deadline:
+        while source.link.autopilot.target is None and time.monotonic() < deadline:
             time.sleep(0.01)
         for _ in range(5):
             fake.transport.send(autopilot.command_ack_encode(
@@ -214,10 +214,10 @@ def test_an_acknowledgement_for_another_never_answers_the_nodes_request():
     finally:
         fake.stop()
         reader.stop()
-    assert source.link.acks_for_others == 5
-    assert "failed" not in source.link.acks, source.link.acks
-    assert all(r.state == "accepted" for r in source.link.streams.requests), \
-        source.link.streams.summary()
+    assert source.link.autopilot.acks_for_others == 5
+    assert "failed" not in source.link.autopilot.acks, source.link.autopilot.acks
+    assert all(r.state == "accepted" for r in source.link.autopilot.streams.requests), \
+        source.link.autopilot.streams.summary()
 
 
 def answers_to(fake, since: float, mtype: str) -> list:
@@ -238,7 +238,7 @@ def test_the_node_answers_as_a_component_and_nothing_addressed_to_others():
     reader = Reader(source)
     try:
         deadline = time.monotonic() + 5
-        while source.identity is None and time.monotonic() < deadline:
+        while source.link.identity is None and time.monotonic() < deadline:
             time.sleep(0.01)
         since = time.time()
         send = fake.transport.send
@@ -270,7 +270,6 @@ def test_everything_the_node_sends_counts_against_the_budget(tmp_path):
     first); measured on the node's own sends, signed, at the defaults."""
     from common import feed_flight
 
-    from orni_aero.link.telemetry import attach_downlink
     from orni_aero.onboard.estimator import AeroEstimator, Estimate
     from orni_aero.synthetic.flight import Segment, synthesize
 
@@ -280,7 +279,7 @@ def test_everything_the_node_sends_counts_against_the_budget(tmp_path):
                  if isinstance(r, Estimate)]
     port = free_udp_port()
     source = signed_source(tmp_path, port)
-    downlink = attach_downlink(source, load_config(overrides=[
+    downlink = source.link.open_downlink(load_config(overrides=[
         f"mavlink.signing.key_file={key_file(tmp_path)}"]))
     fake = FakeAutopilot(UdpTransport(port), signing_key=KEY).start()
     reader = Reader(source)
@@ -292,7 +291,7 @@ def test_everything_the_node_sends_counts_against_the_budget(tmp_path):
             i += 1
             time.sleep(0.05)
         now = time.time()
-        total, kinds = source.sent_bytes.bytes_per_s(now), source.sent_bytes.by_kind(now)
+        total, kinds = source.link.sent_bytes.bytes_per_s(now), source.link.sent_bytes.by_kind(now)
         _, _, values = source_status(source, now)
     finally:
         fake.stop()
@@ -334,7 +333,7 @@ def test_forwarding_routes_as_a_router_does():
     try:
         deadline = time.monotonic() + 5
         node = None
-        while time.monotonic() < deadline and (node is None or source.identity is None):
+        while time.monotonic() < deadline and (node is None or source.link.identity is None):
             try:
                 data, node = station.recvfrom(65536)
                 received += data
@@ -381,7 +380,7 @@ def test_forwarding_routes_as_a_router_does():
     acks = [m for m in heard if m.get_type() == "COMMAND_ACK" and m.command == 401]
     assert len(acks) == 3 and all((m.get_srcSystem(), m.get_srcComponent()) == (1, 191)
                                   for m in acks)
-    assert source.forward.routes.no_route >= 3
+    assert source.link.forward.routes.no_route >= 3
 
 
 class Settings:
@@ -404,12 +403,12 @@ def parameter_link(tmp_path, signed: bool = False):
     port = free_udp_port()
     source = signed_source(tmp_path, port) if signed else unsigned_source(port)
     settings = Settings(load_config())
-    source.serve_parameters(ParameterServer(lambda: settings.cfg, settings.set, signed))
+    source.link.serve_parameters(ParameterServer(lambda: settings.cfg, settings.set, signed))
     fake = FakeAutopilot(UdpTransport(port), **({"signing_key": KEY} if signed else {}))
     fake.start()
     reader = Reader(source)
     deadline = time.monotonic() + 5
-    while source.identity is None and time.monotonic() < deadline:
+    while source.link.identity is None and time.monotonic() < deadline:
         time.sleep(0.01)
     return source, settings, fake, reader
 
@@ -475,7 +474,7 @@ def test_on_a_signed_link_only_a_signed_frame_sets_a_parameter(tmp_path):
         since = time.time()
         # Through the autopilot's link, unsigned (an autopilot that relays
         # what it takes unsigned, or a spoofer on its address).
-        source.signing.require_signed = False  # read, so that the answer is the test
+        source.link.signing.require_signed = False  # read, so that the answer is the test
         fake.transport.send(unsigned.param_set_encode(1, 191, b"AERO_TLM_RATE", 4.0,
                                                       9).pack(unsigned))
         time.sleep(0.5)

@@ -24,7 +24,7 @@ from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import ConfigError, load_config
 from orni_aero.link.signing import read_key_file
-from orni_aero.sources.common import SourceError, link_problems, source_status
+from orni_aero.sources.common import SourceError, source_status
 from orni_aero.sources.mavlink import MavlinkSource
 
 pytestmark = pytest.mark.edges
@@ -87,9 +87,9 @@ def test_an_autopilot_that_enforces_signing_answers_the_signed_node_only(tmp_pat
         fake = FakeAutopilot(UdpTransport(port), signing_key=KEY).start()
         reader = Reader(source)
         time.sleep(4.0)  # the clock's first 1.5 s are not used (autopilot.USE_AFTER_S)
-        source.link.target_since -= 10.0  # as if heard for longer than an answer takes
+        source.link.autopilot.target_since -= 10.0  # as if heard for longer than an answer takes
         now = time.time()
-        problems = [text for _, text in link_problems(source, now)]
+        problems = [text for _, text in source.link.problems(now)]
         level, _, values = source_status(source, now)
         fake.stop()
         reader.stop()
@@ -166,5 +166,5 @@ def test_with_require_signed_unsigned_frames_never_reach_the_estimator_nor_the_a
     # The spoofer's datagrams come from another address than the autopilot's:
     # dropped as a stranger's (issue 36) once the autopilot is heard, else
     # as unsigned.
-    assert source.signing.rejected + source.strangers >= spoofed + sent_by_station - 5
-    assert int(values["frames refused: unsigned"]) == source.signing.rejections["unsigned"]
+    assert source.link.signing.rejected + source.link.strangers >= spoofed + sent_by_station - 5
+    assert int(values["frames refused: unsigned"]) == source.link.signing.rejections["unsigned"]

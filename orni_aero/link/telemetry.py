@@ -20,7 +20,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from orni_aero.config import Config, ConfigError
-from orni_aero.onboard.outputs import TELEMETRY_NAMES, telemetry_values
+from orni_aero.onboard.outputs import telemetry_values
 
 #: A MAVLink 2 frame's bytes beyond its payload (10 header, 2 checksum),
 #: and what a signature adds (link id, 6-byte timestamp, 6-byte signature).
@@ -312,20 +312,3 @@ class Downlink:
             write(buffer)
         self.sent[kind] += 1
         self._bytes.append((now, len(buffer)))
-
-
-def attach_downlink(source, cfg: Config) -> Downlink | None:
-    """The downlink of a live MAVLink source that talks to its autopilot
-    (mavlink.request_streams), given to it; None for a log, a bag, or a
-    listen-only link. ConfigError where the budget is exceeded."""
-    link = getattr(source, "link", None)
-    if link is None or not cfg.mavlink.request_streams:
-        return None
-    signed = getattr(source, "signing", None) is not None
-    downlink = Downlink(telemetry_plan(cfg, TELEMETRY_NAMES, signed),
-                        StatusTexts(cfg.telemetry.statustext_min_interval_s,
-                                    due_s={"airspeed": cfg.inputs.airspeed_error_timeout_s,
-                                           "flap": cfg.inputs.flap_error_timeout_s}),
-                        getattr(source, "sent_bytes", None))
-    source.downlink = downlink
-    return downlink

@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import Config
 from orni_aero.link.parameters import ParameterServer
-from orni_aero.link.telemetry import attach_downlink, telemetry_plan
+from orni_aero.link.telemetry import telemetry_plan
 from orni_aero.nodes.parameters import declare_config, watch_config
 from orni_aero.nodes.run import run_node
 from orni_aero.nodes.source_reading import (
@@ -57,7 +57,6 @@ from orni_aero.onboard.diagnostics import (
 )
 from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
 from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
-from orni_aero.sources.common import exposed_forward
 from orni_aero.sources.opening import open_source
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
 
@@ -130,16 +129,12 @@ class AeroNode(Node):
         self.source = open_source(self.cfg.mavlink.url, self.cfg, live=True)
         # A live link: the estimates down to the pilot (link/telemetry.py),
         # and the node's tunables on the MAVLink parameter protocol.
-        self.downlink = attach_downlink(self.source, self.cfg)
-        if getattr(self.source, "component", None) is not None:  # a live MAVLink link
-            self.source.serve_parameters(ParameterServer(
-                lambda: self.cfg, self._set_from_mavlink,
-                signing=getattr(self.source, "signing", None) is not None))
-        forward = getattr(self.source, "forward", None)
-        for warning in (getattr(self.source, "signing_warning", None),
-                        exposed_forward(forward.url) if forward is not None
-                        and forward.exposed and forward.to_autopilot else None):
-            if warning:
+        link = self.source.link
+        if link is not None:  # a live MAVLink link
+            self.downlink = link.open_downlink(self.cfg)
+            link.serve_parameters(ParameterServer(lambda: self.cfg, self._set_from_mavlink,
+                                                  signing=link.signing is not None))
+            for warning in link.warnings():
                 self.get_logger().warning(warning)
         clock = self.create_publisher(Clock, "/clock", RELIABLE) if self.source.log else None
         rate = self.cfg.inputs.republish_rate_hz

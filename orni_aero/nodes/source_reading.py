@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from orni_aero.onboard.diagnostics import with_input_problems
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.inputs import INPUT_OF_KIND, INPUT_TOPICS, INPUTS, Names
-from orni_aero.sources.common import end_of_log, link_problems, paced, source_status
+from orni_aero.sources.common import end_of_log, paced, source_status
 from orni_aero.timing import seconds_stamp
 
 #: How long a log replay waits for a subscriber before it starts [s].
@@ -175,10 +175,10 @@ def source_statuses(source, log_link: LinkLogger, statuses: list) -> list:
     changes logged."""
     wall = time.time()
     if source.link is not None:
-        statuses = with_input_problems(statuses, link_problems(source, wall))
+        statuses = with_input_problems(statuses, source.link.problems(wall))
     level, message, values = source_status(source, wall)
     if source.link is not None:
-        log_link(source.link.health.state, level, message)
+        log_link(source.link.autopilot.health.state, level, message)
     return [*statuses, (source.kind, level, message, values)]
 
 

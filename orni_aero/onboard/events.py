@@ -43,11 +43,27 @@ class Source(Protocol):
     kind: str
     #: A log (read to its end, paced in its own time) or a live link.
     log: bool
-    #: The autopilot link of a live MAVLink source (heartbeat, streams,
-    #: clock, health), else None.
+    #: A live MAVLink source's link (link.live.LiveLink: the connection and
+    #: all said on it, its status, the downlink, the parameters), else None.
     link: Any
     #: What was read: messages, bad records, events by kind, log time.
     counts: Any
+    #: The flap source's kind and its argument (a channel, a name).
+    flap_kind: str
+    flap_arg: Any
+    #: Whether a log's recording was cut (read up to the cut).
+    truncated: bool
+    #: What a replay's summary says: inputs the format lacked and what stood
+    #: in (``assumptions``), and what the reader found amiss (``warnings``).
+    assumptions: list[str]
+    warnings: list[str]
+    #: Servo channels that change (for a flap source that never does).
+    servo_channels_changing: list[int]
+    #: The node's own values that a log holds, (time_boot_ms, name, value)
+    #: in order, and the autopilot time [ms] of the latest flap sample;
+    #: None where the format holds none of the node's values.
+    onboard_values: Any
+    flap_boot_ms: int | None
 
     def events(self, blocking: bool = False) -> Iterator[Event]:
         """The input events, in time order (a live link's never end)."""
@@ -64,3 +80,10 @@ class Source(Protocol):
 
     def check_flap_source(self) -> None:
         """Raise SourceError saying why, where no flap sample was read."""
+
+    def input_problem(self, name: str) -> str | None:
+        """Why input ``name`` gave nothing where the log has it in a form
+        that cannot be read (None: absent, or fine)."""
+
+    def describe_contents(self) -> str:
+        """What was read, for an error about a missing source."""

@@ -301,7 +301,7 @@ def main_reason(source, estimator: AeroEstimator, cfg: Config) -> str:
     kind, n = refusals.most_common(1)[0]
     samples = estimator.counters.flap_samples
     if kind in (NO_AIRSPEED, INVALID_AIRSPEED) and not counts.events[AIRSPEED]:
-        problem = getattr(source, "input_problem", lambda name: None)("airspeed")
+        problem = source.input_problem("airspeed")
         if problem:
             return f"no airspeed: {problem}"
         return (f"the log has no airspeed ({carriers_of(AIRSPEED)}): the model needs the "
@@ -339,14 +339,14 @@ def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
                            "kinematics.body_pitch_deg")
     if not c.events[ACCEL]:
         assumptions.append("no accelerometer in the log: no model check, no calibration")
-    assumptions += getattr(source, "assumptions", [])
+    assumptions += source.assumptions
     warnings = []
-    warnings += getattr(source, "warnings", [])
-    if getattr(source, "truncated", False):
+    warnings += source.warnings
+    if source.truncated:
         warnings.append(f"{path}: truncated (the recording was cut): read what it holds")
     low, high = flap_range
     if c.events[FLAP] > 1 and low == high:
-        changing = getattr(source, "servo_channels_changing", [])
+        changing = source.servo_channels_changing
         warnings.append(f"the flap source never changes ({math.degrees(low):.1f} deg in all "
                         f"{c.events[FLAP]} samples): every estimate is of a gliding wing; is it "
                         "the flap? " + (f"servo channels that change: "

@@ -27,7 +27,7 @@ from orni_aero.onboard.inputs import messages_by_label
 from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.sources.bag import BagSource, is_bag
 from orni_aero.sources.common import SourceCounts, SourceError
-from orni_aero.sources.mavlink import ONBOARD_VALUE_TYPES, is_log, onboard_value, open_log
+from orni_aero.sources.mavlink_logs import ONBOARD_VALUE_TYPES, is_log, onboard_value, open_log
 from orni_aero.sources.ulog import is_ulog
 
 #: Inputs by MAVLink message / DataFlash record / ULog topic / bag topic

@@ -43,7 +43,7 @@ class OnboardComparison:
 
     @staticmethod
     def applies(source) -> bool:
-        return hasattr(source, "onboard_values")
+        return source.onboard_values is not None
 
     def after_flap(self, result) -> None:
         source = self._source

@@ -217,3 +217,13 @@ class AutopilotClock:
             return  # of another time base (a reboot between request and answer)
         self._timesync.append((received, rtt, offset))
         self._timesync_cache = None
+
+
+def settled(clock: AutopilotClock, t: float, counts) -> float | None:
+    """``t``, or None in ``clock``'s first moments after a (re)start
+    (USE_AFTER_S), counted in ``counts.clock_settling``: a live link's and a
+    log's messages alike."""
+    if clock.settled:
+        return t
+    counts.clock_settling += 1
+    return None

@@ -25,7 +25,7 @@ from orni_aero.config import Config
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import INPUT_TOPICS, inputs_of_topic
 from orni_aero.onboard.outputs import OUTPUTS as OUTPUT_TABLE
-from orni_aero.sources.common import SourceCounts, SourceError
+from orni_aero.sources.common import SourceBase, SourceCounts, SourceError
 from orni_aero.sources.mcap_reader import McapChannel, McapError, McapReadReport, read_messages
 from orni_aero.timing import NANOSECONDS
 
@@ -132,7 +132,7 @@ def offered_qos(reliable: bool):
                QosDurability.VOLATILE, never, never, QosLiveliness.AUTOMATIC, never, False)
 
 
-class BagSource:
+class BagSource(SourceBase):
     """Estimator input events from a rosbag2 bag of aero_node's input topics,
     with the counts MavlinkSource keeps. ``topics`` renames inputs
     (``{"flap_state": "/my/joint_states"}``).
@@ -149,7 +149,6 @@ class BagSource:
     def __init__(self, path: str, cfg: Config, topics: dict[str, str] | None = None):
         self.url = path
         self.log = True
-        self.link = None  # a bag is no live link
         self._stopped = False
         self.flap_kind, self.flap_arg = "joint", cfg.inputs.flap_joint
         self.counts = SourceCounts(max_jump_s=cfg.mavlink.max_time_jump_s)

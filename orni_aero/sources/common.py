@@ -33,6 +33,27 @@ class SourceError(InputError):
     """The log or link cannot give what was asked (with what it does have)."""
 
 
+class SourceBase:
+    """The defaults of the source protocol (onboard.events.Source) that not
+    every format has: a source sets what it knows, and inherits the rest."""
+
+    link = None
+    truncated = False
+    assumptions: tuple[str, ...] | list[str] = ()
+    warnings: tuple[str, ...] | list[str] = ()
+    servo_channels_changing: tuple[int, ...] | list[int] = ()
+    onboard_values = None
+    flap_boot_ms = None
+
+    def input_problem(self, name: str) -> str | None:
+        return None
+
+    def describe_contents(self) -> str:
+        types = ", ".join(f"{t} {n}" for t, n in self.counts.by_type.most_common(12))
+        return (f"{self.counts.messages} messages ({types or 'none'}); "
+                f"{self.counts.bad_records} bad records")
+
+
 @dataclass
 class SourceCounts:
     """What the source read: every message, by type, and what went wrong;
@@ -157,132 +178,30 @@ def paced(source, events: Iterator[Event], rate: float, longest_wait_s: float
 
 #: The window over which a live link's bad records and echoes are rated [s],
 #: and the rate of either that is a problem [Hz].
-PROBLEM_WINDOW_S, PROBLEM_RATE_HZ = 5.0, 1.0
-#: Seconds after the vehicle is first heard by which a command should have
-#: been answered (a stream request acknowledged, a TIMESYNC answered).
-ANSWER_WITHIN_S = 5.0
-#: A stream that comes at less than this share of the rate asked, while
-#: echoes come back, has collapsed under the loop.
-COLLAPSED_SHARE = 0.5
-
-
-def link_problems(source, now: float) -> list[tuple[int, str]]:
-    """What is wrong with a live link beyond silence, as (level, text):
-    garbage on it, messages the node sent coming back (a forwarding loop),
-    a stream at a fraction of its rate, an autopilot that answers none of
-    the node's commands (one that enforces MAVLink 2 signing rejects them
-    all). ``now``: wall-clock seconds."""
-    link = source.link
-    problems = []
-    bad = source.bad_rate.rate(now)
-    if bad > PROBLEM_RATE_HZ:
-        problems.append((1, f"the link carries garbage: {bad:.0f} bad records a second "
-                            "(another sender on the port, a wrong baud rate, radio noise)"))
-    echoes = source.echo_rate.rate(now)
-    if echoes > PROBLEM_RATE_HZ:
-        # A loop: said as an ERROR with what it costs the streams asked for.
-        slow = [f"{r.message} at {source.rates[r.message].rate(now):.0f} of {r.rate_hz:g} Hz"
-                for r in link.streams.requests if r.message in source.rates
-                and source.rates[r.message].rate(now) < COLLAPSED_SHARE * r.rate_hz]
-        problems.append((2, f"{echoes:.0f} messages a second that the node sent come back "
-                            f"(mavlink.forward_url {source.forward_url} loops to the link?): "
-                            "dropped" + (f"; {', '.join(slow)}" if slow else "")))
-    forward = source.forward
-    if forward is not None and forward.exposed and forward.to_autopilot:
-        problems.append((1, exposed_forward(forward.url)))
-    signing = source.signing
-    mismatch = signing.problem() if signing is not None else None
-    if mismatch is not None:
-        problems.append(mismatch)
-    heard_for = now - link.target_since
-    if mismatch is None and link.request_streams and heard_for > ANSWER_WITHIN_S \
-            and not link.acks and not link.timesync_answers:
-        problems.append((1, f"the autopilot answered none of the node's commands in "
-                            f"{heard_for:.0f} s (no stream request acknowledged, no TIMESYNC "
-                            "answered): does it reject them, e.g. enforcing MAVLink 2 "
-                            "signing?"))
-    return problems
-
-
-def exposed_forward(url: str) -> str:
-    """The warning for a forward endpoint that listens beyond this machine."""
-    return (f"mavlink.forward_url {url} listens beyond this machine, unsigned: anyone on "
-            "that network can command the vehicle through it (listen on 127.0.0.1, or set "
-            "mavlink.forward_to_autopilot false)")
+#: A live link's problems (link.live) are judged on their rate over this
+#: window [s].
+PROBLEM_WINDOW_S = 5.0
 
 
 def source_status(source, now: float) -> tuple[int, str, dict[str, str]]:
     """(level, message, values) of a source: for a log, what was read; for a
-    live link, its state, the rate of each message of the vehicle, the
-    stream requests and their answers, the autopilot clock and the
-    forwarding (``now``: wall-clock seconds)."""
+    live link, what was read and the link's own status (link.live.LiveLink:
+    its state, rates, streams, clock, forwarding, signing; ``now``:
+    wall-clock seconds)."""
     c = source.counts
-    link = getattr(source, "link", None)
-    if link is None:
-        level, message = (0, f"{c.messages} messages read") if c.messages else \
-            (1, "no messages yet")
-    else:
-        level, message = link.health.level(now)
-        problems = link_problems(source, now)
-        if problems:
-            level = max(level, *(problem_level for problem_level, _ in problems))
-            message = "; ".join([message, *(text for _, text in problems)])
     values = {"messages": str(c.messages), "bad records": str(c.bad_records),
               "undecodable records": str(c.undecodable),
               "messages from other systems": str(c.other_system),
               "vehicle system id": str(c.system_id), "flap samples": str(c.events[FLAP]),
               "airspeed samples": str(c.events[AIRSPEED])}
-    if link is None:
+    if source.link is None:
+        level, message = (0, f"{c.messages} messages read") if c.messages else \
+            (1, "no messages yet")
         values.update({"time segments": str(c.segments),
                        "records with a stamp out of line": str(c.time_outliers)})
         return level, message, values
-    clock = link.clock
-    offset = clock.offset()
-    values.update({"link": link.health.state, "link losses": str(link.health.losses),
-                   "time stamps": source.stamping(),
-                   "autopilot clock offset [s]": "none yet" if offset is None
-                   else f"{offset:.4f}",
-                   "autopilot reboots": str(clock.reboots),
-                   "TIMESYNC answers": str(link.timesync_answers),
-                   "stream request rounds": str(link.streams.rounds)})
-    values.update({f"rate {name} [Hz]": f"{meter.rate(now):.1f}"
-                   for name, meter in sorted(source.rates.items())})
-    values.update(link.streams.summary())
-    values.update({f"COMMAND_ACK {result}": str(n) for result, n in link.acks.items()})
-    values["bad records a second"] = f"{source.bad_rate.rate(now):.1f}"
-    values["messages sent that came back (dropped)"] = str(source.forward_echoes)
-    if source.forward is not None:
-        values[f"forwarded to / from {source.forward_url}"] = \
-            f"{source.forwarded[0]} / {source.forwarded[1]}"
-        if not source.forward.to_autopilot:
-            values["from the forward endpoint, kept from the autopilot"] = \
-                str(source.forward.held_back)
-    signing = getattr(source, "signing", None)
-    values["signing"] = "off" if signing is None else (
-        f"on (link id {signing.link_id}; unsigned frames "
-        f"{'dropped' if signing.require_signed else 'accepted'})")
-    if signing is not None:
-        values.update({f"signed frames {reason}" if reason == "good" else
-                       f"frames refused: {reason}": str(signing.rejections[reason])
-                       for reason in ("good", "bad signature", "old timestamp",
-                                      "replayed timestamp", "unsigned")})
-    identity = getattr(source, "identity", None)
-    values["sending as system / component"] = (
-        "not yet (the vehicle unheard: HEARTBEAT only)" if identity is None
-        else f"{identity[0]} / {identity[1]}")
-    sent_bytes = getattr(source, "sent_bytes", None)
-    if sent_bytes is not None:
-        values["bytes sent a second"] = f"{sent_bytes.bytes_per_s(now):.0f}"
-        values.update({f"bytes sent a second: {kind}": f"{rate:.0f}"
-                       for kind, rate in sent_bytes.by_kind(now).items()})
-    values["datagrams from strangers (dropped)"] = str(getattr(source, "strangers", 0))
-    downlink = getattr(source, "downlink", None)
-    if downlink is not None:
-        values["telemetry bytes a second"] = f"{downlink.bytes_per_s(now):.0f}"
-        values["telemetry budget [B/s]"] = f"{downlink.plan.max_bytes_per_s:g}"
-        values.update({f"{kind} sent": str(n) for kind, n in downlink.sent.items()})
-        values.update({f"{kind} thinned for the budget": str(n)
-                       for kind, n in downlink.thinned.items()})
+    level, message, link_values = source.link.status(now)
+    values.update(link_values)
     return level, message, values
 
 

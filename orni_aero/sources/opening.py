@@ -12,7 +12,8 @@ import stat
 from orni_aero.config import Config
 from orni_aero.sources.bag import BagSource, is_bag
 from orni_aero.sources.common import SourceError
-from orni_aero.sources.mavlink import MavlinkSource, is_log
+from orni_aero.sources.mavlink import MavlinkSource
+from orni_aero.sources.mavlink_logs import is_log
 from orni_aero.sources.ulog import UlogSource, is_ulog
 
 #: The forms of a live link pymavlink takes.

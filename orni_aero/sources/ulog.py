@@ -33,7 +33,7 @@ from orni_aero.flap_angles import flap_decoder
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.onboard.events import FLAP, Event
 from orni_aero.onboard.inputs import ulog_carriers
-from orni_aero.sources.common import SourceCounts, SourceError
+from orni_aero.sources.common import SourceBase, SourceCounts, SourceError
 
 ULOG_SUFFIX = ".ulg"
 #: The topics read: the flap source's, then those of the inputs' table.
@@ -45,7 +45,7 @@ def is_ulog(path: str) -> bool:
     return path.lower().endswith(ULOG_SUFFIX)
 
 
-class UlogSource:
+class UlogSource(SourceBase):
     """Reads a ULog file and yields estimator input events, as MavlinkSource
     does for MAVLink logs."""
 
@@ -55,7 +55,6 @@ class UlogSource:
     def __init__(self, path: str, cfg: Config, flap_source: str | None = None):
         self.url = path
         self.log = True
-        self.link = None
         mav = cfg.mavlink
         self.flap_kind, self.flap_arg = parse_flap_source(flap_source or mav.flap_source)
         self._flap = FLAP_SOURCES[self.flap_kind]
