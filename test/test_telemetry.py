@@ -171,3 +171,49 @@ def test_an_onboard_csv_of_a_log_without_the_nodes_values_is_refused_in_words(tm
     assert not (tmp_path / "onboard.csv").exists()
     campaign = run_cli("replay", log, log, "--onboard-csv", tmp_path / "onboard.csv")
     assert campaign.returncode == 2 and "--onboard-csv: one log only" in campaign.stderr
+
+
+def test_what_the_pilot_is_told_is_what_the_statuses_judge():
+    """Issue 37, item 6: one judgement. Over a flight that flaps, glides,
+    flaps again and loses its airspeed for 2 s, at every tenth flap sample:
+    the pilot hears "flap input lost" and "airspeed missing" exactly where
+    the inputs status says ERROR for that input, "tracker lock lost" exactly
+    where the tracker status is not OK (a glide is a locked tracker in
+    both), and each condition's level is its status's."""
+    from orni_aero.onboard.diagnostics import (
+        ERROR,
+        OK,
+        input_judgement,
+        inputs_status,
+        pilot_conditions,
+        tracker_status,
+    )
+    cfg = load_config()
+    estimator = AeroEstimator(cfg)
+    flight = synthesize([Segment(3.0), Segment(3.0, frequency_hz=(0.0, 0.0)),
+                         Segment(4.0)], rate_hz=200.0)
+    airspeed = flight.airspeed.copy()
+    airspeed[(flight.time > 7.0) & (flight.time < 9.0)] = float("nan")  # invalid: missing
+    seen = {"tracker": set(), "airspeed": set(), "gliding locked": 0}
+    for i, t in enumerate(flight.time):
+        estimator.airspeed_sample(t, float(airspeed[i]))
+        estimator.flap_sample(t, float(flight.flap_angle[i]))
+        if i % 10:
+            continue
+        for now in (t, t + 1.5):  # and as if the flap input had stopped
+            snapshot = estimator.snapshot(now)
+            told = {kind: (level, text) for kind, level, text in pilot_conditions(snapshot)}
+            for name in ("flap", "airspeed"):
+                level, problem = input_judgement(snapshot, name)
+                assert (told[name][0] == ERROR) == (level == ERROR), (now, name, told)
+                if problem:  # the inputs status says the same, at least as loud
+                    _, status_level, message, _ = inputs_status(snapshot)
+                    assert problem in message and status_level >= level, (problem, message)
+            tracker = tracker_status(snapshot)
+            assert (told["tracker"][0] == OK) == (tracker[1] == OK), (now, told, tracker)
+            seen["tracker"].add(told["tracker"][1])
+            seen["airspeed"].add(told["airspeed"][1])
+            seen["gliding locked"] += "gliding" in tracker[2] and told["tracker"][0] == OK
+    assert seen["tracker"] == {"tracker locked", "tracker lock lost"}
+    assert seen["airspeed"] == {"airspeed missing", "airspeed back"}
+    assert seen["gliding locked"] > 0

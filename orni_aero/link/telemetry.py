@@ -20,6 +20,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from orni_aero.config import Config, ConfigError
+from orni_aero.onboard.diagnostics import pilot_conditions
 from orni_aero.onboard.outputs import telemetry_values
 
 #: A MAVLink 2 frame's bytes beyond its payload (10 header, 2 checksum),
@@ -73,37 +74,6 @@ def telemetry_plan(cfg: Config, names: tuple[str, ...], signed: bool) -> Telemet
             f"telemetry.max_bytes_per_s = {t.max_bytes_per_s:g}; expected a rate of at "
             f"most {t.max_bytes_per_s / (len(names) * frame):.3g} Hz, or a larger budget")
     return plan
-
-
-def pilot_conditions(snapshot) -> list[tuple[str, int, str]]:
-    """The conditions a pilot must hear of, as (kind, level, text), from an
-    EstimatorSnapshot: stall above telemetry.stall_warning (WARN), a
-    calibration refused (ERROR), the flap input lost (ERROR, and back), the
-    tracker's lock lost (WARN, and regained), the airspeed missing or
-    invalid (ERROR). Each text fits a STATUSTEXT with its prefix."""
-    cfg, now = snapshot.cfg, snapshot.now
-    out = []
-    estimate = snapshot.last_estimate
-    stall = estimate.cycle.stall_fraction if estimate is not None else 0.0
-    out.append(("stall", 1, f"stall {stall:.0%} of the span")
-               if snapshot.estimating and stall > cfg.telemetry.stall_warning
-               else ("stall", 0, "stall over"))
-    refused = snapshot.calibration.refused
-    out.append(("calibration", 2, "calibration refused") if refused
-               else ("calibration", 0, "calibration trusted"))
-    flap_age = snapshot.flap.age(now)
-    out.append(("flap", 2, "flap input lost") if flap_age > cfg.inputs.flap_error_timeout_s
-               else ("flap", 0, "flap input back"))
-    flap = snapshot.last_flap_estimate
-    locked = flap is not None and flap.state.value in ("locked", "gliding")
-    out.append(("tracker", 0, "tracker locked") if locked
-               else ("tracker", 1, "tracker lock lost"))
-    airspeed = snapshot.airspeed
-    missing = (airspeed.age(now) > cfg.inputs.airspeed_error_timeout_s
-               or not airspeed.valid)
-    out.append(("airspeed", 2, "airspeed missing") if missing
-               else ("airspeed", 0, "airspeed back"))
-    return out
 
 
 #: A condition is said only once it has lasted this long [s]: a flicker

@@ -50,23 +50,14 @@ def estimator_statuses(snapshot: EstimatorSnapshot) -> list[Status]:
 def inputs_status(snapshot: EstimatorSnapshot) -> Status:
     """Freshness and validity of each input, and what stands in for the
     optional ones."""
-    inputs, now = snapshot.cfg.inputs, snapshot.now
+    now = snapshot.now
     values, level, problems = {}, OK, []
-    for name, sample, warn, error in (
-            ("flap", snapshot.flap, inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s),
-            ("airspeed", snapshot.airspeed, inputs.airspeed_warn_timeout_s,
-             inputs.airspeed_error_timeout_s)):
-        age = sample.age(now)
+    for name in ("flap", "airspeed"):
+        age = getattr(snapshot, name).age(now)
         values[f"{name} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
-        if math.isinf(age):
-            level, problems = max(level, ERROR), problems + [f"no {name} input"]
-        elif name == "airspeed" and not sample.valid:
-            level = max(level, ERROR)
-            problems.append(f"airspeed invalid ({sample.value!r} m/s)")
-        elif age > error:
-            level, problems = max(level, ERROR), problems + [f"{name} stale"]
-        elif age > warn:
-            level, problems = max(level, WARN), problems + [f"{name} late"]
+        input_level, problem = input_judgement(snapshot, name)
+        if problem:
+            level, problems = max(level, input_level), problems + [problem]
     for name, rate in snapshot.rates.items():
         values[f"{name} rate [Hz]"] = f"{rate:.1f}"
     rate_level, rate_problem, needed = flap_rate_check(snapshot)
@@ -107,6 +98,54 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
             problems.append(assumed)
     message = "; ".join(problems) if problems else FRESH
     return (INPUTS, level, message, values)
+
+
+def input_judgement(snapshot: EstimatorSnapshot, name: str) -> tuple[int, str | None]:
+    """(level, problem or None) of the flap ("flap") or the airspeed
+    ("airspeed") input: ERROR never heard, invalid or older than its error
+    timeout; WARN older than its warn timeout. The inputs status and what
+    the pilot is told (:func:`pilot_conditions`) both judge by it."""
+    inputs = snapshot.cfg.inputs
+    sample = getattr(snapshot, name)
+    warn, error = ((inputs.flap_warn_timeout_s, inputs.flap_error_timeout_s) if name == "flap"
+                   else (inputs.airspeed_warn_timeout_s, inputs.airspeed_error_timeout_s))
+    age = sample.age(snapshot.now)
+    if math.isinf(age):
+        return ERROR, f"no {name} input"
+    if name == "airspeed" and not sample.valid:
+        return ERROR, f"airspeed invalid ({sample.value!r} m/s)"
+    if age > error:
+        return ERROR, f"{name} stale"
+    if age > warn:
+        return WARN, f"{name} late"
+    return OK, None
+
+
+def pilot_conditions(snapshot: EstimatorSnapshot) -> list[tuple[str, int, str]]:
+    """The conditions a pilot must hear of (the downlink's STATUSTEXTs), as
+    (kind, level, text), judged as the statuses judge them: the flap input
+    lost and the airspeed missing where :func:`input_judgement` says ERROR,
+    the tracker's lock lost where :func:`tracker_status` is not OK (a glide
+    is no lost lock), a calibration refused where :func:`calibration_status`
+    is ERROR; and stall above telemetry.stall_warning (WARN), the pilot's
+    own threshold. Each text fits a STATUSTEXT with its prefix."""
+    estimate = snapshot.last_estimate
+    stall = estimate.cycle.stall_fraction if estimate is not None else 0.0
+    flap_level, _ = input_judgement(snapshot, "flap")
+    airspeed_level, _ = input_judgement(snapshot, "airspeed")
+    return [
+        ("stall", WARN, f"stall {stall:.0%} of the span")
+        if snapshot.estimating and stall > snapshot.cfg.telemetry.stall_warning
+        else ("stall", OK, "stall over"),
+        ("calibration", ERROR, "calibration refused")
+        if calibration_status(snapshot)[1] == ERROR else ("calibration", OK, "calibration trusted"),
+        ("flap", ERROR, "flap input lost") if flap_level == ERROR
+        else ("flap", OK, "flap input back"),
+        ("tracker", OK, "tracker locked") if tracker_status(snapshot)[1] == OK
+        else ("tracker", WARN, "tracker lock lost"),
+        ("airspeed", ERROR, "airspeed missing") if airspeed_level == ERROR
+        else ("airspeed", OK, "airspeed back"),
+    ]
 
 
 def with_input_problems(statuses: list[Status], problems: list[tuple[int, str]]
