@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from orni_aero.flap_sources import flap_messages
+from orni_aero.onboard.inputs import mavlink_messages
 from orni_aero.sources.autopilot_clock import AutopilotClock
 
 # MAVLink constants (common.xml), as pymavlink's dialects define them.
@@ -33,20 +34,11 @@ MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_RESULT = {0: "accepted", 1: "temporarily rejected", 2: "denied", 3: "unsupported",
               4: "failed", 5: "in progress", 6: "cancelled"}
 MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS = 0, 5
-#: MAV_DATA_STREAM groups of the older REQUEST_DATA_STREAM, as ArduPilot
-#: files the messages under them.
-MAV_DATA_STREAM_RAW_SENSORS = 1
-MAV_DATA_STREAM_POSITION, MAV_DATA_STREAM_EXTRA1 = 6, 10
-MAV_DATA_STREAM_EXTRA2 = 11
-#: (The flap sources' messages: from their table, orni_aero.flap_sources.)
-DATA_STREAM_OF = {
-    "ATTITUDE": MAV_DATA_STREAM_EXTRA1,
-    "VFR_HUD": MAV_DATA_STREAM_EXTRA2, "SCALED_IMU": MAV_DATA_STREAM_RAW_SENSORS,
-    "SCALED_IMU2": MAV_DATA_STREAM_RAW_SENSORS, "HIGHRES_IMU": MAV_DATA_STREAM_RAW_SENSORS,
-    "SCALED_PRESSURE": MAV_DATA_STREAM_RAW_SENSORS, "LOCAL_POSITION_NED":
-    MAV_DATA_STREAM_POSITION, "GLOBAL_POSITION_INT": MAV_DATA_STREAM_POSITION,
-    "AIRSPEED": MAV_DATA_STREAM_EXTRA2,
-} | {name: message.data_stream for name, message in flap_messages().items()}
+#: Each message's REQUEST_DATA_STREAM group: the inputs table's carriers
+#: and the flap sources' messages (onboard/inputs.py, flap_sources.py).
+DATA_STREAM_OF = {name: stream for name, (stream, _) in mavlink_messages().items()
+                  if stream is not None} | {
+    name: message.data_stream for name, message in flap_messages().items()}
 #: How long to wait for a COMMAND_ACK before asking again [s], and how often.
 ACK_TIMEOUT_S, ATTEMPTS = 1.0, 3
 

@@ -38,7 +38,16 @@ from orni_aero.aircraft import (
 )
 from orni_aero.config import MAX_AIRSPEED, MIN_AIRSPEED, Config, ConfigError, stream_rates
 from orni_aero.onboard.calibration import Calibration, CalibrationState, CycleAverage
-from orni_aero.onboard.events import FLAP, Event
+from orni_aero.onboard.events import (
+    ACCEL,
+    AIRSPEED,
+    ATTITUDE,
+    CLIMB,
+    FLAP,
+    PRESSURE,
+    TEMPERATURE,
+    Event,
+)
 from orni_aero.onboard.inputs import INPUTS
 from orni_aero.onboard.tracker import (
     FlapEstimate,
@@ -344,12 +353,9 @@ class AeroEstimator:
 
     def _start(self, cfg: Config, restarts: int) -> None:
         """Every input, the tracking and the calibration as at start."""
-        self.flap = Sample()
-        self.airspeed = Sample()
-        self.pitch = Sample()
-        self.climb = Sample()
-        self.pressure = Sample()
-        self.temperature = Sample()
+        #: The latest sample of each input kind (the inputs table's, but the
+        #: accelerometer's, which is averaged over cycles instead).
+        self.latest: dict[str, Sample] = {i.kind: Sample() for i in INPUTS if i.kind != ACCEL}
         #: The rate of each input over its own stamps (the inputs status).
         self.rates = {"flap": RateMeter(), "airspeed": RateMeter(), "imu": RateMeter()}
         self.last_estimate: Estimate | None = None
@@ -362,6 +368,14 @@ class AeroEstimator:
         self._calibration_settings: tuple | None = None
         self.configure(cfg)
         self.tracker.restarts = restarts
+
+    # The latest samples by name, read-only: the store is ``latest``.
+    flap = property(lambda self: self.latest[FLAP])
+    airspeed = property(lambda self: self.latest[AIRSPEED])
+    pitch = property(lambda self: self.latest[ATTITUDE])
+    climb = property(lambda self: self.latest[CLIMB])
+    pressure = property(lambda self: self.latest[PRESSURE])
+    temperature = property(lambda self: self.latest[TEMPERATURE])
 
     def configure(self, cfg: Config) -> None:
         """Take a (validated) configuration; keeps the tracker if its settings
@@ -438,7 +452,7 @@ class AeroEstimator:
               and math.isfinite(time))
         if math.isfinite(time):
             self.rates["airspeed"].note(time)
-        self.airspeed = Sample(airspeed, time, ok)
+        self.latest[AIRSPEED] = Sample(airspeed, time, ok)
         if not ok:
             self.counters.invalid_airspeed += 1
         return ok
@@ -447,7 +461,7 @@ class AeroEstimator:
         ok = math.isfinite(pitch) and abs(pitch) < 0.5 * math.pi and math.isfinite(time)
         if ok:
             self.rates["imu"].note(time)
-            self.pitch = Sample(pitch, time, True)
+            self.latest[ATTITUDE] = Sample(pitch, time, True)
         else:
             self.counters.invalid_imu += 1
         return ok
@@ -457,7 +471,7 @@ class AeroEstimator:
         velocity (ENU z, or minus NED's down)."""
         ok = math.isfinite(climb_rate) and abs(climb_rate) < 100.0 and math.isfinite(time)
         if ok:
-            self.climb = Sample(climb_rate, time, True)
+            self.latest[CLIMB] = Sample(climb_rate, time, True)
         else:
             self.counters.invalid_velocity += 1
         return ok
@@ -501,12 +515,12 @@ class AeroEstimator:
             good = math.isfinite(pressure_pa) and 1e3 < pressure_pa < 2e5
             ok &= good
             if good:
-                self.pressure = Sample(pressure_pa, time, True)
+                self.latest[PRESSURE] = Sample(pressure_pa, time, True)
         if temperature_c is not None:
             good = math.isfinite(temperature_c) and -90.0 < temperature_c < 90.0
             ok &= good
             if good:
-                self.temperature = Sample(temperature_c, time, True)
+                self.latest[TEMPERATURE] = Sample(temperature_c, time, True)
         if not ok:
             self.counters.invalid_air_data += 1
         return ok
@@ -586,7 +600,7 @@ class AeroEstimator:
                                                   "advance, or implausibly far from the "
                                                   "tracked stroke)")])
         interval = time - self.flap.time  # since the last accepted sample
-        self.flap = Sample(angle, time, True)
+        self.latest[FLAP] = Sample(angle, time, True)
         self.last_flap_estimate = flap
         reasons = []
         if flap.state in (TrackerState.ACQUIRING, TrackerState.TRACKING):
@@ -785,16 +799,15 @@ class AeroEstimator:
     def snapshot(self, now: float) -> EstimatorSnapshot:
         """What the diagnostics read, at ``now``, as a read-only copy."""
         estimate = self.last_estimate
+        heard = {kind: math.isfinite(sample.age(now)) for kind, sample in self.latest.items()}
         return EstimatorSnapshot(
             now=now, cfg=self.cfg, flap=dataclasses.replace(self.flap),
             airspeed=dataclasses.replace(self.airspeed),
             rates={name: meter.rate(now) for name, meter in self.rates.items()},
             imu_fresh=self.attitude_pitch_at(now)[1], air_data_fresh=self.density_at(now)[1],
             climb_fresh=self.climb_fresh(now),
-            imu_heard=math.isfinite(self.pitch.age(now)),
-            air_data_heard=math.isfinite(self.pressure.age(now))
-            or math.isfinite(self.temperature.age(now)),
-            climb_heard=math.isfinite(self.climb.age(now)),
+            imu_heard=heard[ATTITUDE], air_data_heard=heard[PRESSURE] or heard[TEMPERATURE],
+            climb_heard=heard[CLIMB],
             counters=dataclasses.replace(self.counters),
             tracker_restarts=self.tracker.restarts,
             last_flap_estimate=self.last_flap_estimate, last_estimate=estimate,

@@ -69,17 +69,33 @@ class Names:
     frame: bytes
 
 
+#: MAV_DATA_STREAM groups of the older REQUEST_DATA_STREAM (common.xml), as
+#: ArduPilot files the messages under them.
+MAV_DATA_STREAM_RAW_SENSORS, MAV_DATA_STREAM_POSITION = 1, 6
+MAV_DATA_STREAM_EXTRA1, MAV_DATA_STREAM_EXTRA2 = 10, 11
+#: A MAVLink message's own time, as (field, seconds per unit, the field's
+#: wrap-around in its units, 0: none): the autopilot's time since boot.
+BOOT_MS = ("time_boot_ms", 1e-3, 0)
+BOOT_US = ("time_usec", 1e-6, 0)
+
+
 @dataclass(frozen=True)
 class Carrier:
     """A MAVLink message or DataFlash record that carries an input: its type,
     its value (None: this one does not carry it), and its rank among the
     carriers of the input (0 best: a worse one gives values only while no
     better one has been seen, so that one carrier of each input is used;
-    None: every one is used)."""
+    None: every one is used). A MAVLink message also names how the live
+    link asks for it (``stream``: its REQUEST_DATA_STREAM group; the
+    message's own id is what SET_MESSAGE_INTERVAL asks for) and where it
+    holds the autopilot's time (``autopilot_time``, None: stamped on
+    receipt)."""
 
     message: str
     value: Callable[[Any], Any]
     rank: int | None = None
+    stream: int | None = None
+    autopilot_time: tuple[str, float, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -272,8 +288,8 @@ INPUTS = (
           "the true airspeed [m/s]: `twist.linear.x` (body frame)", "airspeed",
           "airspeed_sample", alone,
           lambda msg, joint: float(msg.twist.linear.x), _twist_cdr_value(0), _airspeed_packer,
-          mavlink=(Carrier("VFR_HUD", lambda m: m.airspeed),
-                   Carrier("AIRSPEED", lambda m: m.airspeed)),
+          mavlink=(Carrier("VFR_HUD", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2),
+                   Carrier("AIRSPEED", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2)),
           dataflash=(Carrier("ARSP", _field("Airspeed")), Carrier("CTUN", _field("As"))),
           ulog=UlogCarrier("airspeed_validated", _ulog_field("true_airspeed_m_s"),
                            required=True)),
@@ -281,9 +297,11 @@ INPUTS = (
           "the climb rate [m/s, up]: `twist.linear.z` in a local level ENU frame", "climb rate",
           "velocity_sample", alone,
           lambda msg, joint: float(msg.twist.linear.z), _twist_cdr_value(2), _climb_packer,
-          mavlink=(Carrier("VFR_HUD", lambda m: float(m.climb), 0),
-                   Carrier("LOCAL_POSITION_NED", lambda m: -float(m.vz), 1),
-                   Carrier("GLOBAL_POSITION_INT", lambda m: -0.01 * m.vz, 2)),
+          mavlink=(Carrier("VFR_HUD", lambda m: float(m.climb), 0, MAV_DATA_STREAM_EXTRA2),
+                   Carrier("LOCAL_POSITION_NED", lambda m: -float(m.vz), 1,
+                           MAV_DATA_STREAM_POSITION, BOOT_MS),
+                   Carrier("GLOBAL_POSITION_INT", lambda m: -0.01 * m.vz, 2,
+                           MAV_DATA_STREAM_POSITION, BOOT_MS)),
           # The EKF's down velocity, else the barometer's climb rate.
           dataflash=(Carrier("XKF1", _first_instance(lambda m: -float(m.VD)), 0),
                      Carrier("BARO", _first_instance(_field("CRt")), 1)),
@@ -292,7 +310,8 @@ INPUTS = (
           "the attitude's pitch: `orientation` (REP 103), where its covariance[0] is not -1",
           "attitude",
           "pitch_sample", pitch_of, _imu_attitude, _imu_attitude_cdr, _attitude_packer,
-          mavlink=(Carrier("ATTITUDE", lambda m: (m.roll, m.pitch, m.yaw)),),
+          mavlink=(Carrier("ATTITUDE", lambda m: (m.roll, m.pitch, m.yaw), None,
+                           MAV_DATA_STREAM_EXTRA1, BOOT_MS),),
           dataflash=(Carrier("ATT", lambda m: (math.radians(m.Roll), math.radians(m.Pitch),
                                                math.radians(m.Yaw))),),
           ulog=UlogCarrier("vehicle_attitude", _ulog_attitude)),
@@ -300,9 +319,10 @@ INPUTS = (
           "the specific force [m/s^2, FLU]: `linear_acceleration`, where its covariance[0] "
           "is not -1", "accelerometer",
           "accel_sample", spread, _imu_accel, _imu_accel_cdr, _accel_packer,
-          mavlink=(Carrier("SCALED_IMU", _frd(MILLI_G), 0),
-                   Carrier("SCALED_IMU2", _frd(MILLI_G), 1),
-                   Carrier("HIGHRES_IMU", _frd(1.0), 2)),
+          mavlink=(Carrier("SCALED_IMU", _frd(MILLI_G), 0, MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),
+                   Carrier("SCALED_IMU2", _frd(MILLI_G), 1, MAV_DATA_STREAM_RAW_SENSORS,
+                           BOOT_MS),
+                   Carrier("HIGHRES_IMU", _frd(1.0), 2, MAV_DATA_STREAM_RAW_SENSORS, BOOT_US)),
           dataflash=(Carrier("IMU", _first_instance(
               lambda m: (float(m.AccX), -float(m.AccY), -float(m.AccZ))), 0),),
           ulog=UlogCarrier("sensor_combined", _ulog_accel)),
@@ -310,14 +330,16 @@ INPUTS = (
           "the static pressure [Pa]: `fluid_pressure`", "air data",
           "air_data_sample", alone,
           lambda msg, joint: float(msg.fluid_pressure), _scalar_cdr, _scalar_packer,
-          mavlink=(Carrier("SCALED_PRESSURE", lambda m: 100.0 * m.press_abs),),
+          mavlink=(Carrier("SCALED_PRESSURE", lambda m: 100.0 * m.press_abs, None,
+                           MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),),
           dataflash=(Carrier("BARO", _field("Press")),),
           ulog=UlogCarrier("vehicle_air_data", _ulog_field("baro_pressure_pa"))),
     Input(TEMPERATURE, "air_temperature", TEMPERATURE_MSG,
           "the air temperature [degC]: `temperature`", "air data",
           "air_data_sample", temperature_argument,
           lambda msg, joint: float(msg.temperature), _scalar_cdr, _scalar_packer,
-          mavlink=(Carrier("SCALED_PRESSURE", lambda m: 0.01 * m.temperature),),
+          mavlink=(Carrier("SCALED_PRESSURE", lambda m: 0.01 * m.temperature, None,
+                           MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),),
           dataflash=(Carrier("BARO", _field("Temp")),),
           # PX4's spelling; a log without it has no temperature, and says nothing.
           ulog=UlogCarrier("vehicle_air_data", _ulog_field("baro_temp_celcius",
@@ -339,6 +361,21 @@ def carriers(which: str) -> dict[str, list[tuple[str, Carrier]]]:
     for i in INPUTS:
         for carrier in getattr(i, which):
             out.setdefault(carrier.message, []).append((i.kind, carrier))
+    return out
+
+
+def mavlink_messages() -> dict[str, tuple[int | None, tuple[str, float, int] | None]]:
+    """MAVLink message -> (its REQUEST_DATA_STREAM group, its autopilot-time
+    field) of every message that carries an input: what the live link asks
+    the autopilot for and reads the time of. ValueError where two carriers
+    of one message (SCALED_PRESSURE: pressure and temperature) disagree."""
+    out: dict[str, tuple] = {}
+    for i in INPUTS:
+        for carrier in i.mavlink:
+            said = (carrier.stream, carrier.autopilot_time)
+            if out.setdefault(carrier.message, said) != said:
+                raise ValueError(f"{carrier.message}: its carriers name two streams or "
+                                 f"times: {out[carrier.message]} and {said}")
     return out
 
 

@@ -20,18 +20,16 @@ import math
 from collections import deque
 
 from orni_aero.flap_sources import flap_messages
+from orni_aero.onboard.inputs import BOOT_MS, mavlink_messages
 
 #: Messages that carry the autopilot's time and where: (field, seconds per
-#: unit, the field's wrap-around in its units, 0: none).
-AUTOPILOT_TIME = {
-    "ATTITUDE": ("time_boot_ms", 1e-3, 0), "SCALED_IMU": ("time_boot_ms", 1e-3, 0),
-    "SCALED_IMU2": ("time_boot_ms", 1e-3, 0), "SCALED_PRESSURE": ("time_boot_ms", 1e-3, 0),
-    "LOCAL_POSITION_NED": ("time_boot_ms", 1e-3, 0),
-    "GLOBAL_POSITION_INT": ("time_boot_ms", 1e-3, 0),
-    "SYSTEM_TIME": ("time_boot_ms", 1e-3, 0),
-    "HIGHRES_IMU": ("time_usec", 1e-6, 0),
-} | {name: message.autopilot_time for name, message in flap_messages().items()
-     if message.autopilot_time is not None}
+#: unit, the field's wrap-around in its units, 0: none). The inputs table's
+#: carriers and the flap sources' messages name theirs; SYSTEM_TIME, which
+#: carries no input, is the clock's own.
+AUTOPILOT_TIME = {"SYSTEM_TIME": BOOT_MS} | {
+    name: time for name, (_, time) in mavlink_messages().items() if time is not None} | {
+    name: message.autopilot_time for name, message in flap_messages().items()
+    if message.autopilot_time is not None}
 #: An autopilot time beyond this [s] is a Unix time (GPS-synchronized), not a
 #: time since boot: such messages are stamped on receipt.
 MAX_BOOT_TIME_S = 1e8
