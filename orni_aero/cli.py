@@ -350,7 +350,7 @@ def cmd_power_curve(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from orni_aero.onboard.estimator import MAX_ONBOARD_LOAD, flap_rate_expected, onboard_cost
+    from orni_aero.onboard.admission import MAX_ONBOARD_LOAD, flap_rate_expected, onboard_cost
     from orni_aero.replay.campaign import expand
     from orni_aero.replay.driver import replay
 

@@ -20,7 +20,7 @@ import pytest
 from common import run_cli
 
 from orni_aero.config import ConfigError, load_config
-from orni_aero.onboard.estimator import check_onboard
+from orni_aero.onboard.admission import check_onboard
 from orni_aero.replay.driver import COLUMNS
 from orni_aero.sources.common import SourceCounts, SourceError
 from orni_aero.sources.mavlink import MavlinkSource

@@ -33,12 +33,8 @@ from orni_aero.config import (
     ConfigError,
     load_config,
 )
-from orni_aero.onboard.estimator import (
-    MAX_ONBOARD_STRIP_STEPS,
-    AeroEstimator,
-    Estimate,
-    check_onboard,
-)
+from orni_aero.onboard.admission import MAX_ONBOARD_STRIP_STEPS, check_onboard
+from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.replay.driver import COLUMNS, RowStore, replay
 from orni_aero.synthetic.tlog import write_tlog
 from orni_aero.variants import VARIANTS

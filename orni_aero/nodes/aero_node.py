@@ -50,12 +50,13 @@ from orni_aero.nodes.source_reading import (
 )
 from orni_aero.nodes.strip_markers import StripMarkers
 from orni_aero.nodes.topic_inputs import TopicInputs
+from orni_aero.onboard.admission import check_onboard
 from orni_aero.onboard.diagnostics import (
     estimator_statuses,
     named,
     with_estimate_policy,
 )
-from orni_aero.onboard.estimator import AeroEstimator, Estimate, check_onboard
+from orni_aero.onboard.estimator import AeroEstimator, Estimate
 from orni_aero.onboard.outputs import MEANS, OUTPUTS, PER_SAMPLE, packers
 from orni_aero.sources.opening import open_source
 from orni_aero.timing import StampGate, seconds_stamp, stamp_seconds
