@@ -26,6 +26,7 @@ from fake_autopilot import (
 
 from orni_aero.config import load_config
 from orni_aero.link.autopilot import SILENCE_ERROR_S, SILENCE_WARN_S, LinkHealth
+from orni_aero.link.live import open_live
 from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.tracker import FlapTracker, TrackerState
 from orni_aero.sources.autopilot_clock import HOLD_S, USE_AFTER_S, AutopilotClock, autopilot_time
@@ -79,7 +80,7 @@ def tracking_errors(samples, windows):
 
 def test_streams_requested_and_autopilot_stamps_as_good_as_an_ideal_clock():
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config())
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config())
     fake = FakeAutopilot(UdpTransport(port), reboot_at_s=5.0, seed=1).start()
     reader = Reader(source)
     time.sleep(10.0)
@@ -119,7 +120,7 @@ def test_streams_requested_and_autopilot_stamps_as_good_as_an_ideal_clock():
 
 def test_a_refused_interval_falls_back_to_request_data_stream():
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config())
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config())
     fake = FakeAutopilot(UdpTransport(port), answer_interval=False).start()
     reader = Reader(source)
     time.sleep(3.0)
@@ -135,7 +136,7 @@ def test_a_refused_interval_falls_back_to_request_data_stream():
 
 def test_listen_only_sends_nothing():
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}",
+    source = open_live(f"udpin:127.0.0.1:{port}",
                            load_config(overrides=["mavlink.request_streams=false"]))
     fake = FakeAutopilot(UdpTransport(port)).start()
     reader = Reader(source)
@@ -150,7 +151,7 @@ def test_listen_only_sends_nothing():
 
 def test_a_tcp_server_that_goes_away_and_comes_back():
     transport = TcpServerTransport()
-    source = MavlinkSource(f"tcp:127.0.0.1:{transport.port}", load_config())
+    source = open_live(f"tcp:127.0.0.1:{transport.port}", load_config())
     fake = FakeAutopilot(transport).start()
     reader = Reader(source)
     try:
@@ -183,7 +184,7 @@ def test_a_tcp_server_that_goes_away_and_comes_back():
 def test_a_serial_link_on_a_pseudo_terminal():
     master, slave = os.openpty()
     try:
-        source = MavlinkSource(f"{os.ttyname(slave)},921600", load_config())
+        source = open_live(f"{os.ttyname(slave)},921600", load_config())
         fake = FakeAutopilot(FdTransport(master)).start()
         reader = Reader(source)
         time.sleep(2.5)
@@ -198,7 +199,7 @@ def test_a_serial_link_on_a_pseudo_terminal():
 
 def test_garbage_datagrams_are_bad_data_not_other_systems():
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config())
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config())
     reader = Reader(source)
     rng = random.Random(3)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -227,7 +228,7 @@ def test_every_message_is_forwarded_both_ways():
 
     port, gcs_port = free_udp_port(), free_udp_port()
     gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{gcs_port}", source_system=255)
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config(
         overrides=[f"mavlink.forward_url=udpout:127.0.0.1:{gcs_port}"]))
     fake = FakeAutopilot(UdpTransport(port)).start()
     reader = Reader(source)
@@ -340,7 +341,7 @@ def test_a_datagram_of_many_messages_a_split_frame_and_mavlink1_all_come_out():
     port = free_udp_port()
     cfg = load_config(overrides=["mavlink.request_streams=false",
                                  "mavlink.time_stamps=receive"])
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", cfg)
+    source = open_live(f"udpin:127.0.0.1:{port}", cfg)
     v2 = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
     v1 = mavlink1.MAVLink(None, srcSystem=1, srcComponent=1)
 

@@ -20,10 +20,10 @@ import pytest
 from common import run_cli
 
 from orni_aero.config import ConfigError, load_config
+from orni_aero.link.live import open_live
 from orni_aero.onboard.admission import check_onboard
 from orni_aero.replay.driver import COLUMNS
 from orni_aero.sources.common import SourceCounts, SourceError
-from orni_aero.sources.mavlink import MavlinkSource
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import write_tlog
 
@@ -490,7 +490,7 @@ def test_a_live_url_is_not_a_log(tmp_path):
 def test_a_forward_url_that_is_the_link_itself_is_refused():
     cfg = load_config(overrides=["mavlink.forward_url=udpout:127.0.0.1:14561"])
     with pytest.raises(SourceError, match="is the link udpin:0.0.0.0:14561 itself"):
-        MavlinkSource("udpin:0.0.0.0:14561", cfg)
+        open_live("udpin:0.0.0.0:14561", cfg)
 
 
 def test_messages_that_come_back_from_the_forward_endpoint_are_not_forwarded_again():
@@ -509,7 +509,7 @@ def test_messages_that_come_back_from_the_forward_endpoint_are_not_forwarded_aga
     relay.settimeout(0.1)
     cfg = load_config(overrides=[f"mavlink.forward_url=udpout:127.0.0.1:"
                                  f"{relay.getsockname()[1]}", "mavlink.request_streams=false"])
-    source = MavlinkSource(f"udpin:127.0.0.1:{link_port}", cfg)
+    source = open_live(f"udpin:127.0.0.1:{link_port}", cfg)
     stop = threading.Event()
 
     def echo():  # everything the forward endpoint gets goes back to the link

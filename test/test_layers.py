@@ -336,8 +336,8 @@ def test_a_log_replay_imports_nothing_of_the_live_link(tmp_path):
         except SystemExit as end:
             assert not end.code, end.code
         print(sorted(m for m in sys.modules if m.startswith("orni_aero.link")))
-        from orni_aero.sources.mavlink import MavlinkSource
-        MavlinkSource("udpin:127.0.0.1:0", load_config()).stop()
+        from orni_aero.link.live import open_live
+        open_live("udpin:127.0.0.1:0", load_config()).stop()
         print("orni_aero.link.transport" in sys.modules)
     """)
     done = subprocess.run([sys.executable, "-c", script, str(tmp_path / "f.tlog")],
@@ -346,3 +346,13 @@ def test_a_log_replay_imports_nothing_of_the_live_link(tmp_path):
     replayed, opened = done.stdout.splitlines()[-2:]
     assert replayed == "[]", done.stdout
     assert opened == "True"
+
+
+def test_a_live_url_is_no_reader_of_its_own():
+    """The reader imports nothing of the live link: a live URL without a
+    link to read is refused, naming the opener."""
+    from orni_aero.config import load_config
+    from orni_aero.sources.common import SourceError
+    from orni_aero.sources.mavlink import MavlinkSource
+    with pytest.raises(SourceError, match="a live link, not a log file .*open_live"):
+        MavlinkSource("udpin:127.0.0.1:0", load_config())

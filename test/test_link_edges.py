@@ -19,9 +19,9 @@ from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import load_config
 from orni_aero.link.forwarding import SEQUENCE_WRAP, SentMessages, same_endpoint
+from orni_aero.link.live import open_live
 from orni_aero.onboard.diagnostics import INPUTS, with_input_problems
 from orni_aero.sources.common import SourceError, source_status
-from orni_aero.sources.mavlink import MavlinkSource
 
 SENDER = textwrap.dedent("""
     import os, random, socket, sys, time
@@ -52,7 +52,7 @@ def test_garbage_beside_valid_traffic_costs_no_valid_frame():
     another process: at least 99 % of the valid frames are decoded, and the
     link's status says it carries garbage."""
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config(
         overrides=["mavlink.request_streams=false"]))
     reader = Reader(source)
     sender = subprocess.run([sys.executable, "-c", SENDER, str(port), "4", "3"],
@@ -96,7 +96,7 @@ def test_the_forwarder_never_echoes_what_comes_back():
                             text=True)
     echo_port = int(echo.stdout.readline())
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config(
         overrides=[f"mavlink.forward_url=udpout:127.0.0.1:{echo_port}"]))
     fake = FakeAutopilot(UdpTransport(port)).start()
     reader = Reader(source)
@@ -191,15 +191,15 @@ def test_a_loop_is_refused_however_it_is_written():
     assert not same_endpoint(link, "udpout:192.0.2.7:14561")  # another machine (TEST-NET-1)
     assert not same_endpoint(link, "tcp:127.0.0.1:14561")
     with pytest.raises(SourceError, match="is the link udpin:0.0.0.0:14561 itself"):
-        MavlinkSource(link, load_config(overrides=["mavlink.forward_url=udpout:LOCALHOST:"
+        open_live(link, load_config(overrides=["mavlink.forward_url=udpout:LOCALHOST:"
                                                    "014561"]))
 
 
 HOLDER = textwrap.dedent("""
     import sys, time
     from orni_aero.config import load_config
-    from orni_aero.sources.mavlink import MavlinkSource
-    source = MavlinkSource(sys.argv[1], load_config(overrides=["mavlink.request_streams=false"]))
+    from orni_aero.link.live import open_live
+    source = open_live(sys.argv[1], load_config(overrides=["mavlink.request_streams=false"]))
     print("open", flush=True)
     time.sleep(30)
 """)
@@ -215,7 +215,7 @@ def test_a_udpin_port_has_one_reader():
     try:
         assert holder.stdout.readline().strip() == "open"
         with pytest.raises(SourceError, match=f"UDP port {port} is in use by another process"):
-            MavlinkSource(url, load_config(overrides=["mavlink.request_streams=false"]))
+            open_live(url, load_config(overrides=["mavlink.request_streams=false"]))
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as thief:
             thief.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             with pytest.raises(OSError):
@@ -223,7 +223,7 @@ def test_a_udpin_port_has_one_reader():
     finally:
         holder.kill()
         holder.wait()
-    MavlinkSource(url, load_config(overrides=["mavlink.request_streams=false"])).stop()
+    open_live(url, load_config(overrides=["mavlink.request_streams=false"])).stop()
 
 
 def test_an_autopilot_that_answers_no_command_is_a_warning():
@@ -231,7 +231,7 @@ def test_an_autopilot_that_answers_no_command_is_a_warning():
     gives an unsigned companion): the mavlink status is WARN with the
     reason, not "receiving" at OK."""
     port = free_udp_port()
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config())
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config())
     fake = FakeAutopilot(UdpTransport(port), answer_commands=False,
                          answer_timesync=False).start()
     reader = Reader(source)
@@ -256,7 +256,7 @@ def test_a_forward_endpoint_that_only_listens_never_reaches_the_autopilot(to_aut
     station = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     station.bind(("127.0.0.1", 0))
     station.settimeout(0.05)
-    source = MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(overrides=[
+    source = open_live(f"udpin:127.0.0.1:{port}", load_config(overrides=[
         f"mavlink.forward_url=udpout:127.0.0.1:{station.getsockname()[1]}",
         f"mavlink.forward_to_autopilot={str(to_autopilot).lower()}"]))
     fake = FakeAutopilot(UdpTransport(port)).start()
@@ -290,7 +290,7 @@ def test_a_forward_endpoint_that_listens_beyond_this_machine_is_a_warning():
     that network command the vehicle through the unsigned link: the link's
     status says so; on loopback, or listening only, it does not."""
     def problems(forward: str, *more: str) -> list:
-        source = MavlinkSource(f"udpin:127.0.0.1:{free_udp_port()}", load_config(
+        source = open_live(f"udpin:127.0.0.1:{free_udp_port()}", load_config(
             overrides=["mavlink.request_streams=false", f"mavlink.forward_url={forward}",
                        *more]))
         try:

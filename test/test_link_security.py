@@ -18,6 +18,7 @@ from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import load_config
 from orni_aero.link import signing as signing_module
+from orni_aero.link.live import open_live
 from orni_aero.link.signing import SIGNING_TICK_S, STORE_MARGIN_S, SigningClock
 from orni_aero.sources.common import source_status
 from orni_aero.sources.mavlink import MavlinkSource
@@ -36,7 +37,7 @@ def key_file(tmp_path, key: bytes = KEY):
 
 
 def signed_source(tmp_path, port: int, *more: str) -> MavlinkSource:
-    return MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(overrides=[
+    return open_live(f"udpin:127.0.0.1:{port}", load_config(overrides=[
         f"mavlink.signing.key_file={key_file(tmp_path)}",
         "mavlink.signing.require_signed=true", *more]))
 
@@ -122,7 +123,7 @@ def test_signing_timestamps_never_go_behind_a_clock_booted_in_1970(tmp_path, mon
 
 
 def unsigned_source(port: int, *more: str) -> MavlinkSource:
-    return MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(overrides=list(more)))
+    return open_live(f"udpin:127.0.0.1:{port}", load_config(overrides=list(more)))
 
 
 def heard_by(sock, seconds: float) -> bytes:

@@ -17,6 +17,7 @@ import pytest
 from orni_aero.aero.model import CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
+from orni_aero.link.live import open_live
 from orni_aero.replay.driver import replay
 from orni_aero.sources.common import SourceError
 from orni_aero.synthetic.flight import Segment
@@ -405,7 +406,7 @@ def test_every_source_satisfies_the_protocol_and_gives_the_same_flap_events(tmp_
     assert len(flaps[".tlog"]) > 150
     assert flaps[".mcap"] == pytest.approx(flaps[".tlog"], abs=1e-12)
     assert flaps[".ulg"] == pytest.approx(flaps[".tlog"], abs=1e-12)
-    live = open_source("udpin:127.0.0.1:0", cfg, live=True)
+    live = open_source("udpin:127.0.0.1:0", cfg, open_live=open_live)
     try:
         assert isinstance(live, Source) and not live.log and live.link is not None
     finally:

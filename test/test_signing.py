@@ -23,6 +23,7 @@ from fake_autopilot import FakeAutopilot, UdpTransport
 from test_autopilot_link import Reader, free_udp_port
 
 from orni_aero.config import ConfigError, load_config
+from orni_aero.link.live import open_live
 from orni_aero.link.signing import read_key_file
 from orni_aero.sources.common import SourceError, source_status
 from orni_aero.sources.mavlink import MavlinkSource
@@ -74,7 +75,7 @@ def test_a_key_file_is_read_without_its_whitespace_and_a_near_key_is_warned_of(t
 
 
 def signed_source(port: int, path, *more: str) -> MavlinkSource:
-    return MavlinkSource(f"udpin:127.0.0.1:{port}", load_config(overrides=[
+    return open_live(f"udpin:127.0.0.1:{port}", load_config(overrides=[
         f"mavlink.signing.key_file={path}", *more]))
 
 
@@ -82,7 +83,7 @@ def test_an_autopilot_that_enforces_signing_answers_the_signed_node_only(tmp_pat
     path = key_file(tmp_path, PASSPHRASE)
     for signed in (True, False):
         port = free_udp_port()
-        source = signed_source(port, path) if signed else MavlinkSource(
+        source = signed_source(port, path) if signed else open_live(
             f"udpin:127.0.0.1:{port}", load_config())
         fake = FakeAutopilot(UdpTransport(port), signing_key=KEY).start()
         reader = Reader(source)

@@ -165,6 +165,14 @@ class Routes:
         return False
 
 
+def check_forward(link_url: str, url: str) -> None:
+    """Refuse (SourceError) a forward endpoint that is the link itself."""
+    if same_endpoint(link_url, url):
+        raise SourceError(f"mavlink.forward_url: {url} is the link {link_url} itself: "
+                          "every message would come back and be forwarded again, for "
+                          "ever (choose the ground station's port)")
+
+
 class Forwarder:
     """The forward endpoint of a live link: what the link receives goes to it
     (``to_endpoint``), what it sends goes to the link (``to_link``), both as
@@ -175,10 +183,7 @@ class Forwarder:
 
     def __init__(self, link_url: str, url: str, sent: SentMessages, echo_rate,
                  to_autopilot: bool = True, signing=None):
-        if same_endpoint(link_url, url):
-            raise SourceError(f"mavlink.forward_url: {url} is the link {link_url} itself: "
-                              "every message would come back and be forwarded again, for "
-                              "ever (choose the ground station's port)")
+        check_forward(link_url, url)
         try:
             self.endpoint = open_link(url)
         except Exception as exc:  # pymavlink raises many kinds for a bad URL

@@ -29,7 +29,7 @@ from pymavlink import mavutil
 from orni_aero.config import Config, stream_rates
 from orni_aero.link.autopilot import RESTREAM_SILENCE_S, AutopilotLink
 from orni_aero.link.component import Component
-from orni_aero.link.forwarding import Forwarder, SentMessages
+from orni_aero.link.forwarding import Forwarder, SentMessages, check_forward
 from orni_aero.link.framing import Framer
 from orni_aero.link.signing import link_signing
 from orni_aero.link.telemetry import Downlink, SentBytes, StatusTexts, telemetry_plan
@@ -43,6 +43,7 @@ from orni_aero.link.transport import (
 from orni_aero.onboard.outputs import TELEMETRY_NAMES
 from orni_aero.sources.autopilot_clock import autopilot_time, settled
 from orni_aero.sources.common import PROBLEM_WINDOW_S, SourceCounts, SourceError
+from orni_aero.sources.mavlink import MavlinkSource
 from orni_aero.timing import RateMeter
 
 #: The most bytes taken from the transport in one read (a UDP datagram
@@ -62,6 +63,12 @@ ANSWER_WITHIN_S = 5.0
 COLLAPSED_SHARE = 0.5
 
 
+def open_live(url: str, cfg: Config, flap_source: str | None = None) -> MavlinkSource:
+    """The reader of a live MAVLink link (pymavlink's URL forms), given its
+    LiveLink: what aero_node and mavlink_bridge read with mavlink.url."""
+    return MavlinkSource(url, cfg, flap_source, link_opener=LiveLink)
+
+
 def exposed_forward(url: str) -> str:
     """The warning for a forward endpoint that listens beyond this machine."""
     return (f"mavlink.forward_url {url} listens beyond this machine, unsigned: anyone on "
@@ -79,6 +86,8 @@ class LiveLink:
         mav = cfg.mavlink
         self.url = url
         self.counts = counts
+        if mav.forward_url != "-":  # refused before the link's port is taken
+            check_forward(url, mav.forward_url)
         try:
             self.connection = open_link(url)
         except SourceError:
@@ -128,8 +137,12 @@ class LiveLink:
         self.forward_url = mav.forward_url
         self.forward = None
         if mav.forward_url != "-":
-            self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate,
-                                     mav.forward_to_autopilot, self.signing)
+            try:
+                self.forward = Forwarder(url, mav.forward_url, self.sent, self.echo_rate,
+                                         mav.forward_to_autopilot, self.signing)
+            except BaseException:
+                self.connection.close()  # the link's port is free again
+                raise
             self.forward.component = self.component
 
     # -- what the node offers on it ---------------------------------------------

@@ -35,6 +35,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import Config
+from orni_aero.link.live import open_live
 from orni_aero.link.parameters import ParameterServer
 from orni_aero.link.telemetry import telemetry_plan
 from orni_aero.nodes.parameters import declare_config, watch_config
@@ -127,7 +128,7 @@ class AeroNode(Node):
         mavlink.replay_rate in its own time: outputs are stamped with it, the
         node's freshness is judged by it, and /clock is published from it
         for the tools and nodes on sim time; the node ends with the log."""
-        self.source = open_source(self.cfg.mavlink.url, self.cfg, live=True)
+        self.source = open_source(self.cfg.mavlink.url, self.cfg, open_live=open_live)
         # A live link: the estimates down to the pilot (link/telemetry.py),
         # and the node's tunables on the MAVLink parameter protocol.
         link = self.source.link

@@ -41,6 +41,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 
 from orni_aero.config import ConfigError
+from orni_aero.link.live import open_live
 from orni_aero.nodes.parameters import declare_config
 from orni_aero.nodes.run import run_node
 from orni_aero.nodes.source_reading import (
@@ -65,7 +66,7 @@ class MavlinkBridge(Node):
             raise ConfigError("mavlink.url: not set; expected a MAVLink link "
                               "(udpin:0.0.0.0:14550, tcp:host:port, /dev/ttyACM0,921600) "
                               "or a .tlog/.bin/.ulg log or a rosbag2 bag")
-        self.source = open_source(url, self.cfg, live=True)
+        self.source = open_source(url, self.cfg, open_live=open_live)
         self.inputs = InputPublishers(self, self.cfg.inputs.frame_id, self.cfg.inputs.flap_joint,
                                       qos_profile_sensor_data)
         clock = self.create_publisher(Clock, "/clock", RELIABLE) if self.source.log else None

@@ -11,9 +11,9 @@ DataFlash carriers; docs/mavlink.md shows it); the flap angle's, from
 :func:`orni_aero.flap_angles.flap_decoder` builds.
 
 A live link is a :class:`orni_aero.link.live.LiveLink` (the connection and
-all that is said on it), given its messages here; a log's reading imports
-nothing of :mod:`orni_aero.link`, which is imported where a live link is
-opened.
+all that is said on it), whose messages are read here; it is made by
+:func:`orni_aero.link.live.open_live`, and nothing here imports
+:mod:`orni_aero.link` (a log's replay loads none of it).
 
 Messages from other systems (and components, if one is chosen), corrupt
 records (pymavlink's BAD_DATA) and records that fail to decode are counted,
@@ -75,7 +75,8 @@ class MavlinkSource(SourceBase):
     #: What the source is: its diagnostic status is named so.
     kind = "mavlink"
 
-    def __init__(self, url: str, cfg: Config, flap_source: str | None = None):
+    def __init__(self, url: str, cfg: Config, flap_source: str | None = None,
+                 link_opener=None):
         self.url = url
         self.log = is_log(url)
         if url.lower().endswith(LOG_SUFFIXES) and not self.log:
@@ -120,15 +121,20 @@ class MavlinkSource(SourceBase):
         self._record_end = 0
         self._garbage_checked = False
         #: A live link (link.live.LiveLink: the connection and all that is
-        #: said on it), or None for a log, whose reading imports nothing of
-        #: orni_aero.link.
+        #: said on it, made by ``link_opener`` from the URL, the configuration,
+        #: these counts and the message the flap source needs streamed), or
+        #: None for a log. Nothing here imports orni_aero.link: a live link's
+        #: reader is opened by link.live.open_live.
         self.link = None
         self.connection = None
         if self.log:
             self.connection = opened(open_log, url)
+        elif link_opener is None:
+            raise SourceError(f"{url}: a live link, not a log file (a live link is opened "
+                              "by orni_aero.link.live.open_live)")
         else:
-            from orni_aero.link.live import LiveLink
-            self.link = LiveLink(url, cfg, self.counts, self._flap.stream_message(self.flap_arg))
+            self.link = link_opener(url, cfg, self.counts,
+                                    self._flap.stream_message(self.flap_arg))
 
     # -- progress (logs) ------------------------------------------------------------
 

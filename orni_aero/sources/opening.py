@@ -32,11 +32,13 @@ def is_device(path: str) -> bool:
 
 
 def open_source(path: str, cfg: Config, flap_source: str | None = None,
-                topics: dict[str, str] | None = None, live: bool = False):
+                topics: dict[str, str] | None = None, open_live=None):
     """The source of a log or bag (MavlinkSource, UlogSource, BagSource), by
-    what the file is; with ``live``, a live MAVLink link too (the nodes'
-    mavlink.url). Without, a live link is refused: a replay reads logs (a
-    link never ends, and the replay would talk to the vehicle)."""
+    what the file is; given ``open_live`` (link.live.open_live: the nodes'
+    mavlink.url), a live MAVLink link too, opened by it. Without, a live link
+    is refused: a replay reads logs (a link never ends, and the replay would
+    talk to the vehicle)."""
+    live = open_live is not None
     if not live and is_device(path):
         raise SourceError(f"{path}: a device (a serial port: a live link), not a log; replay "
                           "reads logs (.tlog, .bin, .ulg, a rosbag2 bag); for a live link run "
@@ -47,8 +49,10 @@ def open_source(path: str, cfg: Config, flap_source: str | None = None,
         raise SourceError("--topic: only for a rosbag2 bag")
     if is_ulog(path):
         return UlogSource(path, cfg, flap_source)
-    if live or is_log(path) or os.path.exists(path):  # another file type is refused there
+    if is_log(path) or os.path.exists(path):  # another file type is refused there
         return MavlinkSource(path, cfg, flap_source)
+    if live:
+        return open_live(path, cfg, flap_source)
     if path.lower().startswith(LIVE_PREFIXES):
         raise SourceError(f"{path}: a live link, not a log; replay reads logs (.tlog, .bin, "
                           ".ulg, a rosbag2 bag); for a live link run aero_node or "
