@@ -293,6 +293,10 @@ def test_a_scheduler_and_workers_of_their_own_run_the_campaign_sweep_and_optimiz
     try:
         logs = flights(tmp_path, n=2)
         local, local_rows = campaign(*logs, "--jobs", "1")
+        # Both workers joined before the campaign counts them (a busy machine
+        # starts the second one late).
+        with distributed.Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
         fleet, fleet_rows = campaign(*logs, "--scheduler", address)
         sweep = ["sweep", "kinematics.frequency_hz", "1", "6", "60"]
         local_sweep = run_cli(*sweep, "--csv", tmp_path / "local.csv")
