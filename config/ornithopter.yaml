@@ -39,11 +39,15 @@
     model:
       variant: seed                 # seed | delaurier1993
       n_time_steps: 100
+      lift_factor: 1.0              # the flown aircraft's lift over the model's (identify)
     power:                          # Kurdi's treatment of negative power
       alpha_e: 0.0
       beta_e: 0.0
     body:
       drag_area_m2: 5.0e-4          # Cd*A of the body without wings (assumed)
+    drive:                          # motor, gearbox, crank (identify fits them)
+      efficiency: 0.0               # shaft over electrical power; 0: no drive configured
+      idle_power_w: 0.0             # electrical = shaft / efficiency + idle
     optimizer:                      # the paper's Section 4 and Table 3
       objective: max_thrust         # max_thrust | min_power | max_efficiency
       free_variables: [frequency_hz, airspeed_m_s, flap_amplitude_deg,
@@ -102,6 +106,9 @@
     synthetic:                      # make-log and demo: the truth aircraft
       lift_factor: 1.0
       drag_area_m2: 5.0e-4
+      drive_efficiency: 0.0         # 0: no battery in the log
+      idle_power_w: 0.0
+      battery_voltage_v: 7.4
     diagnostics:
       accelerometer_warn_share: 0.1
       min_airspeed_m_s: 2.0

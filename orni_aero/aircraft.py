@@ -84,6 +84,7 @@ def parameters_from_config(cfg: Config, density: float | None = None) -> AeroPar
         alpha_e=cfg.power.alpha_e,
         beta_e=cfg.power.beta_e,
         variant=cfg.model.variant,
+        lift_factor=cfg.model.lift_factor,
     )
 
 
@@ -148,11 +149,28 @@ def body_axes(result: CycleResult, angle_of_attack: float) -> dict[str, float]:
     return {"body_force_x_n": x, "body_force_z_n": z}
 
 
+def electrical_power(cfg: Config, shaft_power_w: float) -> float | None:
+    """The battery's power for ``shaft_power_w`` where a drive is configured
+    (drive.efficiency > 0): shaft / efficiency + idle [W]; else None."""
+    drive = cfg.drive
+    if drive.efficiency <= 0.0:
+        return None
+    return shaft_power_w / drive.efficiency + drive.idle_power_w
+
+
+def with_electrical_power(cfg: Config, summary: dict) -> dict:
+    """A cycle summary with ``power_electrical_w`` (of its mechanical power)
+    where a drive is configured."""
+    electrical = electrical_power(cfg, summary["power_mech_w"])
+    return summary if electrical is None else summary | {"power_electrical_w": electrical}
+
+
 def performance(cfg: Config, result: CycleResult, airspeed: float,
                 angle_of_attack: float) -> dict[str, float]:
     """The cycle summary (wind axes), the wings' force in body axes at theta_a
-    [rad], and the body drag and thrust-to-drag ratio T/D."""
-    out = result.summary() | body_axes(result, angle_of_attack)
+    [rad], the body drag and thrust-to-drag ratio T/D, and the electrical
+    power where a drive is configured."""
+    out = with_electrical_power(cfg, result.summary()) | body_axes(result, angle_of_attack)
     drag = body_drag(cfg, airspeed)
     out["body_drag_n"] = drag
     out["thrust_to_drag"] = result.thrust / drag if drag > 0 else float("nan")

@@ -27,6 +27,7 @@ terminating NUL, then its bytes)::
 
 from __future__ import annotations
 
+import math
 import struct
 
 #: Encapsulation identifier of plain CDR, little endian (OMG DDS-XTypes 7.6.3.1.2).
@@ -211,3 +212,40 @@ def scalar_cdr(sec: int, nanosec: int, value: float) -> bytes:
     """sensor_msgs/FluidPressure or Temperature (no frame): value, variance 0."""
     header, offset = _header(sec, nanosec, b"")
     return _ENCAPSULATION + header + _align(offset, 8) + struct.pack("<2d", value, 0.0)
+
+
+_BATTERY_HEAD = struct.Struct("<7f4B")  # voltage ... percentage; status, health, tech., present
+
+
+def battery_cdr(sec: int, nanosec: int, frame_id: bytes, voltage: float, current: float
+                ) -> bytes:
+    """sensor_msgs/BatteryState with its voltage [V] and current [A] (REP 147's
+    sign: negative while discharging, as sensor_msgs says); the rest unknown
+    (NaN), no cells, present."""
+    header, offset = _header(sec, nanosec, frame_id)
+    nan = math.nan
+    body = _align(offset, 4) + _BATTERY_HEAD.pack(voltage, nan, current, nan, nan, nan, nan,
+                                                  0, 0, 0, 1)
+    offset += len(body)
+    # two empty float32 sequences, then two empty strings (each a length 1: the NUL)
+    tail = _align(offset, 4) + struct.pack("<II", 0, 0)
+    offset += len(tail)
+    location, offset = _string(b"", offset)
+    serial, offset = _string(b"", offset)
+    return _ENCAPSULATION + header + body + tail + location + serial
+
+
+def battery_values(buffer: bytes) -> tuple[float, float] | None:
+    """(voltage [V], current [A]) of a serialized sensor_msgs/BatteryState, or
+    None when the buffer is not little-endian XCDR1. ValueError when it ends
+    before its fields."""
+    if buffer[:2] != CDR_LE:
+        return None
+    try:
+        _, _, length = _STAMP.unpack_from(buffer, _HEADER)
+        offset = 12 + length
+        offset += -offset % 4
+        voltage, _, current = struct.unpack_from("<3f", buffer, _HEADER + offset)
+    except struct.error as exc:
+        raise ValueError(f"truncated message: {exc}") from None
+    return voltage, current

@@ -170,7 +170,12 @@ def stroke_text(k) -> str:
 
 
 def cmd_evaluate(args) -> int:
-    from orni_aero.aircraft import axis_incidence, body_axes, evaluate_config
+    from orni_aero.aircraft import (
+        axis_incidence,
+        body_axes,
+        evaluate_config,
+        with_electrical_power,
+    )
 
     cfg = _config(args)
     output_file("--timeseries", args.timeseries)
@@ -180,10 +185,11 @@ def cmd_evaluate(args) -> int:
         write_timeseries(args.timeseries, result, cfg.kinematics.frequency_hz > 0)
     if args.json:
         # lift_n, thrust_n: wind axes; body_force_*: body axes at theta_a.
-        print_json(result.summary() | body_axes(result, axis_incidence(cfg)))
+        print_json(with_electrical_power(cfg, result.summary())
+                   | body_axes(result, axis_incidence(cfg)))
     else:
         k = cfg.kinematics
-        print_table(result.summary(),
+        print_table(with_electrical_power(cfg, result.summary()),
                     f"Cycle of the {cfg.wing.planform} wing, {cfg.model.variant} variant: "
                     f"f = {k.frequency_hz:g} Hz, U = {k.airspeed_m_s:g} m/s, "
                     f"beta0 = {k.flap_amplitude_deg:g} deg, "
@@ -347,6 +353,51 @@ def cmd_power_curve(args) -> int:
 
 
 # --- MAVLink logs ---------------------------------------------------------------
+
+
+def cmd_identify(args) -> int:
+    """The aircraft fitted to a campaign: exit 0 with the fit, 1 where the
+    flights cannot separate what was to be fitted (or hold nothing to fit),
+    2 on bad input."""
+    from orni_aero.replay.campaign import expand
+    from orni_aero.replay.identify import campaign_cycles, fitted_yaml, plot_fit, table
+    from orni_aero.sources.bag import input_files
+
+    logs = expand(args.logs)
+    cfg = _config(args)
+    output_file("--out", args.out, ("yaml", "yml"))
+    output_file("--plot", args.plot, PLOT_FORMATS)
+    refuse_overwriting_inputs({"--out": args.out, "--plot": args.plot},
+                              [*(f for log in logs for f in input_files(log)), args.config])
+    if args.scheduler:
+        from orni_aero.replay.fleet import Fleet
+        with Fleet(args.scheduler, args.worker_timeout, args.connect_timeout) as fleet:
+            fleet.announce(args.scheduler)
+            cycles = campaign_cycles(logs, cfg, args.flap_source, fleet=fleet)
+    else:
+        cycles = campaign_cycles(logs, cfg, args.flap_source, jobs=args.jobs or 1)
+    from orni_aero.design.identification import fit_campaign
+    fit = fit_campaign(cycles)
+    if args.json:
+        print_json(fit.as_dict())
+    else:
+        print(table(fit))
+    fitted_any = any(getattr(fit, name) is not None for name in
+                     ("lift_factor", "drag_area_m2", "drive_efficiency"))
+    ok = fitted_any and fit.identifiable
+    # The files only of a fit that stands: a campaign that cannot separate
+    # what it was to fit is told which flight to add, not given an aircraft.
+    if args.out and ok:
+        from orni_aero.report import atomic_open
+        with atomic_open(args.out, "w") as f:
+            f.write(fitted_yaml(cfg, fit, logs))
+    if args.plot and ok:
+        plot_fit(args.plot, cycles, fit)
+    if not args.json:
+        say_written(*(path for path in (args.out, args.plot) if path and ok))
+    for name, why in fit.refused.items():
+        print(f"orni-aero: {name} not fitted: {why}", file=sys.stderr)
+    return 0 if ok else 1
 
 
 def cmd_replay(args) -> int:
@@ -769,6 +820,25 @@ def build_parser() -> argparse.ArgumentParser:
                    "after the log")
     p.add_argument("--bags", action="store_true", help="a campaign: each log's bag too")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("identify", help="the aircraft fitted to a campaign of flights: lift "
+                       "factor, body drag area, drive efficiency and idle draw, with 95 %% "
+                       "intervals (docs/identification.md)")
+    p.add_argument("logs", metavar="LOG", nargs="+")
+    _add_config_arguments(p, "aero_node")
+    p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
+                   help=f"{FLAP_SOURCE_FORMS} (default: mavlink.flap_source)")
+    p.add_argument("--json", action="store_true", help="the fit as one JSON object")
+    p.add_argument("--out", metavar="FITTED.yaml", help="the fitted aircraft as a params "
+                   "file (-c for every command, aero_node's params_file)")
+    p.add_argument("--plot", metavar="FILE.png", help="measured against model per cycle, "
+                   "before and after the fit")
+    p.add_argument("--jobs", type=bounded(int, 1, 256), metavar="N",
+                   help="logs replayed at once (default 1)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="the logs on Dask: a scheduler "
+                   "(tcp://host:8786) or local:N; docs/fleet.md")
+    _add_fleet_timeouts(p)
+    p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("inspect", help="what a log or bag holds for estimation, and the "
                        "replay command line it suggests")

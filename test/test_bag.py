@@ -85,10 +85,11 @@ def test_every_message_deserializes_with_rclpy_and_counts_match_the_csv(demo_bag
     for topic in ("/aero/wrench", "/aero/wind_wrench", "/aero/power", "/aero/stall_fraction"):
         assert counts[topic] == len(ok)
     assert counts["/aero/measured_wrench_mean"] > 0 and counts["/diagnostics"] >= 19
-    # Every input and output, but the lift factor: this flight's calibration
-    # is not applied, and an output without a value has no message.
+    # Every input and output, but the lift factor (this flight's calibration
+    # is not applied, and an output without a value has no message) and the
+    # battery (the demo log has none: synthetic.drive_efficiency 0).
     assert {topic_name(name) for name in INPUTS | OUTPUTS} - set(types) == \
-        {"/aero/lift_factor"}
+        {"/aero/lift_factor", "/battery"}
     for name, msgtype in (INPUTS | OUTPUTS).items():
         if topic_name(name) in types:
             assert types[topic_name(name)] == msgtype

@@ -117,3 +117,28 @@ def test_twist_and_imu_are_read_as_rclpy_serializes_them(frame):
     with pytest.raises(ValueError):
         stamped_doubles(serialize_message(imu)[:-1], IMU_DOUBLES)
     assert stamped_doubles(b"\x00\x00" + serialize_message(imu)[2:], IMU_DOUBLES) is None
+
+
+@pytest.mark.parametrize("frame", ["", "b", "base_link", "abc"])
+def test_a_battery_state_is_read_and_written_as_rclpy_does(frame):
+    """sensor_msgs/BatteryState: its voltage and current read from rclpy's
+    bytes (cells and strings of any length after them), and the bytes
+    written here deserialized by rclpy to the same values."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import BatteryState
+
+    from orni_aero.cdr import battery_cdr, battery_values
+    msg = BatteryState()
+    msg.header.frame_id = frame
+    msg.voltage, msg.current = 11.1, -2.5
+    msg.cell_voltage = [3.7, 3.7, 3.7]
+    msg.location, msg.serial_number = "bay 1", "A-17"
+    voltage, current = battery_values(serialize_message(msg))
+    assert voltage == pytest.approx(11.1, rel=1e-6) and current == pytest.approx(-2.5)
+    back = deserialize_message(battery_cdr(3, 4, frame.encode(), 7.4, -1.25), BatteryState)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == \
+        (3, 4, frame)
+    assert back.voltage == pytest.approx(7.4, rel=1e-6) and back.current == -1.25
+    assert back.present and list(back.cell_voltage) == [] and back.location == ""
+    with pytest.raises(ValueError):
+        battery_values(serialize_message(msg)[:20])

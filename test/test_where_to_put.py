@@ -70,14 +70,16 @@ def doubles(hex_data: str, skip: int, n: int) -> tuple:
 
 def test_an_input_is_one_record(tmp_path):
     """A new kind of input, its record alone: a second airspeed carried by
-    VFR_HUD's groundspeed on its own topic. The MAVLink reader gives its
+    VFR_HUD's groundspeed on its own topic (the carrier names its stream, as
+    the message's other carriers do: the live link asks for it so). The MAVLink reader gives its
     events, the estimator takes them (its method), the bag records its
     topic with the value, and the bag reader gives the events back."""
     record = textwrap.indent(textwrap.dedent('''\
         Input("groundspeed", "groundspeed", TWIST, "the groundspeed [m/s]", "groundspeed",
               "airspeed_sample", alone, lambda msg, joint: float(msg.twist.linear.x),
               _twist_cdr_value(0), _airspeed_packer,
-              mavlink=(Carrier("VFR_HUD", lambda m: float(m.groundspeed)),)),
+              mavlink=(Carrier("VFR_HUD", lambda m: float(m.groundspeed),
+                               stream=MAV_DATA_STREAM_EXTRA2),)),
         '''), "    ")
     out = run_edited("onboard.inputs", ")\nINPUT_OF_KIND", record, tmp_path)
     summary = out["summary"]

@@ -59,6 +59,10 @@ class AeroParameters:
         wing_areal_density: rho_w*t_w [kg/m^2] (Eqs. 46-47).
         alpha_e, beta_e: Kurdi's elastic-storage and dissipation shares [-].
         variant: "seed" (the paper) or "delaurier1993".
+        lift_factor: the flown aircraft's lift over the strip theory's, as
+            ``orni-aero identify`` fits it (model.lift_factor; 1: the model
+            alone). It scales the wing's total lift, instant and cycle; the
+            strips' own loads and the power are the theory's.
     """
 
     alpha0: float = np.radians(0.5)
@@ -76,6 +80,7 @@ class AeroParameters:
     alpha_e: float = 0.0
     beta_e: float = 0.0
     variant: str = "seed"
+    lift_factor: float = 1.0
 
 
 @dataclass(slots=True)
@@ -590,7 +595,7 @@ class StripModel:
             power_mech = self._kurdi_factor * -power_mech
         n_strips = strips.attached.size
         return InstantResult(
-            lift=2.0 * sum(strips.lift.tolist()),
+            lift=2.0 * self.params.lift_factor * sum(strips.lift.tolist()),
             thrust=2.0 * sum(strips.thrust.tolist()),
             power_aero=power_aero,
             power_inertial=power_inertial,
@@ -642,7 +647,7 @@ class StripModel:
             thrust_t[block] = strips.thrust.sum(axis=1)
             power_aero_t[block] = strips.power.sum(axis=1)
             attached_t[block] = np.count_nonzero(strips.attached, axis=1)
-        lift_t *= 2.0  # both half-wings
+        lift_t *= 2.0 * self.params.lift_factor  # both half-wings; the identified factor
         thrust_t *= 2.0
         power_aero_t *= 2.0
         stall_t = 1.0 - attached_t / self.wing.n_strips

@@ -226,6 +226,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "variant": Key("seed", "seed: the paper as written; delaurier1993: DeLaurier's "
                        "original suction and stall criterion", choices=VARIANT_NAMES),
         "n_time_steps": Key(100, "uniform time steps per flap cycle", low=8, high=2000),
+        "lift_factor": _num(1.0, "the flown aircraft's lift over the strip theory's "
+                            "(orni-aero identify fits it; 1: the model alone)", low=0.1,
+                            high=10),
     },
     "power": {
         "alpha_e": _num(0.0, "Kurdi: share of negative power stored elastically", low=0,
@@ -237,6 +240,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "drag_area_m2": _num(5e-4, "drag area Cd*A of the body without wings: body "
                              "drag D = 0.5*rho*U^2*CdA, for trim and thrust-to-drag",
                              low=0, high=10),
+    },
+    "drive": {
+        "efficiency": _num(0.0, "the drive's (motor, gearbox, crank) shaft power over its "
+                           "electrical power (orni-aero identify fits it; 0: no drive "
+                           "configured)", low=0.01, high=1, zero=True),
+        "idle_power_w": _num(0.0, "the drive's electrical draw beyond shaft/efficiency "
+                             "[W]: electrical = shaft / efficiency + idle", low=0, high=1e5),
     },
     "optimizer": _optimizer_section(),
     "tracker": {
@@ -412,6 +422,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
                             "model's (its accelerometer shows it)", low=0.01, high=10),
         "drag_area_m2": _num(5e-4, "make-log/demo: the truth aircraft's body drag area",
                              low=0, high=10),
+        "drive_efficiency": _num(0.0, "make-log: the truth drive's efficiency (0: no "
+                                 "battery in the log)", low=0.01, high=1, zero=True),
+        "idle_power_w": _num(0.0, "make-log: the truth drive's idle draw [W]", low=0,
+                             high=1e5),
+        "battery_voltage_v": _num(7.4, "make-log: the battery's voltage [V]", low=0.1,
+                                  high=1000),
     },
     "diagnostics": {
         "min_airspeed_m_s": _num(2.0, "airspeed below which the envelope is an error",

@@ -18,6 +18,7 @@ import dataclasses
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle
 from orni_aero.aero.model import (
@@ -39,6 +40,7 @@ from orni_aero.onboard.events import (
     ACCEL,
     AIRSPEED,
     ATTITUDE,
+    BATTERY,
     CLIMB,
     FLAP,
     PRESSURE,
@@ -114,6 +116,28 @@ class Forces:
         return cls(thrust, lift, *body_force(thrust, lift, angle_of_attack))
 
 
+class CycleRecord(NamedTuple):
+    """One whole cycle of accelerometer data, flown with a locked tracker:
+    the measured cycle-mean force in body axes (mass times the mean specific
+    force) [N], the model's cycle-mean thrust and lift (wind axes) [N], the
+    dynamic pressure [Pa] and angle of attack [rad] they are at, the model's
+    shaft power [W] (what aero/power_mean publishes), the airspeed [m/s], the
+    flapping frequency [Hz], and the battery's mean power over the cycle [W]
+    (NaN: no fresh battery data). What ``orni-aero identify`` fits."""
+
+    time: float
+    measured_x: float
+    measured_z: float
+    thrust: float
+    lift: float
+    dynamic_pressure: float
+    angle_of_attack: float
+    shaft_power: float
+    airspeed: float
+    frequency_hz: float
+    electrical_power: float
+
+
 @dataclass(kw_only=True)
 class Estimate:
     """One estimate, at the time of a flap sample (built by name: 17 fields).
@@ -163,6 +187,7 @@ class Counters:
     invalid_imu: int = 0
     invalid_velocity: int = 0
     invalid_air_data: int = 0
+    invalid_battery: int = 0
     cycle_evaluations: int = 0
     estimates: int = 0
     refused: int = 0
@@ -224,6 +249,9 @@ class AeroEstimator:
 
     def __init__(self, cfg: Config):
         self.counters = Counters()
+        #: Every whole cycle of accelerometer data, kept where a caller asks
+        #: (a list: ``identify``), across restarts; None: not kept.
+        self.cycles: list[CycleRecord] | None = None
         self._start(cfg, restarts=0)
 
     def _start(self, cfg: Config, restarts: int) -> None:
@@ -231,6 +259,8 @@ class AeroEstimator:
         #: The latest sample of each input kind (the inputs table's, but the
         #: accelerometer's, which is averaged over cycles instead).
         self.latest: dict[str, Sample] = {i.kind: Sample() for i in INPUTS if i.kind != ACCEL}
+        #: The battery's power over time, for its mean over a cycle.
+        self._electrical = CycleAverage()
         #: The rate of each input over its own stamps (the inputs status).
         self.rates = {"flap": RateMeter(), "airspeed": RateMeter(), "imu": RateMeter()}
         self.last_estimate: Estimate | None = None
@@ -379,9 +409,32 @@ class AeroEstimator:
         self._measured_mean = (mass * mean[0], mass * mean[1])
         self._measured_at = time
         q = 0.5 * estimate.density * estimate.airspeed**2
+        if self.cycles is not None:
+            electrical = self._electrical.mean(period) if self._electrical_fresh(time) else None
+            self.cycles.append(CycleRecord(
+                time, self._measured_mean[0], self._measured_mean[1], estimate.cycle.thrust,
+                estimate.cycle.lift, q, estimate.angle_of_attack, estimate.cycle.power_mech,
+                estimate.airspeed, estimate.cycle_kinematics.frequency_hz,
+                math.nan if electrical is None else electrical[0]))
         self.calibration.update(self._measured_mean, estimate.cycle.thrust,
                                 estimate.cycle.lift, q, estimate.angle_of_attack, period)
         return True
+
+    def battery_sample(self, time: float, voltage: float, current: float) -> bool:
+        """The battery's voltage [V] and the current drawn [A]: their product
+        is the drive's electrical power, averaged over each cycle for
+        ``identify`` (its efficiency and idle draw)."""
+        ok = (math.isfinite(voltage) and math.isfinite(current) and math.isfinite(time)
+              and 0.0 < voltage < 1000.0 and abs(current) < 1000.0)
+        if not ok:
+            self.counters.invalid_battery += 1
+            return False
+        self.latest[BATTERY] = Sample((voltage, current), time, True)
+        self._electrical.add(time, (voltage * current,))
+        return True
+
+    def _electrical_fresh(self, now: float) -> bool:
+        return self.latest[BATTERY].valid and self.latest[BATTERY].age(now) <= self._imu_timeout
 
     def air_data_sample(self, time: float, pressure_pa: float | None = None,
                         temperature_c: float | None = None) -> bool:

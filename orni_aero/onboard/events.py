@@ -21,6 +21,8 @@ from typing import Any, Protocol, runtime_checkable
 FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude",
                                                    "pressure", "temperature")
 CLIMB, ACCEL = "climb", "accel"
+#: The battery: (voltage [V], current drawn [A], positive discharging).
+BATTERY = "battery"
 
 
 @dataclass(slots=True)

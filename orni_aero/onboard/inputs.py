@@ -32,6 +32,8 @@ from orni_aero.cdr import (
     IMU_DOUBLES,
     SCALAR_DOUBLES,
     TWIST_DOUBLES,
+    battery_cdr,
+    battery_values,
     imu_cdr,
     joint_position,
     joint_state_packer,
@@ -43,6 +45,7 @@ from orni_aero.onboard.events import (
     ACCEL,
     AIRSPEED,
     ATTITUDE,
+    BATTERY,
     CLIMB,
     FLAP,
     PRESSURE,
@@ -54,6 +57,7 @@ TWIST = "geometry_msgs/msg/TwistStamped"
 IMU = "sensor_msgs/msg/Imu"
 FLUID_PRESSURE = "sensor_msgs/msg/FluidPressure"
 TEMPERATURE_MSG = "sensor_msgs/msg/Temperature"
+BATTERY_STATE = "sensor_msgs/msg/BatteryState"
 MILLI_G = 9.80665e-3  # m/s^2 per mG
 #: The frame of the climb rate's TwistStamped: local level ENU, as MAVROS's
 #: velocity_local.
@@ -71,7 +75,8 @@ class Names:
 
 #: MAV_DATA_STREAM groups of the older REQUEST_DATA_STREAM (common.xml), as
 #: ArduPilot files the messages under them.
-MAV_DATA_STREAM_RAW_SENSORS, MAV_DATA_STREAM_POSITION = 1, 6
+MAV_DATA_STREAM_RAW_SENSORS, MAV_DATA_STREAM_EXTENDED_STATUS = 1, 2
+MAV_DATA_STREAM_POSITION = 6
 MAV_DATA_STREAM_EXTRA1, MAV_DATA_STREAM_EXTRA2 = 10, 11
 #: A MAVLink message's own time, as (field, seconds per unit, the field's
 #: wrap-around in its units, 0: none): the autopilot's time since boot.
@@ -214,6 +219,58 @@ def _scalar_cdr(buffer: bytes, joint: bytes) -> float:
     return stamped_doubles(buffer, SCALAR_DOUBLES)[2][0]
 
 
+def _battery(voltage: float, current_drawn: float):
+    """(voltage [V], current drawn [A]), None where either is unknown (NaN)."""
+    if not (math.isfinite(voltage) and math.isfinite(current_drawn)):
+        return None
+    return (float(voltage), float(current_drawn))
+
+
+def _battery_message(msg, joint: str):
+    # sensor_msgs/BatteryState: the current is negative while discharging.
+    return _battery(msg.voltage, -msg.current)
+
+
+def _battery_from_cdr(buffer: bytes, joint: bytes):
+    voltage, current = battery_values(buffer)
+    return _battery(voltage, -current)
+
+
+def _battery_packer(names: Names):
+    return lambda sec, nanosec, value: battery_cdr(sec, nanosec, names.frame, value[0],
+                                                   -value[1])
+
+
+def _sys_status_battery(m):
+    """SYS_STATUS: voltage_battery [mV] (UINT16_MAX: unknown), current_battery
+    [cA] (-1: unknown), positive while discharging."""
+    if m.voltage_battery in (0, 65535) or m.current_battery == -1:
+        return None
+    return (1e-3 * m.voltage_battery, 1e-2 * m.current_battery)
+
+
+def _battery_status(m):
+    """BATTERY_STATUS of battery 0: its cells' voltages [mV] summed (a battery
+    without cell monitoring gives its voltage in cell 0, the rest
+    UINT16_MAX), current_battery [cA] (-1: unknown)."""
+    cells = [v for v in m.voltages if v != 65535]
+    if m.id != 0 or not cells or m.current_battery == -1:
+        return None
+    return (1e-3 * sum(cells), 1e-2 * m.current_battery)
+
+
+def _dataflash_battery(m):
+    """ArduPilot's BAT record of instance 0: Volt [V], Curr [A]."""
+    if getattr(m, "Inst", getattr(m, "Instance", 0)) != 0:
+        return None
+    return _battery(float(m.Volt), float(m.Curr))
+
+
+def _ulog_battery(d: dict) -> list:
+    return [_battery(v, i) for v, i in zip(d["voltage_v"].astype(float).tolist(),
+                                           d["current_a"].astype(float).tolist(), strict=True)]
+
+
 def _flap_packer(names: Names):
     return joint_state_packer(names.joint)
 
@@ -344,6 +401,16 @@ INPUTS = (
           # PX4's spelling; a log without it has no temperature, and says nothing.
           ulog=UlogCarrier("vehicle_air_data", _ulog_field("baro_temp_celcius",
                                                            optional=True))),
+    Input(BATTERY, "battery", BATTERY_STATE,
+          "the battery's voltage [V] and current [A]: `voltage`, `current` (negative "
+          "discharging)", "battery",
+          "battery_sample", spread, _battery_message, _battery_from_cdr, _battery_packer,
+          mavlink=(Carrier("SYS_STATUS", _sys_status_battery, 0,
+                           MAV_DATA_STREAM_EXTENDED_STATUS),
+                   Carrier("BATTERY_STATUS", _battery_status, 1,
+                           MAV_DATA_STREAM_EXTENDED_STATUS)),
+          dataflash=(Carrier("BAT", _dataflash_battery),),
+          ulog=UlogCarrier("battery_status", _ulog_battery)),
 )
 INPUT_OF_KIND = {i.kind: i for i in INPUTS}
 #: The input topics and their types, in the table's order.

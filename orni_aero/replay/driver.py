@@ -80,6 +80,9 @@ class ReplayResult:
 
     rows: dict[str, list] = field(default_factory=lambda: {c: [] for c in COLUMNS})
     summary: dict = field(default_factory=dict)
+    #: Every whole cycle of accelerometer data (estimator.CycleRecord), where
+    #: the replay was asked to keep them (``identify``).
+    cycles: list = field(default_factory=list)
 
     def column(self, name: str) -> np.ndarray:
         return np.array(self.rows[name], dtype=float)
@@ -182,7 +185,7 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
            progress: bool = False, bag: str | None = None,
            topics: dict[str, str] | None = None, csv_path: str | None = None,
            keep_rows: int | None = None, onboard_csv: str | None = None,
-           deadline: float | None = None) -> ReplayResult:
+           deadline: float | None = None, cycles: bool = False) -> ReplayResult:
     """Replay a MAVLink log (.tlog, .bin), a PX4 log (.ulg) or a rosbag2 bag
     of aero_node's input topics (``topics`` renames them) through the
     estimator.
@@ -198,7 +201,9 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
     replay that estimated: a failure leaves what stood there before. Where
     the log's time jumps (logs concatenated, a reboot), the estimator starts
     afresh. Raises SourceError when the log cannot be read or has no flap
-    samples, and FlightTimeoutError past ``deadline`` (``time.monotonic()``)."""
+    samples, and FlightTimeoutError past ``deadline`` (``time.monotonic()``).
+    With ``cycles``, the result keeps every cycle the accelerometer measured
+    (``ReplayResult.cycles``)."""
     source = open_source(path, cfg, flap_source, topics)
     out = ReplayResult()
     extremes = Extremes()
@@ -214,7 +219,8 @@ def replay(path: str, cfg: Config, flap_source: str | None = None,
         onboard = OnboardComparison(source) if OnboardComparison.applies(source) else None
         try:
             estimator, start, flap_range = _replay(source, cfg, progress, recorder, sinks,
-                                                   onboard, deadline)
+                                                   onboard, deadline, out.cycles if cycles
+                                                   else None)
         except OSError as exc:  # an output on a full disk, a log on a failing one
             raise InputError(f"{exc.filename or path}: {exc.strerror or exc}") from None
         _summarize(out, source, estimator, path, cfg, start, flap_range,
@@ -245,8 +251,9 @@ class FlightTimeoutError(InputError):
 
 
 def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None,
-            deadline: float | None = None):
+            deadline: float | None = None, cycles: list | None = None):
     estimator = AeroEstimator(cfg)
+    estimator.cycles = cycles
     bar = None
     if progress and source.size > 2_000_000:
         from tqdm import tqdm

@@ -125,6 +125,50 @@ def synthesize(segments: list[Segment], rate_hz: float = 200.0, jitter: float = 
                            segments=tuple(segments))
 
 
+def _state_at(flight: SyntheticFlight, i: int, twist_gradient: float, twist_phase: float):
+    """The true kinematic state of the flight's ``i``-th sample."""
+    from orni_aero.aero.model import KinematicState
+
+    segment = flight.segments[flight.segment[i]]
+    speed, angle = float(flight.airspeed[i]), float(flight.axis_incidence[i])
+    if flight.gliding[i]:
+        return KinematicState(float(flight.true_flap_angle[i]), 0.0, 0.0, 0.0, 0.0, 0.0,
+                              speed, angle, 0.0)
+    omega = 2 * math.pi * float(flight.frequency_hz[i])
+    harmonics = tuple((k, h, math.radians(p)) for k, h, p in segment.flap_harmonics)
+    beta, rate, accel = flap_stroke(float(flight.phase[i]), float(flight.amplitude[i]),
+                                    omega, float(flight.mean[i]), harmonics)
+    twist = float(flight.phase[i]) + twist_phase
+    return KinematicState(float(beta), float(rate), float(accel),
+                          twist_gradient * math.sin(twist),
+                          twist_gradient * omega * math.cos(twist),
+                          -twist_gradient * omega**2 * math.sin(twist), speed, angle,
+                          omega / (2 * math.pi))
+
+
+def shaft_power(flight: SyntheticFlight, model, kinematics, times: np.ndarray,
+                n_time_steps: int) -> np.ndarray:
+    """The wing's cycle-mean mechanical (shaft) power [W] at each of
+    ``times``: the model's cycle at the flight's true frequency, amplitude,
+    airspeed and incidence there (``kinematics``: the rest, the configured
+    twist and stroke); 0 while gliding. What a truth drive turns into a
+    battery draw."""
+    import dataclasses
+
+    out = []
+    for t in times:
+        i = min(int(np.searchsorted(flight.time, t)), flight.time.size - 1)
+        if flight.gliding[i]:
+            out.append(0.0)
+            continue
+        point = dataclasses.replace(
+            kinematics, frequency_hz=float(flight.frequency_hz[i]),
+            airspeed=float(flight.airspeed[i]), flap_amplitude=float(flight.amplitude[i]),
+            axis_incidence=float(flight.axis_incidence[i]))
+        out.append(model.cycle(point, n_time_steps).power_mech)
+    return np.array(out)
+
+
 def specific_force(flight: SyntheticFlight, model, twist_gradient: float, twist_phase: float,
                    mass_kg: float, lift_factor: float = 1.0, drag_area_m2: float = 0.0,
                    every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -135,28 +179,11 @@ def specific_force(flight: SyntheticFlight, model, twist_gradient: float, twist_
     (drag along the air flow), flying the flight's true kinematics at the
     model's density; the stroke's frequency ramps are taken as steady.
     Returns (times, x, z)."""
-    from orni_aero.aero.model import KinematicState
-
     rows = range(0, flight.time.size, every)
     times, xs, zs = [], [], []
     for i in rows:
-        segment = flight.segments[flight.segment[i]]
         speed, angle = float(flight.airspeed[i]), float(flight.axis_incidence[i])
-        if flight.gliding[i]:
-            state = KinematicState(float(flight.true_flap_angle[i]), 0.0, 0.0, 0.0, 0.0, 0.0,
-                                   speed, angle, 0.0)
-        else:
-            omega = 2 * math.pi * float(flight.frequency_hz[i])
-            harmonics = tuple((k, h, math.radians(p)) for k, h, p in segment.flap_harmonics)
-            beta, rate, accel = flap_stroke(float(flight.phase[i]), float(flight.amplitude[i]),
-                                            omega, float(flight.mean[i]), harmonics)
-            twist = float(flight.phase[i]) + twist_phase
-            state = KinematicState(float(beta), float(rate), float(accel),
-                                   twist_gradient * math.sin(twist),
-                                   twist_gradient * omega * math.cos(twist),
-                                   -twist_gradient * omega**2 * math.sin(twist), speed, angle,
-                                   omega / (2 * math.pi))
-        now = model.instant(state)
+        now = model.instant(_state_at(flight, i, twist_gradient, twist_phase))
         x, z = body_force(now.thrust, lift_factor * now.lift, angle)
         drag_x, drag_z = body_drag_force(0.5 * model.params.density * speed**2, drag_area_m2,
                                          angle)

@@ -24,7 +24,13 @@ from orni_aero.flap_angles import flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCES
 from orni_aero.onboard.inputs import MILLI_G
 from orni_aero.report import atomic_open
-from orni_aero.synthetic.flight import Segment, SyntheticFlight, specific_force, synthesize
+from orni_aero.synthetic.flight import (
+    Segment,
+    SyntheticFlight,
+    shaft_power,
+    specific_force,
+    synthesize,
+)
 
 #: The built-in test flight (make-log's, and the tests'): steady flapping at
 #: Table 3's point, a frequency step with an airspeed change, a climb, a
@@ -108,6 +114,28 @@ def with_stroke(segments, cfg: Config) -> tuple[Segment, ...]:
                  for segment in segments)
 
 
+#: SYS_STATUS a second, and the noise of its current [A] (1 sigma).
+BATTERY_RATE_HZ, BATTERY_CURRENT_NOISE_A = 10.0, 0.01
+
+
+def battery(flight, cfg: Config, configured, rng) -> list[tuple[float, float, float]]:
+    """(time, voltage [V], current [A]) of a truth drive
+    (synthetic.drive_efficiency, synthetic.idle_power_w) at a battery of
+    synthetic.battery_voltage_v: the electrical power is the model's
+    cycle-mean shaft power at the flight's true kinematics of the moment (a
+    current sensor filters the stroke's ripple) over the efficiency, plus the
+    idle draw, with the sensor's noise."""
+    s = cfg.synthetic
+    times = np.arange(0.5, float(flight.time[-1]), 1.0 / BATTERY_RATE_HZ)
+    power = shaft_power(flight, model_from_config(cfg), configured, times,
+                        cfg.model.n_time_steps)
+    electrical = power / s.drive_efficiency + s.idle_power_w
+    current = electrical / s.battery_voltage_v + BATTERY_CURRENT_NOISE_A * rng.standard_normal(
+        times.size)
+    return [(float(t), s.battery_voltage_v, float(i)) for t, i in zip(times, current,
+                                                                      strict=True)]
+
+
 def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:1",
                flap_rate_hz: float = 100.0, noise_deg: float = 0.3, seed: int = 0,
                system_id: int = 1) -> SyntheticFlight:
@@ -163,6 +191,10 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
         # FRD in mG: x forward as REP 103's, z down.
         add(t, mav.scaled_imu_encode(boot_ms(t), int(round(x / MILLI_G)), 0,
                                      int(round(-z / MILLI_G)), 0, 0, 0, 0, 0, 0))
+    if cfg.synthetic.drive_efficiency > 0:
+        for t, voltage, current in battery(flight, cfg, configured, rng):
+            add(t, mav.sys_status_encode(0, 0, 0, 500, int(round(1000 * voltage)),
+                                         int(round(100 * current)), -1, 0, 0, 0, 0, 0, 0))
     source = FLAP_SOURCES[kind]
     raw_value = flap_encoder(cfg, source)
     for t, angle, frequency in zip(flight.time, flight.flap_angle, flight.frequency_hz,
