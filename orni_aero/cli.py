@@ -373,11 +373,11 @@ def cmd_identify(args) -> int:
         from orni_aero.replay.fleet import Fleet
         with Fleet(args.scheduler, args.worker_timeout, args.connect_timeout) as fleet:
             fleet.announce(args.scheduler)
-            cycles = campaign_cycles(logs, cfg, args.flap_source, fleet=fleet)
+            cycles, without = campaign_cycles(logs, cfg, args.flap_source, fleet=fleet)
     else:
-        cycles = campaign_cycles(logs, cfg, args.flap_source, jobs=args.jobs or 1)
+        cycles, without = campaign_cycles(logs, cfg, args.flap_source, jobs=args.jobs or 1)
     from orni_aero.design.identification import fit_campaign
-    fit = fit_campaign(cycles)
+    fit = fit_campaign(cycles, without)
     if args.json:
         print_json(fit.as_dict())
     else:
@@ -395,6 +395,8 @@ def cmd_identify(args) -> int:
         plot_fit(args.plot, cycles, fit)
     if not args.json:
         say_written(*(path for path in (args.out, args.plot) if path and ok))
+    for log, why in fit.logs_set_aside.items():
+        print(f"orni-aero: {log}: set aside: {why}", file=sys.stderr)
     for name, why in fit.refused.items():
         print(f"orni-aero: {name} not fitted: {why}", file=sys.stderr)
     return 0 if ok else 1

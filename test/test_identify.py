@@ -213,3 +213,33 @@ def test_the_battery_is_one_input_through_mavlink_a_bag_and_its_cdr(campaign, tm
                if channel.topic == "/battery"]
     v, i = battery_values(bytes(raw[50]))
     assert v == pytest.approx(voltage, rel=1e-6) and i == pytest.approx(-current, rel=1e-6)
+
+
+def test_a_real_foreign_log_with_battery_data_is_refused_with_its_reason():
+    """Issue 38, item 5: dronekit's real quadcopter flight holds SYS_STATUS's
+    battery (12.2 V, about 0.5 A), read as battery events, but nothing
+    flaps: refused (exit 1), the log set aside with the replay's reason, no
+    number printed. (The ALFA and SITL logs' SYS_STATUS say their battery
+    is unknown: 0 mV, -1 cA.)"""
+    from pathlib import Path
+
+    log = Path(__file__).resolve().parents[2] / "shared" / "data" / "mavlink" / \
+        "dronekit_flight_replay_copter.tlog"
+    if not log.is_file():
+        pytest.skip(f"{log} is absent (the shared real logs are not part of the project)")
+    from orni_aero.onboard.events import BATTERY
+    from orni_aero.sources.mavlink import MavlinkSource
+    batteries = []
+    for event in MavlinkSource(str(log), load_config()).events():
+        if event.kind == BATTERY:
+            batteries.append(event.value)
+            if len(batteries) == 500:
+                break
+    assert len(batteries) == 500
+    assert all(11.0 < v < 13.0 and 0.0 <= i < 5.0 for v, i in batteries), batteries[:5]
+    proc = run_cli("identify", str(log), "--json", timeout=300)
+    assert proc.returncode == 1, proc.stderr
+    found = json.loads(proc.stdout)
+    assert all(found[name] is None for name in ("lift_factor", "drag_area_m2",
+                                                 "drive_efficiency", "idle_power_w"))
+    assert found["logs_set_aside"][str(log)].startswith("no estimate: ")

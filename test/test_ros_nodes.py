@@ -638,3 +638,29 @@ def test_ctrl_c_ends_aero_node_cleanly_at_any_moment(domain):
         assert status == 0, (run, output)
         for bad in ("Traceback", "RCLError", "terminate called"):
             assert bad not in output, (run, output)
+
+
+def test_a_configured_drive_publishes_the_electrical_power_it_predicts(domain):
+    """Issue 38, item 2: with drive.efficiency and drive.idle_power_w,
+    aero_node publishes aero/power_electrical_mean, power_mean over the
+    efficiency plus the idle draw; without a drive it publishes none."""
+    from std_msgs.msg import Float64
+    node = NodeProcess("aero_node", domain, ["-p", "drive.efficiency:=0.6",
+                                             "-p", "drive.idle_power_w:=1.5"])
+    peer = RosPeer(domain)
+    try:
+        flight = Flight(peer)
+        power = peer.collect(Float64, "aero/power_mean")
+        electrical = peer.collect(Float64, "aero/power_electrical_mean")
+        connect(peer, flight, ["aero/power_mean", "aero/power_electrical_mean"])
+        flight.fly(4.0)
+        peer.spin(0.5)
+    finally:
+        peer.close()
+        node.stop()
+    assert len(electrical) > 10, node.output()
+    # Published together, one after the other: the last of each are a pair.
+    n = min(len(power), len(electrical))
+    pairs = list(zip([m.data for _, m in power[-n:]], [m.data for _, m in electrical[-n:]],
+                     strict=True))[-5:]
+    assert any(e == pytest.approx(p / 0.6 + 1.5, rel=1e-9) for p, e in pairs), pairs

@@ -88,6 +88,8 @@ class Fit:
     correlations: dict[str, float] = field(default_factory=dict)
     #: Parameter names -> why they have no number (not identifiable, no data).
     refused: dict[str, str] = field(default_factory=dict)
+    #: Logs that gave no cycle, and why (read by the caller).
+    logs_set_aside: dict[str, str] = field(default_factory=dict)
 
     @property
     def identifiable(self) -> bool:
@@ -102,7 +104,8 @@ class Fit:
                 "drive_efficiency": of(self.drive_efficiency),
                 "idle_power_w": of(self.idle_power_w), "cycles_used": dict(self.cycles_used),
                 "cycles_set_aside": dict(self.set_aside), "residuals": self.residuals,
-                "correlations": self.correlations, "refused": self.refused}
+                "correlations": self.correlations, "refused": self.refused,
+                "logs_set_aside": self.logs_set_aside}
 
 
 def _t_quantile(dof: int) -> float:
@@ -141,10 +144,12 @@ def _interval(value: float, variance: float, dof: int) -> Estimate:
     return Estimate(float(value), float(value - half), float(value + half))
 
 
-def fit_campaign(cycles_by_log: dict[str, list]) -> Fit:
+def fit_campaign(cycles_by_log: dict[str, list],
+                 logs_set_aside: dict[str, str] | None = None) -> Fit:
     """Fit the lift factor, the drag area and the drive to every log's
-    cycles (``{log: [CycleRecord, ...]}``)."""
-    fit = Fit()
+    cycles (``{log: [CycleRecord, ...]}``); ``logs_set_aside``: the logs
+    that gave none, and why."""
+    fit = Fit(logs_set_aside=dict(logs_set_aside or {}))
     rows = [(log, c) for log, cycles in cycles_by_log.items() for c in cycles]
     finite = [(log, c) for log, c in rows if all(math.isfinite(v) for v in (
         c.measured_x, c.measured_z, c.thrust, c.lift, c.dynamic_pressure, c.angle_of_attack))]

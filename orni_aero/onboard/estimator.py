@@ -29,6 +29,7 @@ from orni_aero.aero.model import (
     KinematicState,
 )
 from orni_aero.aircraft import (
+    electrical_power,
     kinematics_from_config,
     model_from_config,
     weight_n,
@@ -171,6 +172,9 @@ class Estimate:
     weight_n: float = math.nan
     #: Whether ``lift_scale`` is the calibration's (applied and trusted).
     lift_factor_applied: bool = False
+    #: The battery's power the cycle needs [W], where a drive is configured
+    #: (drive.efficiency, drive.idle_power_w), else None.
+    power_electrical: float | None = None
 
     @property
     def lift_to_weight(self) -> float:
@@ -613,7 +617,8 @@ class AeroEstimator:
             instant_forces=Forces.of(instant.thrust, scale * instant.lift, incidence),
             mean_forces=self._mean_forces(cycle, scale, incidence), measured_mean=measured,
             calibration=calibration, lift_scale=scale, weight_n=self.calibration.weight_n,
-            lift_factor_applied=applied)
+            lift_factor_applied=applied,
+            power_electrical=electrical_power(self.cfg, cycle.power_mech))
         self.last_refusal = None
         return self.last_estimate
 

@@ -69,6 +69,8 @@ OUTPUTS = (
     Output("aero/measured_wrench_mean", WRENCH, MEANS, lambda e: e.measured_mean, BODY),
     Output("aero/power_mean", FLOAT64, MEANS, lambda e: e.cycle.power_mech,
            telemetry=("AeroPower",)),
+    # Only where a drive is configured (drive.efficiency): the battery's power.
+    Output("aero/power_electrical_mean", FLOAT64, MEANS, lambda e: e.power_electrical),
     # Undefined where the cycle gives no thrust power to divide.
     Output("aero/efficiency", FLOAT64, MEANS, lambda e: _finite(e.cycle.efficiency)),
     Output("aero/lift_to_weight", FLOAT64, MEANS, lambda e: e.lift_to_weight,

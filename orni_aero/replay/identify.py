@@ -29,22 +29,37 @@ FITTED_KEYS = {"lift_factor": "model.lift_factor", "drag_area_m2": "body.drag_ar
                "drive_efficiency": "drive.efficiency", "idle_power_w": "drive.idle_power_w"}
 
 
-def log_cycles(log: str, cfg: Config, flap_source: str | None = None) -> list[tuple]:
+def log_cycles(log: str, cfg: Config, flap_source: str | None = None
+               ) -> tuple[list[tuple], str | None]:
     """Every cycle a replay of ``log`` measured (CycleRecord as plain
-    tuples, so that a worker's answer pickles small)."""
+    tuples, so that a worker's answer pickles small), and why there is none
+    where there is none (a log that cannot be read is such a reason, not an
+    end of the campaign)."""
+    from orni_aero.errors import InputError
+    from orni_aero.onboard.events import ACCEL
     from orni_aero.replay.driver import replay
 
-    # The fit is of the model against the flight: never the online
-    # calibration's scaled lift.
-    result = replay(log, cfg.with_values({"calibration.apply": False}), flap_source,
-                    keep_rows=0, cycles=True)
-    return [tuple(c) for c in result.cycles]
+    try:
+        # The fit is of the model against the flight: never the online
+        # calibration's scaled lift.
+        result = replay(log, cfg.with_values({"calibration.apply": False}), flap_source,
+                        keep_rows=0, cycles=True)
+    except InputError as exc:
+        return [], str(exc)
+    summary = result.summary
+    why = None
+    if not result.cycles:
+        why = (f"no estimate: {summary.get('main_reason')}" if not summary["estimates"]
+               else "no accelerometer in the log" if not summary["input_events"].get(ACCEL)
+               else "no whole cycle of accelerometer data with a locked tracker")
+    return [tuple(c) for c in result.cycles], why
 
 
 def campaign_cycles(logs: list[str], cfg: Config, flap_source: str | None = None,
                     jobs: int = 1, fleet=None) -> dict[str, list]:
-    """{log: its cycles}, in the order of ``logs``: here, on ``jobs``
-    processes, or on ``fleet`` (replay.fleet.Fleet)."""
+    """({log: its cycles}, {log: why it has none}), in the order of
+    ``logs``: here, on ``jobs`` processes, or on ``fleet``
+    (replay.fleet.Fleet)."""
     from orni_aero.onboard.estimator import CycleRecord
 
     if fleet is not None:
@@ -62,8 +77,9 @@ def campaign_cycles(logs: list[str], cfg: Config, flap_source: str | None = None
                                   [flap_source] * len(logs)))
     else:
         found = [log_cycles(log, cfg, flap_source) for log in logs]
-    return {log: [CycleRecord(*c) for c in cycles]
-            for log, cycles in zip(logs, found, strict=True)}
+    cycles = {log: [CycleRecord(*c) for c in got[0]] for log, got in zip(logs, found,
+                                                                        strict=True)}
+    return cycles, {log: got[1] for log, got in zip(logs, found, strict=True) if got[1]}
 
 
 def fitted_config(cfg: Config, fit: Fit) -> Config:
@@ -122,8 +138,11 @@ def table(fit: Fit) -> str:
         rows.append(f"  {entry['log']}: {entry['cycles']} cycles, force residual "
                     f"{entry['rms_force_residual_n']:.4f} N rms"
                     + (f", power residual {power:.3f} W rms" if power is not None else ""))
-    rows.append("correlations: " + ", ".join(f"{k} {v:+.3f}"
-                                            for k, v in fit.correlations.items()))
+    if fit.correlations:
+        rows.append("correlations: " + ", ".join(f"{k} {v:+.3f}"
+                                                for k, v in fit.correlations.items()))
+    for log, why in fit.logs_set_aside.items():
+        rows.append(f"  {log}: set aside: {why}")
     return "\n".join(rows)
 
 
