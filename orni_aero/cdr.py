@@ -111,13 +111,20 @@ def stamped_doubles(buffer: bytes, count: int) -> tuple[int, int, tuple] | None:
     or None when the buffer is not little-endian XCDR1.
 
     Raises ValueError when the buffer ends before the fields it announces."""
+    return _after_header(buffer, 8, _DOUBLES[count])
+
+
+def _after_header(buffer: bytes, align: int, body: struct.Struct):
+    """(sec, nanosec, ``body`` unpacked at the first ``align``-aligned offset
+    after the header), None where the buffer is not little-endian XCDR1;
+    ValueError where it ends before its fields."""
     if buffer[:2] != CDR_LE:
         return None
     try:
         sec, nanosec, length = _STAMP.unpack_from(buffer, _HEADER)
         offset = 12 + length
-        offset += -offset % 8
-        return sec, nanosec, _DOUBLES[count].unpack_from(buffer, _HEADER + offset)
+        offset += -offset % align
+        return sec, nanosec, body.unpack_from(buffer, _HEADER + offset)
     except struct.error as exc:
         raise ValueError(f"truncated message: {exc}") from None
 
@@ -215,6 +222,7 @@ def scalar_cdr(sec: int, nanosec: int, value: float) -> bytes:
 
 
 _BATTERY_HEAD = struct.Struct("<7f4B")  # voltage ... percentage; status, health, tech., present
+_BATTERY_VALUES = struct.Struct("<3f")  # voltage, temperature, current
 
 
 def battery_cdr(sec: int, nanosec: int, frame_id: bytes, voltage: float, current: float
@@ -239,13 +247,8 @@ def battery_values(buffer: bytes) -> tuple[float, float] | None:
     """(voltage [V], current [A]) of a serialized sensor_msgs/BatteryState, or
     None when the buffer is not little-endian XCDR1. ValueError when it ends
     before its fields."""
-    if buffer[:2] != CDR_LE:
+    read = _after_header(buffer, 4, _BATTERY_VALUES)
+    if read is None:
         return None
-    try:
-        _, _, length = _STAMP.unpack_from(buffer, _HEADER)
-        offset = 12 + length
-        offset += -offset % 4
-        voltage, _, current = struct.unpack_from("<3f", buffer, _HEADER + offset)
-    except struct.error as exc:
-        raise ValueError(f"truncated message: {exc}") from None
+    voltage, _, current = read[2]
     return voltage, current

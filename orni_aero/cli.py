@@ -102,6 +102,14 @@ def _add_config_arguments(parser: argparse.ArgumentParser, node: str) -> None:
                         help="override one key, e.g. --set kinematics.frequency_hz=5")
 
 
+def _add_log_arguments(parser: argparse.ArgumentParser) -> None:
+    """The logs (files, folders, globs), aero_node's configuration, the flap source."""
+    parser.add_argument("logs", metavar="LOG", nargs="+")
+    _add_config_arguments(parser, "aero_node")
+    parser.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
+                        help=f"{FLAP_SOURCE_FORMS} (default: mavlink.flap_source)")
+
+
 def _add_fleet_timeouts(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--connect-timeout", type=bounded(float, 1, 3600), metavar="S",
                         default=CONNECT_TIMEOUT_S, help="with --scheduler: how long to wait "
@@ -794,10 +802,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("replay", help="a MAVLink log (.tlog, .bin), a PX4 log (.ulg) or a "
                        "rosbag2 bag (.mcap, .db3, a bag folder) through the estimator; "
                        "several (files, folders, globs): a campaign")
-    p.add_argument("logs", metavar="LOG", nargs="+")
-    _add_config_arguments(p, "aero_node")
-    p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
-                   help=f"{FLAP_SOURCE_FORMS} (default: mavlink.flap_source)")
+    _add_log_arguments(p)
     p.add_argument("--csv", metavar="FILE", help="one row per flap sample")
     p.add_argument("--plot", metavar="FILE.png", help="time history")
     p.add_argument("--json", action="store_true", help="the summary as one JSON object")
@@ -826,10 +831,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("identify", help="the aircraft fitted to a campaign of flights: lift "
                        "factor, body drag area, drive efficiency and idle draw, with 95 %% "
                        "intervals (docs/identification.md)")
-    p.add_argument("logs", metavar="LOG", nargs="+")
-    _add_config_arguments(p, "aero_node")
-    p.add_argument("--flap-source", metavar="SPEC", type=flap_source_argument,
-                   help=f"{FLAP_SOURCE_FORMS} (default: mavlink.flap_source)")
+    _add_log_arguments(p)
     p.add_argument("--json", action="store_true", help="the fit as one JSON object")
     p.add_argument("--out", metavar="FITTED.yaml", help="the fitted aircraft as a params "
                    "file (-c for every command, aero_node's params_file)")
