@@ -44,12 +44,14 @@ def installed(name: str) -> Path:
 
 
 def next_domain() -> int:
-    """A domain no other test of this run is on. Under pytest-xdist each
-    worker (gw0, gw1, ...) has its own band of 40 domains, so parallel tests
-    never meet; within a band, the process id spreads concurrent runs."""
+    """A domain no other test of this run is on, within ROS's portable range
+    (0-101: above it Fast DDS's ports may meet the ephemeral ones, and the
+    demo refuses them). Under pytest-xdist each of the first three workers
+    (gw0, gw1, gw2) has its own band of 33 domains, so parallel tests never
+    meet; within a band, the process id spreads concurrent runs."""
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
-    band = int(worker[2:]) % 5 if worker[2:].isdigit() else 0
-    return 1 + band * 40 + (os.getpid() * 7 + next(_domains)) % 40
+    band = int(worker[2:]) % 3 if worker[2:].isdigit() else 0
+    return 1 + band * 33 + (os.getpid() * 7 + next(_domains)) % 33
 
 
 class NodeProcess:

@@ -146,7 +146,7 @@ def test_mavproxy_reads_and_sets_the_node_parameters(domain, tmp_path):
                                 ("AERO_TXT_INTVL", 2.0,
                                  f"param set AERO_TLM_RATE {RATE_HZ / 2:g}"),
                                 ("AERO_TXT_INTVL", 2.5, "param set AERO_TLM_BUDGET 10"),
-                                ("read-only", 2.0, "param show AERO_TLM_RATE")])
+                                ("read-only", 2.0, "param show AERO_TLM_*")])
     assert f"Received {len(MAVLINK_PARAMETERS)} parameters" in printed, printed
     cfg = load_config(PARAMS, [f"telemetry.rate_hz={RATE_HZ}",
                                "telemetry.max_bytes_per_s=2000.0",
@@ -161,7 +161,11 @@ def test_mavproxy_reads_and_sets_the_node_parameters(domain, tmp_path):
         configured = float(getattr(getattr(cfg, section), name))
         assert shown[parameter.mavlink_id][0] == pytest.approx(configured, rel=1e-6), shown
     assert shown["AERO_TLM_RATE"][-1] == RATE_HZ / 2, printed
-    assert "Failed to set AERO_TLM_BUDGET" in printed, printed
+    # Refused: the node answers with the value unchanged (MAVProxy keeps it
+    # and, once its retries run out, says "Failed to set": not within the
+    # flight on a busy machine), and says why in a text.
+    assert shown["AERO_TLM_BUDGET"][-1] == 2000.0 and len(shown["AERO_TLM_BUDGET"]) >= 2, \
+        printed
     texts = [m.text for m in messages if m.get_type() == "STATUSTEXT"]
     assert any("AERO_TLM_BUDGET" in t and "read-only" in t for t in texts), texts
     # The logged rate of a value before the node confirmed the set and after.
