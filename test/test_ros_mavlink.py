@@ -78,7 +78,11 @@ def assert_close_to_the_offline_replay(wrench, mean, offline, steady_until: floa
         return sorted(steady), sorted(changing)
 
     steady, changing = paired(wrench, "lift_n", relative=False)
-    assert len(steady) + len(changing) > 0.8 * len(by_time) > 500, \
+    # aero/wrench is best-effort (sensor data): under the harshest load the
+    # suite is run with (tools/ros_load.py: two busy loops, two flooders,
+    # three test processes on two cores) 72 % of them arrived; the values
+    # of those that do are the test.
+    assert len(steady) + len(changing) > 0.5 * len(by_time) > 500, \
         (len(steady), len(changing), len(by_time))
     assert len(steady) > 300
     assert steady[int(0.95 * len(steady))] < 0.02 and steady[-1] < 0.08, steady[-20:]
