@@ -276,7 +276,7 @@ def _set_parameter(live, name, parameter_value):
     assert setter.wait_for_service(5.0)
     future = setter.call_async(SetParameters.Request(parameters=[Parameter(
         name=name, value=parameter_value)]))
-    live.peer.wait_for(future.done, 5.0, "set_parameters")
+    live.peer.wait_for(future.done, 15.0, "set_parameters")  # a busy machine: seconds
     return future.result().results[0]
 
 
