@@ -50,7 +50,10 @@ class OnboardComparison:
         boot_ms = source.flap_boot_ms
         if boot_ms is not None and isinstance(result, Estimate):
             recent = self._recent
-            recent[boot_ms] = dict(telemetry_values(result))
+            # The estimate itself (each is a new object): its telemetry values
+            # are made only where a logged value of the node's meets it, not for
+            # every sample of a log that holds none (issue 38, item 7).
+            recent[boot_ms] = result
             if len(recent) > RECENT_ESTIMATES:
                 recent.popitem(last=False)
         self.take()
@@ -59,7 +62,9 @@ class OnboardComparison:
         values, recent = self._source.onboard_values, self._recent
         while values:
             boot_ms, name, onboard = values.popleft()
-            self.pairs.append((boot_ms, name, onboard, recent.get(boot_ms, {}).get(name)))
+            estimate = recent.get(boot_ms)
+            replayed = None if estimate is None else dict(telemetry_values(estimate)).get(name)
+            self.pairs.append((boot_ms, name, onboard, replayed))
 
     def rows(self):
         """The CSV's rows: each onboard value beside the replay's at its flap
