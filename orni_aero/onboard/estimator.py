@@ -29,7 +29,6 @@ from orni_aero.aero.model import (
     KinematicState,
 )
 from orni_aero.aircraft import (
-    electrical_power,
     kinematics_from_config,
     model_from_config,
     weight_n,
@@ -332,6 +331,8 @@ class AeroEstimator:
         self._twist_gradient_amplitude = configured.twist_gradient_amplitude
         self._twist_phase = configured.twist_phase
         self._default_incidence = configured.axis_incidence
+        # The drive, looked up once: each estimate's electrical power from it.
+        self._drive = (cfg.drive.efficiency, cfg.drive.idle_power_w)
 
     def start_afresh(self) -> None:
         """Forget every input, the tracking and the calibration, as at start,
@@ -618,7 +619,8 @@ class AeroEstimator:
             mean_forces=self._mean_forces(cycle, scale, incidence), measured_mean=measured,
             calibration=calibration, lift_scale=scale, weight_n=self.calibration.weight_n,
             lift_factor_applied=applied,
-            power_electrical=electrical_power(self.cfg, cycle.power_mech))
+            power_electrical=(cycle.power_mech / self._drive[0] + self._drive[1]
+                              if self._drive[0] > 0.0 else None))
         self.last_refusal = None
         return self.last_estimate
 
