@@ -5,6 +5,7 @@ that a campaign's worker processes (spawned: they import this module as
 ``__mp_main__``) do not run the command again."""
 
 import os
+import signal
 import sys
 
 # BLAS on one thread, before numpy loads it (a variable the user set wins),
@@ -15,7 +16,14 @@ import sys
 for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
+# Ctrl-C while the command still loads (a second on a slow machine) is the
+# same 130 as one in main(), not an import's traceback: nothing has started
+# that needs an orderly end, and a KeyboardInterrupt inside numpy's import
+# would come out as an ImportError instead.
+signal.signal(signal.SIGINT, lambda _signum, _frame: os._exit(130))
 from orni_aero.cli import main  # noqa: E402 - after the variables above
+
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 if __name__ == "__main__":
     sys.exit(main())
