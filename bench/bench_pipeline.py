@@ -96,9 +96,12 @@ def stop(process) -> None:
             process.wait(5)
 
 
-def run_link(form: str, seconds: float) -> dict:
+def run_link(form: str, seconds: float, base: Path | None = None) -> dict:
     """One form on a live link: CPU per second of flight, estimates per flap
-    sample after lock, latencies [ms]."""
+    sample after lock, latencies [ms]. The forms "A" and "TS" are "a" and
+    "ts" run by the ``base`` build."""
+    build = base if form in ("A", "TS") else None
+    form = form.lower()
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     domain, port = next_domain(), free_port()
@@ -106,7 +109,7 @@ def run_link(form: str, seconds: float) -> dict:
     live = ["-p", f"mavlink.url:={url}", "-p", f"mavlink.stream_rates:={STREAMS}"]
     best_effort = form == "e"
     if form == "a":
-        processes = [NodeProcess("aero_node", domain, live)]
+        processes = [NodeProcess("aero_node", domain, live, build=build)]
     elif form == "e":  # the per-sample outputs best-effort, by ROS's own qos_overrides
         processes = [NodeProcess("aero_node", domain, live + [
             "-p", "qos_overrides./aero/wrench.publisher.reliability:=best_effort"])]
@@ -114,7 +117,7 @@ def run_link(form: str, seconds: float) -> dict:
         processes = [NodeProcess("aero_node", domain, live + ["-p", "telemetry.rate_hz:=0.0"])]
     elif form == "ts":
         processes = [NodeProcess("aero_node", domain, live + [
-            "-p", f"mavlink.signing.key_file:={signing_key_file()}"])]
+            "-p", f"mavlink.signing.key_file:={signing_key_file()}"], build=build)]
     elif form == "b":
         processes = [NodeProcess("aero_node", domain),
                      NodeProcess("mavlink_bridge", domain, live)]
@@ -243,13 +246,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--base", type=Path, metavar="CHECKOUT",
+                        help="another checkout, built with colcon (e.g. the last landing's, "
+                             "by `git worktree add`): its aero_node runs (a) and (ts) too, "
+                             "interleaved with this build's, as (A) and (TS)")
     args = parser.parse_args()
-    results = {form: [] for form in ("a", "t0", "ts", "e", "b", "c")}
+    forms = ("a", "t0", "ts", "e", "b", "c") + (("A", "TS") if args.base else ())
+    results = {form: [] for form in forms}
     for form in interleaved(results, args.rounds):
-        results[form].append(run_link(form, args.seconds))
+        results[form].append(run_link(form, args.seconds, args.base))
     names = {"a": "(a) aero_node, mavlink.url set", "t0": "(t0) the same, telemetry off",
              "ts": "(ts) the same, signed", "e": "(a') the same, aero/wrench best-effort",
-             "b": "(b) mavlink_bridge + aero_node", "c": "(c) naive pair (no model)"}
+             "b": "(b) mavlink_bridge + aero_node", "c": "(c) naive pair (no model)",
+             "A": "(A) (a) by the base build", "TS": "(TS) (ts) by the base build"}
     print(f"live UDP link, {args.seconds:g} s of flight a run, medians of {args.rounds} "
           "interleaved rounds")
     print(f"{'':<34s} {'CPU s/s':>8s} {'/ (c)':>6s} {'est./sample':>12s} {'lat. ms':>8s} "
@@ -269,6 +278,13 @@ def main() -> None:
                                                              strict=True)]
         print(f"{what}: {statistics.median(costs):+.1%} of the CPU of (t0), round by round "
               + " ".join(f"{c:+.1%}" for c in costs) + "   target <= +3 %")
+    if args.base:
+        for form, then in (("a", "A"), ("ts", "TS")):
+            ratios = [x["cpu"] / y["cpu"] for x, y in zip(results[form], results[then],
+                                                           strict=True)]
+            print(f"({form}) against the base build's ({then}): median "
+                  f"{statistics.median(ratios):.3f} of its CPU, round by round "
+                  + " ".join(f"{r:.3f}" for r in ratios))
     topics = {"node": [], "relay": []}
     for form in interleaved(topics, args.rounds):
         topics[form].append(run_topics(form, args.seconds / 2))

@@ -57,13 +57,23 @@ def next_domain() -> int:
 class NodeProcess:
     """One installed executable, its output kept in a file for failures."""
 
-    def __init__(self, name: str, domain: int, args: list[str] = ()):
+    def __init__(self, name: str, domain: int, args: list[str] = (), *,
+                 build: Path | None = None):
+        """``build``: another checkout's root, built with colcon (a benchmark's
+        base): its executable, its package and its parameters file."""
         self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{name}-", suffix=".log",
                                                dir=_LOGS.name, delete=False)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+        executable, params = installed(name), PARAMS
+        if build is not None:
+            prefix = build / "install" / "orni_aero"
+            executable = prefix / "lib" / "orni_aero" / name
+            params = build / PARAMS.relative_to(ROOT)
+            site = next((prefix / "lib").glob("python3*/site-packages"))
+            env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")])
         self.process = subprocess.Popen(
-            [str(installed(name)), "--ros-args", "--params-file", str(PARAMS), *args],
+            [str(executable), "--ros-args", "--params-file", str(params), *args],
             stdout=self.log, stderr=subprocess.STDOUT, env=env)
 
     def alive(self) -> bool:
