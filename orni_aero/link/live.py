@@ -27,6 +27,7 @@ from collections import deque
 from pymavlink import mavutil
 
 from orni_aero.config import Config, stream_rates
+from orni_aero.link import report
 from orni_aero.link.autopilot import RESTREAM_SILENCE_S, AutopilotLink
 from orni_aero.link.component import Component
 from orni_aero.link.forwarding import Forwarder, SentMessages, check_forward
@@ -52,28 +53,12 @@ READ_BYTES = 65536
 #: The flap samples whose autopilot time is kept for the downlink (a
 #: second and more at the flap rate: an estimate is sent within 0.6 s).
 FLAP_TIMES_KEPT = 2048
-#: Problems of a link are judged on their rate over PROBLEM_WINDOW_S: more
-#: than PROBLEM_RATE_HZ is said.
-PROBLEM_RATE_HZ = 1.0
-#: Seconds after the vehicle is first heard by which a command should have
-#: been answered (a stream request acknowledged, a TIMESYNC answered).
-ANSWER_WITHIN_S = 5.0
-#: A stream that comes at less than this share of the rate asked, while
-#: echoes come back, has collapsed under the loop.
-COLLAPSED_SHARE = 0.5
 
 
 def open_live(url: str, cfg: Config, flap_source: str | None = None) -> MavlinkSource:
     """The reader of a live MAVLink link (pymavlink's URL forms), given its
     LiveLink: what aero_node and mavlink_bridge read with mavlink.url."""
     return MavlinkSource(url, cfg, flap_source, link_opener=LiveLink)
-
-
-def exposed_forward(url: str) -> str:
-    """The warning for a forward endpoint that listens beyond this machine."""
-    return (f"mavlink.forward_url {url} listens beyond this machine, unsigned: anyone on "
-            "that network can command the vehicle through it (listen on 127.0.0.1, or set "
-            "mavlink.forward_to_autopilot false)")
 
 
 class LiveLink:
@@ -121,7 +106,9 @@ class LiveLink:
         self._extra_peers = udp_peers(mav.udp_peers)
         self._udp_server = self._datagrams = False
         self._source_system, self._source_component = mav.source_system, mav.source_component
-        self._autopilot_stamps = mav.time_stamps == "autopilot"
+        #: Whether live samples are stamped with their autopilot time
+        #: (mavlink.time_stamps), not their receive time.
+        self.autopilot_stamps = mav.time_stamps == "autopilot"
         self._identity: tuple[int, int] | None = None
         self._framer = Framer()
         #: Messages parsed from the last read and not yet returned.
@@ -170,7 +157,7 @@ class LiveLink:
         """What the node says once at the start: a signing key file's
         trouble, a forward endpoint open beyond this machine."""
         forward = self.forward
-        exposed = (exposed_forward(forward.url) if forward is not None and forward.exposed
+        exposed = (report.exposed_forward(forward.url) if forward is not None and forward.exposed
                    and forward.to_autopilot else None)
         return [w for w in (self.signing_warning, exposed) if w]
 
@@ -275,7 +262,7 @@ class LiveLink:
         if meter is None:
             meter = self.rates[mtype] = RateMeter()
         meter.note(received)
-        if not self._autopilot_stamps:
+        if not self.autopilot_stamps:
             return received
         clock = autopilot.clock
         stamp = autopilot_time(msg, mtype, clock.last_autopilot_time)
@@ -444,107 +431,17 @@ class LiveLink:
         except OSError:  # a send that fails is the link's trouble: the read finds it
             pass
 
-    # -- how it is -------------------------------------------------------------------
+    # -- how it is (link.report) ------------------------------------------------------
 
     def stamping(self) -> str:
         """What live samples are stamped with, for diagnostics."""
-        if not self._autopilot_stamps:
-            return "receive time (mavlink.time_stamps)"
-        if self.autopilot.clock.samples == 0:
-            return "receive time (no autopilot time seen yet)"
-        source = "TIMESYNC" if self.autopilot.timesync_answers else "least-delay offset"
-        return f"autopilot time ({source}); receive time for messages without one"
+        return report.stamping(self)
 
     def problems(self, now: float) -> list[tuple[int, str]]:
-        """What is wrong beyond silence, as (level, text): garbage on the
-        link, messages the node sent coming back (a forwarding loop), a
-        stream at a fraction of its rate, a key that is not the autopilot's,
-        an autopilot that answers none of the node's commands. ``now``:
-        wall-clock seconds."""
-        autopilot, rates = self.autopilot, self.rates
-        problems = []
-        bad = self.bad_rate.rate(now)
-        if bad > PROBLEM_RATE_HZ:
-            problems.append((1, f"the link carries garbage: {bad:.0f} bad records a second "
-                                "(another sender on the port, a wrong baud rate, radio noise)"))
-        echoes = self.echo_rate.rate(now)
-        if echoes > PROBLEM_RATE_HZ:
-            # A loop: said as an ERROR with what it costs the streams asked for.
-            slow = [f"{r.message} at {rates[r.message].rate(now):.0f} of {r.rate_hz:g} Hz"
-                    for r in autopilot.streams.requests if r.message in rates
-                    and rates[r.message].rate(now) < COLLAPSED_SHARE * r.rate_hz]
-            problems.append((2, f"{echoes:.0f} messages a second that the node sent come "
-                                f"back (mavlink.forward_url {self.forward_url} loops to the "
-                                "link?): dropped" + (f"; {', '.join(slow)}" if slow else "")))
-        forward = self.forward
-        if forward is not None and forward.exposed and forward.to_autopilot:
-            problems.append((1, exposed_forward(forward.url)))
-        mismatch = self.signing.problem() if self.signing is not None else None
-        if mismatch is not None:
-            problems.append(mismatch)
-        heard_for = now - autopilot.target_since
-        if mismatch is None and autopilot.request_streams and heard_for > ANSWER_WITHIN_S \
-                and not autopilot.acks and not autopilot.timesync_answers:
-            problems.append((1, f"the autopilot answered none of the node's commands in "
-                                f"{heard_for:.0f} s (no stream request acknowledged, no "
-                                "TIMESYNC answered): does it reject them, e.g. enforcing "
-                                "MAVLink 2 signing?"))
-        return problems
+        """What is wrong beyond silence, as (level, text) (``now``:
+        wall-clock seconds)."""
+        return report.problems(self, now)
 
     def status(self, now: float) -> tuple[int, str, dict[str, str]]:
-        """(level, message, values) of the link: its state and problems, the
-        rate of each message of the vehicle, the stream requests and their
-        answers, the autopilot clock, the forwarding, the signing, what the
-        node sends by kind (``now``: wall-clock seconds)."""
-        autopilot = self.autopilot
-        level, message = autopilot.health.level(now)
-        problems = self.problems(now)
-        if problems:
-            level = max(level, *(problem_level for problem_level, _ in problems))
-            message = "; ".join([message, *(text for _, text in problems)])
-        clock = autopilot.clock
-        offset = clock.offset()
-        values = {"link": autopilot.health.state, "link losses": str(autopilot.health.losses),
-                  "time stamps": self.stamping(),
-                  "autopilot clock offset [s]": "none yet" if offset is None
-                  else f"{offset:.4f}",
-                  "autopilot reboots": str(clock.reboots),
-                  "TIMESYNC answers": str(autopilot.timesync_answers),
-                  "stream request rounds": str(autopilot.streams.rounds)}
-        values.update({f"rate {name} [Hz]": f"{meter.rate(now):.1f}"
-                       for name, meter in sorted(self.rates.items())})
-        values.update(autopilot.streams.summary())
-        values.update({f"COMMAND_ACK {result}": str(n) for result, n in autopilot.acks.items()})
-        values["bad records a second"] = f"{self.bad_rate.rate(now):.1f}"
-        values["messages sent that came back (dropped)"] = str(self.forward_echoes)
-        if self.forward is not None:
-            values[f"forwarded to / from {self.forward_url}"] = \
-                f"{self.forwarded[0]} / {self.forwarded[1]}"
-            if not self.forward.to_autopilot:
-                values["from the forward endpoint, kept from the autopilot"] = \
-                    str(self.forward.held_back)
-        signing = self.signing
-        values["signing"] = "off" if signing is None else (
-            f"on (link id {signing.link_id}; unsigned frames "
-            f"{'dropped' if signing.require_signed else 'accepted'})")
-        if signing is not None:
-            values.update({f"signed frames {reason}" if reason == "good" else
-                           f"frames refused: {reason}": str(signing.rejections[reason])
-                           for reason in ("good", "bad signature", "old timestamp",
-                                          "replayed timestamp", "unsigned")})
-        identity = self._identity
-        values["sending as system / component"] = (
-            "not yet (the vehicle unheard: HEARTBEAT only)" if identity is None
-            else f"{identity[0]} / {identity[1]}")
-        values["bytes sent a second"] = f"{self.sent_bytes.bytes_per_s(now):.0f}"
-        values.update({f"bytes sent a second: {kind}": f"{rate:.0f}"
-                       for kind, rate in self.sent_bytes.by_kind(now).items()})
-        values["datagrams from strangers (dropped)"] = str(self.strangers)
-        downlink = self.downlink
-        if downlink is not None:
-            values["telemetry bytes a second"] = f"{downlink.bytes_per_s(now):.0f}"
-            values["telemetry budget [B/s]"] = f"{downlink.plan.max_bytes_per_s:g}"
-            values.update({f"{kind} sent": str(n) for kind, n in downlink.sent.items()})
-            values.update({f"{kind} thinned for the budget": str(n)
-                           for kind, n in downlink.thinned.items()})
-        return level, message, values
+        """(level, message, values) of the link (``now``: wall-clock seconds)."""
+        return report.status(self, now)

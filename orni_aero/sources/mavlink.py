@@ -40,33 +40,18 @@ from orni_aero.sources.common import (
     SourceError,
 )
 from orni_aero.sources.mavlink_logs import (
-    GARBAGE_SCAN_BYTES,
-    GARBAGE_SHARE,
     LOG_SUFFIXES,
     ONBOARD_VALUE_TYPES,
+    LogReader,
     is_log,
     onboard_value,
-    open_log,
-    opened,
 )
 from orni_aero.sources.servo_channels import ServoChannels
+from orni_aero.sources.vehicle import VehicleSelection
 
 #: The node's own values a log read holds at most before they are taken
 #: (an hour's at the default rate).
 ONBOARD_VALUES_KEPT = 65536
-#: Message types that carry vehicle telemetry (for choosing the vehicle): a
-#: HEARTBEAT, and every message of an input or of a kind of flap source.
-VEHICLE_TYPES = {"HEARTBEAT", *carriers("mavlink"),
-                 *(message for kind in FLAP_SOURCES.values() for message in kind.messages)}
-MAV_TYPE_GCS = 6
-#: A HEARTBEAT's autopilot field of a component that is no autopilot (a
-#: gimbal, a camera, a companion computer, a ground station).
-MAV_AUTOPILOT_INVALID = 8
-
-
-#: The most bytes taken from a live link's transport in one read (a UDP
-#: datagram whole; what a serial port or TCP stream holds).
-READ_BYTES = 65536
 
 
 class MavlinkSource(SourceBase):
@@ -86,9 +71,6 @@ class MavlinkSource(SourceBase):
         self._flap = FLAP_SOURCES[self.flap_kind]
         self._flap_angle = flap_decoder(cfg, self._flap)
         self.counts = SourceCounts()
-        self._want_system = mav.system_id or None
-        self._want_component = mav.component_id or None
-        self._size = os.path.getsize(url) if self.log else 0
         self._best_rank: dict[str, int] = {}
         self._stopped = False
         #: Which servo channels carry values, and which change.
@@ -101,6 +83,8 @@ class MavlinkSource(SourceBase):
                               ".log), a PX4 log (.ulg) or a rosbag2 bag (.mcap, .db3, a "
                               "bag folder)")
         self._dataflash = self.log and not url.lower().endswith(".tlog")
+        self._vehicle = VehicleSelection(self.counts, mav.system_id, mav.component_id,
+                                         self._dataflash)
         self._handlers = self._input_handlers("dataflash" if self._dataflash else "mavlink")
         #: The node's own component: how a log tells its values from others'.
         self._source_component = mav.source_component
@@ -115,20 +99,15 @@ class MavlinkSource(SourceBase):
         #: value) in order, for the replay to take; and their counts by name.
         self.onboard_values: deque = deque(maxlen=ONBOARD_VALUES_KEPT)
         self.onboard_counts: Counter = Counter()
-        #: Whether a log's last record was cut (a .tlog's end mid-record),
-        #: and where its last whole record ended.
-        self.truncated = False
-        self._record_end = 0
-        self._garbage_checked = False
         #: A live link (link.live.LiveLink: the connection and all that is
         #: said on it, made by ``link_opener`` from the URL, the configuration,
         #: these counts and the message the flap source needs streamed), or
         #: None for a log. Nothing here imports orni_aero.link: a live link's
         #: reader is opened by link.live.open_live.
         self.link = None
-        self.connection = None
+        self._log_reader = None
         if self.log:
-            self.connection = opened(open_log, url)
+            self._log_reader = LogReader(url, self.counts)
         elif link_opener is None:
             raise SourceError(f"{url}: a live link, not a log file (a live link is opened "
                               "by orni_aero.link.live.open_live)")
@@ -140,17 +119,15 @@ class MavlinkSource(SourceBase):
 
     @property
     def size(self) -> int:
-        return self._size
+        return self._log_reader.size if self._log_reader else 0
 
     def position(self) -> int:
-        if self.connection is None:
-            return 0  # a live link
-        handle = getattr(self.connection, "filehandle", None) or getattr(
-            self.connection, "f", None)
-        try:
-            return int(handle.tell())
-        except (AttributeError, OSError, ValueError):
-            return int(getattr(self.connection, "offset", 0) or 0)
+        return self._log_reader.position() if self._log_reader else 0  # 0: a live link
+
+    @property
+    def truncated(self) -> bool:
+        """Whether the log's last record was cut."""
+        return self._log_reader is not None and self._log_reader.truncated
 
     # -- message handlers ---------------------------------------------------------
 
@@ -207,87 +184,11 @@ class MavlinkSource(SourceBase):
 
     # -- reading -------------------------------------------------------------------
 
-    def _accept(self, msg, mtype: str) -> bool:
-        """Selection by system and component id (DataFlash records have none)."""
-        if self._dataflash:
-            return True
-        try:
-            system, component = msg.get_srcSystem(), msg.get_srcComponent()
-        except AttributeError:
-            return True
-        if self.counts.system_id is None:
-            if self._want_system is not None:
-                self.counts.system_id = self._want_system
-            elif mtype in VEHICLE_TYPES and system not in (0, 255) and not (
-                    mtype == "HEARTBEAT" and (getattr(msg, "type", None) == MAV_TYPE_GCS
-                                              or msg.autopilot == MAV_AUTOPILOT_INVALID)):
-                self.counts.system_id = system
-            else:
-                return False
-        if system != self.counts.system_id or (
-                self._want_component is not None and component != self._want_component):
-            self.counts.other_system += 1
-            return False
-        return True
-
     def read(self, blocking: bool = False):
         """The next message (None at the end of a log, or after 0.1 s without
         one on a live link), counted. A live link that fails is reopened with
         a backoff."""
-        if not self.log:
-            return self.link.read(blocking)
-        connection = self.connection
-        while True:
-            before = getattr(connection, "offset", None)
-            try:
-                msg = connection.recv_msg()
-            except Exception:  # a record pymavlink cannot decode: count it, go on
-                self.counts.undecodable += 1
-                if self.position() >= self._size:
-                    return None
-                continue
-            if not self._garbage_checked:  # the first MiB only: off the hot path after
-                self._check_garbage()
-            if msg is None and not self._dataflash:
-                self._note_cut_record()
-            elif not self._dataflash:
-                self._record_end = connection.f.tell()
-            if msg is not None and before is not None and hasattr(msg, "fmt"):
-                # DFReader skips what it cannot read without a word (but a
-                # print): the bytes read beyond the message's own are skipped.
-                skipped = connection.offset - before - msg.fmt.len
-                if skipped > 0:
-                    self.counts.bad_records += 1
-                    self.counts.skipped_bytes += skipped
-            return msg
-
-    def _note_cut_record(self) -> None:
-        """At the end of a .tlog: bytes after its last whole record are a
-        record the recording cut (a partial stamp or frame), which pymavlink
-        drops without a word: one bad record, and the log is truncated."""
-        tail = self._size - self._record_end
-        if tail > 0 and not self.truncated:
-            self.truncated = True
-            self.counts.bad_records += 1
-            self.counts.skipped_bytes += tail
-
-    def _check_garbage(self) -> None:
-        """A log that is mostly garbage is said early, not after reading it
-        all: past GARBAGE_SCAN_BYTES, SourceError where more than
-        GARBAGE_SHARE of what was read is bytes skipped or records unread."""
-        position = self.position()
-        if self._garbage_checked or position < GARBAGE_SCAN_BYTES:
-            return
-        self._garbage_checked = True
-        skipped = self.counts.skipped_bytes
-        if not self.counts.messages:
-            raise SourceError(f"{self.url}: no message in its first {position // 1024} KiB "
-                              f"({self.counts.bad_records} bad records): not a log, or "
-                              "mostly garbage; not read further")
-        if skipped > GARBAGE_SHARE * position:
-            raise SourceError(f"{self.url}: mostly garbage: of its first {position // 1024} KiB, "
-                              f"{skipped // 1024} KiB are no record ({self.counts.messages} "
-                              "messages): not read further")
+        return self._log_reader.read() if self.link is None else self.link.read(blocking)
 
     def events(self, blocking: bool = False) -> Iterator[Event]:
         """Input events in the order of the messages. A log ends at its end; a
@@ -368,7 +269,7 @@ class MavlinkSource(SourceBase):
             t = getattr(msg, "_timestamp", None)
             if t is None or not math.isfinite(t):
                 continue
-            if not self._accept(msg, mtype):  # every message: selection, counts
+            if not self._vehicle.accept(msg, mtype):  # every message: selection, counts
                 continue
             if self.link is not None:
                 t = self.link.timed(msg, mtype, t)

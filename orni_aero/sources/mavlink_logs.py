@@ -100,3 +100,84 @@ def onboard_value(msg, mtype: str, component: int) -> tuple[int, str, float] | N
     if source != component or name not in TELEMETRY_NAMES:
         return None
     return int(boot_ms), name, float(value)
+
+
+class LogReader:
+    """A MAVLink log's messages one by one, its faults counted in
+    ``counts`` (a SourceCounts): records that fail to decode, bytes skipped,
+    a record cut at the end (``truncated``), and a log that is mostly
+    garbage refused after its first GARBAGE_SCAN_BYTES."""
+
+    def __init__(self, url: str, counts):
+        self.url, self.counts = url, counts
+        self.dataflash = not url.lower().endswith(".tlog")
+        self.size = os.path.getsize(url)
+        self.connection = opened(open_log, url)
+        #: Whether the last record was cut (a .tlog's end mid-record), and
+        #: where its last whole record ended.
+        self.truncated = False
+        self._record_end = 0
+        self._garbage_checked = False
+
+    def position(self) -> int:
+        handle = getattr(self.connection, "filehandle", None) or getattr(
+            self.connection, "f", None)
+        try:
+            return int(handle.tell())
+        except (AttributeError, OSError, ValueError):
+            return int(getattr(self.connection, "offset", 0) or 0)
+
+    def read(self):
+        """The next message, or None at the end of the log."""
+        connection, counts = self.connection, self.counts
+        while True:
+            before = getattr(connection, "offset", None)
+            try:
+                msg = connection.recv_msg()
+            except Exception:  # a record pymavlink cannot decode: count it, go on
+                counts.undecodable += 1
+                if self.position() >= self.size:
+                    return None
+                continue
+            if not self._garbage_checked:  # the first MiB only: off the hot path after
+                self._check_garbage()
+            if msg is None and not self.dataflash:
+                self._note_cut_record()
+            elif not self.dataflash:
+                self._record_end = connection.f.tell()
+            if msg is not None and before is not None and hasattr(msg, "fmt"):
+                # DFReader skips what it cannot read without a word (but a
+                # print): the bytes read beyond the message's own are skipped.
+                skipped = connection.offset - before - msg.fmt.len
+                if skipped > 0:
+                    counts.bad_records += 1
+                    counts.skipped_bytes += skipped
+            return msg
+
+    def _note_cut_record(self) -> None:
+        """At the end of a .tlog: bytes after its last whole record are a
+        record the recording cut (a partial stamp or frame), which pymavlink
+        drops without a word: one bad record, and the log is truncated."""
+        tail = self.size - self._record_end
+        if tail > 0 and not self.truncated:
+            self.truncated = True
+            self.counts.bad_records += 1
+            self.counts.skipped_bytes += tail
+
+    def _check_garbage(self) -> None:
+        """A log that is mostly garbage is said early, not after reading it
+        all: past GARBAGE_SCAN_BYTES, SourceError where more than
+        GARBAGE_SHARE of what was read is bytes skipped or records unread."""
+        position = self.position()
+        if self._garbage_checked or position < GARBAGE_SCAN_BYTES:
+            return
+        self._garbage_checked = True
+        counts = self.counts
+        if not counts.messages:
+            raise SourceError(f"{self.url}: no message in its first {position // 1024} KiB "
+                              f"({counts.bad_records} bad records): not a log, or "
+                              "mostly garbage; not read further")
+        if counts.skipped_bytes > GARBAGE_SHARE * position:
+            raise SourceError(f"{self.url}: mostly garbage: of its first {position // 1024} KiB, "
+                              f"{counts.skipped_bytes // 1024} KiB are no record "
+                              f"({counts.messages} messages): not read further")
