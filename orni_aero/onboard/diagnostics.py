@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from orni_aero.onboard.inputs import INPUTS as INPUT_TABLE
 from orni_aero.onboard.tracker import TrackerState, samples_a_cycle
 
 if TYPE_CHECKING:
@@ -52,9 +53,13 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
     optional ones."""
     now = snapshot.now
     values, level, problems = {}, OK, []
+    for i in INPUT_TABLE:  # every input's age and latest value, as the estimator holds it
+        sample = snapshot.latest[i.kind]
+        age = sample.age(now)
+        values[f"{i.kind} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
+        if not math.isinf(age):
+            values[f"latest {i.kept}"] = described(sample.value)
     for name in ("flap", "airspeed"):
-        age = getattr(snapshot, name).age(now)
-        values[f"{name} age [s]"] = "never" if math.isinf(age) else f"{age:.3f}"
         input_level, problem = input_judgement(snapshot, name)
         if problem:
             level, problems = max(level, input_level), problems + [problem]
@@ -98,6 +103,13 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
             problems.append(assumed)
     message = "; ".join(problems) if problems else FRESH
     return (INPUTS, level, message, values)
+
+
+def described(value) -> str:
+    """A sample's value (a number or a tuple of them) in a diagnostic value."""
+    if isinstance(value, tuple):
+        return ", ".join(f"{v:.6g}" for v in value)
+    return f"{value:.6g}"
 
 
 def input_judgement(snapshot: EstimatorSnapshot, name: str) -> tuple[int, str | None]:

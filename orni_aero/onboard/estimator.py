@@ -89,9 +89,10 @@ def tracker_settings(cfg: Config) -> TrackerSettings:
     )
 
 
-@dataclass
+@dataclass(frozen=True, slots=True)
 class Sample:
-    """The latest value of an input and when it was taken."""
+    """The latest value of an input and when it was taken (a new one for
+    each sample: never changed, so a snapshot shares them)."""
 
     value: float = math.nan
     time: float = -math.inf
@@ -220,9 +221,8 @@ class EstimatorSnapshot:
 
     now: float
     cfg: Config
-    #: The latest flap and airspeed samples (Sample: value, time, valid).
-    flap: Sample
-    airspeed: Sample
+    #: The latest sample of each input kind (Sample: value, time, valid).
+    latest: dict[str, Sample]
     #: Receive rate of each input [Hz].
     rates: dict[str, float]
     imu_fresh: bool
@@ -246,6 +246,9 @@ class EstimatorSnapshot:
     weight_n: float
     estimating: bool
 
+    flap = property(lambda self: self.latest[FLAP])
+    airspeed = property(lambda self: self.latest[AIRSPEED])
+
 
 class AeroEstimator:
     """Tracks the flapping and runs the model at each flap sample."""
@@ -259,9 +262,8 @@ class AeroEstimator:
 
     def _start(self, cfg: Config, restarts: int) -> None:
         """Every input, the tracking and the calibration as at start."""
-        #: The latest sample of each input kind (the inputs table's, but the
-        #: accelerometer's, which is averaged over cycles instead).
-        self.latest: dict[str, Sample] = {i.kind: Sample() for i in INPUTS if i.kind != ACCEL}
+        #: The latest sample of each input kind of the inputs table.
+        self.latest: dict[str, Sample] = {i.kind: Sample() for i in INPUTS}
         #: The battery's power over time, for its mean over a cycle.
         self._electrical = CycleAverage()
         #: The rate of each input over its own stamps (the inputs status).
@@ -397,6 +399,7 @@ class AeroEstimator:
         if not ok:
             self.counters.invalid_imu += 1
             return False
+        self.latest[ACCEL] = Sample((x, y, z), time, True)
         estimate = self.last_estimate
         if (estimate is None or not self.estimating(time)
                 or estimate.flap.state is not TrackerState.LOCKED):
@@ -739,8 +742,7 @@ class AeroEstimator:
         estimate = self.last_estimate
         heard = {kind: math.isfinite(sample.age(now)) for kind, sample in self.latest.items()}
         return EstimatorSnapshot(
-            now=now, cfg=self.cfg, flap=dataclasses.replace(self.flap),
-            airspeed=dataclasses.replace(self.airspeed),
+            now=now, cfg=self.cfg, latest=dict(self.latest),
             rates={name: meter.rate(now) for name, meter in self.rates.items()},
             imu_fresh=self.attitude_pitch_at(now)[1], air_data_fresh=self.density_at(now)[1],
             climb_fresh=self.climb_fresh(now),

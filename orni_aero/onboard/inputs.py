@@ -142,6 +142,9 @@ class Input:
     #: A message of ``type`` carrying a value alone: given the Names, a
     #: function (sec, nanosec, value) -> CDR bytes.
     packer: Callable[[Names], Callable[[int, int, Any], bytes]]
+    #: What the estimator keeps of its latest sample, with its units (the
+    #: inputs status shows it as "latest <kept>").
+    kept: str = ""
     mavlink: tuple[Carrier, ...] = ()
     dataflash: tuple[Carrier, ...] = ()
     ulog: UlogCarrier | None = None
@@ -340,11 +343,13 @@ def _ulog_field(name: str, scale: float = 1.0, optional: bool = False):
 INPUTS = (
     Input(FLAP, "flap_state", JOINT_STATE,
           "the flap angle [rad, tip up]: `position` of joint `inputs.flap_joint`", None,
-          "flap_sample", alone, _joint_position, _joint_position_cdr, _flap_packer),
+          "flap_sample", alone, _joint_position, _joint_position_cdr, _flap_packer,
+          kept="flap angle [rad]"),
     Input(AIRSPEED, "airspeed", TWIST,
           "the true airspeed [m/s]: `twist.linear.x` (body frame)", "airspeed",
           "airspeed_sample", alone,
           lambda msg, joint: float(msg.twist.linear.x), _twist_cdr_value(0), _airspeed_packer,
+          kept="airspeed [m/s]",
           mavlink=(Carrier("VFR_HUD", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2),
                    Carrier("AIRSPEED", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2)),
           dataflash=(Carrier("ARSP", _field("Airspeed")), Carrier("CTUN", _field("As"))),
@@ -354,6 +359,7 @@ INPUTS = (
           "the climb rate [m/s, up]: `twist.linear.z` in a local level ENU frame", "climb rate",
           "velocity_sample", alone,
           lambda msg, joint: float(msg.twist.linear.z), _twist_cdr_value(2), _climb_packer,
+          kept="climb rate [m/s]",
           mavlink=(Carrier("VFR_HUD", lambda m: float(m.climb), 0, MAV_DATA_STREAM_EXTRA2),
                    Carrier("LOCAL_POSITION_NED", lambda m: -float(m.vz), 1,
                            MAV_DATA_STREAM_POSITION, BOOT_MS),
@@ -367,6 +373,7 @@ INPUTS = (
           "the attitude's pitch: `orientation` (REP 103), where its covariance[0] is not -1",
           "attitude",
           "pitch_sample", pitch_of, _imu_attitude, _imu_attitude_cdr, _attitude_packer,
+          kept="pitch [rad]",
           mavlink=(Carrier("ATTITUDE", lambda m: (m.roll, m.pitch, m.yaw), None,
                            MAV_DATA_STREAM_EXTRA1, BOOT_MS),),
           dataflash=(Carrier("ATT", lambda m: (math.radians(m.Roll), math.radians(m.Pitch),
@@ -376,6 +383,7 @@ INPUTS = (
           "the specific force [m/s^2, FLU]: `linear_acceleration`, where its covariance[0] "
           "is not -1", "accelerometer",
           "accel_sample", spread, _imu_accel, _imu_accel_cdr, _accel_packer,
+          kept="specific force x, y, z [m/s^2]",
           mavlink=(Carrier("SCALED_IMU", _frd(MILLI_G), 0, MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),
                    Carrier("SCALED_IMU2", _frd(MILLI_G), 1, MAV_DATA_STREAM_RAW_SENSORS,
                            BOOT_MS),
@@ -387,6 +395,7 @@ INPUTS = (
           "the static pressure [Pa]: `fluid_pressure`", "air data",
           "air_data_sample", alone,
           lambda msg, joint: float(msg.fluid_pressure), _scalar_cdr, _scalar_packer,
+          kept="static pressure [Pa]",
           mavlink=(Carrier("SCALED_PRESSURE", lambda m: 100.0 * m.press_abs, None,
                            MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),),
           dataflash=(Carrier("BARO", _field("Press")),),
@@ -395,6 +404,7 @@ INPUTS = (
           "the air temperature [degC]: `temperature`", "air data",
           "air_data_sample", temperature_argument,
           lambda msg, joint: float(msg.temperature), _scalar_cdr, _scalar_packer,
+          kept="air temperature [degC]",
           mavlink=(Carrier("SCALED_PRESSURE", lambda m: 0.01 * m.temperature, None,
                            MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),),
           dataflash=(Carrier("BARO", _field("Temp")),),
@@ -405,6 +415,7 @@ INPUTS = (
           "the battery's voltage [V] and current [A]: `voltage`, `current` (negative "
           "discharging)", "battery",
           "battery_sample", spread, _battery_message, _battery_from_cdr, _battery_packer,
+          kept="battery voltage [V], current [A]",
           mavlink=(Carrier("SYS_STATUS", _sys_status_battery, 0,
                            MAV_DATA_STREAM_EXTENDED_STATUS),
                    Carrier("BATTERY_STATUS", _battery_status, 1,
