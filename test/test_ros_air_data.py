@@ -1,22 +1,38 @@
 # Copyright 2026 orni_aero developers
 # SPDX-License-Identifier: Apache-2.0
-"""The air data topics (issue 37, item 5's broken row): FluidPressure on
-`air_pressure` and Temperature on `air_temperature`, published by a real
-rclpy peer to the installed aero_node, in both input modes, change the
-density and so the cycle-mean lift by rho/rho0 (before: a KeyError in the
-CDR reader, the samples dropped, the lift unchanged)."""
+"""Issue 37, item 5, the ROS side: every input topic of the inputs table,
+published by a real rclpy peer to the installed aero_node in both input
+modes (the input thread and the executor), reaches the estimator with its
+value and changes what it should. The air data topics were the broken row:
+FluidPressure on `air_pressure` and Temperature on `air_temperature` change
+the density and so the cycle-mean lift by rho/rho0 (before: a KeyError in
+the CDR reader, the samples dropped, the lift unchanged). The logs' and
+bags' carriers are test_input_carriers.py's."""
 
+import math
 import time
 
 import pytest
 
 pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from helpers import F, Flight, NodeProcess, RosPeer, connect, peer_now, stamp  # noqa: E402
-from sensor_msgs.msg import FluidPressure, Temperature  # noqa: E402
+from helpers import (  # noqa: E402
+    PITCH,
+    F,
+    Flight,
+    NodeProcess,
+    RosPeer,
+    U,
+    connect,
+    peer_now,
+    stamp,
+)
+from sensor_msgs.msg import BatteryState, FluidPressure, Temperature  # noqa: E402
 
 from orni_aero.config import load_config  # noqa: E402
+from orni_aero.onboard.inputs import INPUTS  # noqa: E402
 from orni_aero.timing import stamp_seconds  # noqa: E402
 
 PRESSURE_PA, TEMPERATURE_C = 80_000.0, 35.0
@@ -36,7 +52,12 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
         connect(peer, flight, ["aero/wrench_mean"])
         peer.wait_for(lambda: pressure.get_subscription_count() > 0
                       and temperature.get_subscription_count() > 0, 20, "air data inputs")
-        flight.fly(4.0)
+        flight.fly(2.0)
+        # Twenty cycle means of the standard air, however slowly a busy
+        # machine lets the node lock (the tracker, then the first cycle).
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and len(means) < 20 + 2:
+            flight.fly(0.2)
         # Paired by stamp, not by arrival: the node may lag the peer on a
         # busy machine, and a cycle mean spans the cycle before its stamp.
         first_air = peer_now(peer)
@@ -69,3 +90,70 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
     ratio = (sum(after) / len(after)) / (sum(before) / len(before))
     assert expected == pytest.approx(0.738, abs=0.002)
     assert ratio == pytest.approx(expected, rel=0.03), (ratio, expected)
+
+
+#: What each input topic carries here, and the inputs status's "latest"
+#: value it must become (the status's words, from the table's ``kept``).
+GAMMA, ACCEL_X, ACCEL_Z = 0.05, 0.5, 9.0
+
+
+@pytest.mark.parametrize("input_thread", ["true", "false"])
+def test_every_input_topic_reaches_the_estimator(domain, input_thread):
+    """flap_state, airspeed, velocity, imu (attitude and accelerometer),
+    air_pressure, air_temperature, battery: each value as the estimator
+    holds it (the inputs status), and what each changes: the pitch and the
+    flight path from the imu and the climb rate, the density from the air
+    data."""
+    node = NodeProcess("aero_node", domain, ["-p", f"inputs.input_thread:={input_thread}"])
+    peer = RosPeer(domain)
+    try:
+        flight = Flight(peer, flight_path=GAMMA, accelerometer=lambda state: (ACCEL_X, ACCEL_Z))
+        diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
+        pressure = peer.publisher(FluidPressure, "air_pressure")
+        temperature = peer.publisher(Temperature, "air_temperature")
+        battery = peer.publisher(BatteryState, "battery")
+        connect(peer, flight, ["/diagnostics"])
+        peer.wait_for(lambda: all(p.get_subscription_count() > 0
+                                  for p in (pressure, temperature, battery)), 20, "the inputs")
+
+        def latest() -> dict[str, str]:
+            for _, array in reversed(diagnostics):
+                for status in array.status:
+                    if status.name == "aero_node: inputs":
+                        return {kv.key: kv.value for kv in status.values}
+            return {}
+
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end:
+            p, c, b = FluidPressure(), Temperature(), BatteryState()
+            p.header.stamp = c.header.stamp = b.header.stamp = stamp(peer_now(peer))
+            p.fluid_pressure, c.temperature = PRESSURE_PA, TEMPERATURE_C
+            b.voltage, b.current = 12.0, -5.0  # discharging: negative (sensor_msgs)
+            for publisher, msg in ((pressure, p), (temperature, c), (battery, b)):
+                publisher.publish(msg)
+            flight.fly(0.1)
+            values = latest()
+            if all(f"latest {i.kept}" in values for i in INPUTS) \
+                    and values.get("density source") == "air data":
+                break
+        values = latest()
+    finally:
+        peer.close()
+        node.stop()
+    assert "Traceback" not in node.output(), node.output()
+    numbers = {key[len("latest "):]: [float(v) for v in value.split(", ")]
+               for key, value in values.items() if key.startswith("latest ")}
+    assert set(numbers) == {i.kept for i in INPUTS}, values
+    assert abs(numbers["flap angle [rad]"][0]) <= math.radians(30.0) + 1e-6
+    assert numbers["airspeed [m/s]"] == pytest.approx([U])
+    assert numbers["pitch [rad]"] == pytest.approx([PITCH + GAMMA], abs=1e-5)
+    assert numbers["climb rate [m/s]"] == pytest.approx([U * math.sin(GAMMA)], abs=1e-5)
+    assert numbers["specific force x, y, z [m/s^2]"] == pytest.approx(
+        [ACCEL_X, 0.0, ACCEL_Z], abs=1e-5)
+    assert numbers["static pressure [Pa]"] == pytest.approx([PRESSURE_PA])
+    assert numbers["air temperature [degC]"] == pytest.approx([TEMPERATURE_C])
+    assert numbers["battery voltage [V], current [A]"] == pytest.approx([12.0, 5.0])
+    # What they change: the estimator's sources of pitch, flight path, density.
+    assert values["body pitch source"] == "imu", values
+    assert values["flight path source"] == "climb rate", values
+    assert values["density source"] == "air data", values
