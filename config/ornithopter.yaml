@@ -114,6 +114,7 @@
       min_airspeed_m_s: 2.0
       max_reduced_frequency: 1.5
       max_flap_amplitude_deg: 60.0
+      max_sideslip_deg: 10.0        # a vane's sideslip beyond it: outside the envelope
       stall_warn_fraction: 0.3
       lift_margin_warn: 0.0
       rate_hz: 1.0

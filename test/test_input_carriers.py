@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -32,6 +33,7 @@ from orni_aero.onboard.events import (
     CLIMB,
     FLAP,
     PRESSURE,
+    SIDESLIP,
     TEMPERATURE,
 )
 from orni_aero.onboard.inputs import INPUTS
@@ -48,6 +50,7 @@ TRUTH = {
     PRESSURE: 80000.0,
     TEMPERATURE: 35.0,
     BATTERY: (12.0, 5.0),
+    SIDESLIP: math.radians(5.0),
 }
 
 # -- MAVLink: message -> f(t_ms) giving a pymavlink message carrying the truth ----
@@ -91,13 +94,15 @@ MAVLINK = {
                                          voltages=[4000] * 3 + [65535] * 7,
                                          current_battery=500, current_consumed=-1,
                                          energy_consumed=-1, battery_remaining=-1),
+    "AOA_SSA": lambda ms: mav_msg("AOA_SSA", time_usec=ms * 1000, AOA=4.0, SSA=5.0),  # deg
 }
 #: What each MAVLink message carries of the truth.
 MAVLINK_KINDS = {"VFR_HUD": (AIRSPEED, CLIMB), "AIRSPEED": (AIRSPEED,),
                  "LOCAL_POSITION_NED": (CLIMB,), "GLOBAL_POSITION_INT": (CLIMB,),
                  "ATTITUDE": (ATTITUDE,), "SCALED_IMU": (ACCEL,), "SCALED_IMU2": (ACCEL,),
                  "HIGHRES_IMU": (ACCEL,), "SCALED_PRESSURE": (PRESSURE, TEMPERATURE),
-                 "SYS_STATUS": (BATTERY,), "BATTERY_STATUS": (BATTERY,)}
+                 "SYS_STATUS": (BATTERY,), "BATTERY_STATUS": (BATTERY,),
+                 "AOA_SSA": (SIDESLIP,)}
 
 # -- DataFlash: record -> (its format, its columns, its row for the truth) ----------
 
@@ -112,6 +117,7 @@ DATAFLASH = {
     # m/s^2, FRD.
     "IMU": ("QBfff", "TimeUS,I,AccX,AccY,AccZ", [0, 0.1 * G, 0.2 * G, -1.0 * G], (ACCEL,)),
     "BAT": ("QBff", "TimeUS,Inst,Volt,Curr", [0, 12.0, 5.0], (BATTERY,)),
+    "AOA": ("Qff", "TimeUS,AOA,SSA", [4.0, 5.0], (SIDESLIP,)),  # deg (ArduPlane)
 }
 
 # -- ULog: topic -> (its fields beyond the timestamp, the truth's values) --------
@@ -276,6 +282,10 @@ def bag_messages(store, kind: str):
     if kind == TEMPERATURE:
         return ("/air_temperature", "sensor_msgs/msg/Temperature",
                 Temperature(header=header(), temperature=35.0, variance=0.0))
+    if kind == SIDESLIP:  # a vane: the joint "sideslip" of its own JointState
+        return "/sideslip", "sensor_msgs/msg/JointState", t.sensor_msgs__msg__JointState(
+            header=header(""), name=["sideslip"], position=np.array([math.radians(5.0)]),
+            velocity=np.array([], dtype=float), effort=np.array([], dtype=float))
     assert kind == BATTERY
     nan = math.nan
     # sensor_msgs/BatteryState: the current negative while discharging.
@@ -319,3 +329,74 @@ def test_each_bag_topic_reaches_the_estimator(kind, tmp_path):
                 writer.write(carried, ns, store.serialize_cdr(carrier, msgtype))
     estimator = estimator_after(str(folder), load_config(), flap_source=None)
     assert_holds(estimator, (kind,), topic)
+
+
+def test_sideslip_added_by_one_record_comes_over_a_live_link():
+    """The input added by one record of the table (and its estimator method):
+    ArduPlane's AOA_SSA, asked for by mavlink.stream_rates with the id the
+    table's carrier names, answered by a fake autopilot on real UDP bytes,
+    stamped by its time_usec (the carrier's autopilot time), reaches the
+    estimator. Its log and bag carriers are the tests above; its topic is
+    test_ros_air_data.py's."""
+    import socket
+    import threading
+
+    import fake_autopilot
+    from fake_autopilot import FakeAutopilot, UdpTransport
+
+    from orni_aero.link.live import open_live
+
+    class VaneAutopilot(FakeAutopilot):
+        """ArduPlane with an angle-of-attack and sideslip vane: AOA_SSA sent
+        at the rate asked (SET_MESSAGE_INTERVAL), SSA 5 deg."""
+
+        def _sample(self, now: float) -> None:
+            rate = self.rates.pop("AOA_SSA", None)
+            super()._sample(now)
+            if rate is None:
+                return
+            self.rates["AOA_SSA"] = rate
+            if now >= self._due.get("AOA_SSA", 0.0):
+                self._due["AOA_SSA"] = now + 1.0 / rate
+                self._queue(now, self.mav.aoa_ssa_encode(
+                    int((now - self.boot) * 1e6), 4.0, 5.0))
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    cfg = load_config(overrides=['mavlink.stream_rates=["flap:200", "AOA_SSA:10"]'])
+    ids = dict(fake_autopilot.IDS)
+    fake_autopilot.IDS[mavlink.MAVLINK_MSG_ID_AOA_SSA] = "AOA_SSA"
+    source = open_live(f"udpin:127.0.0.1:{port}", cfg)
+    # 20 ms of latency jitter: stamps of arrival would scatter by that much.
+    fake = VaneAutopilot(UdpTransport(port), latency_jitter_s=0.02, seed=3)
+    estimator = AeroEstimator(cfg)
+    sideslips = []
+
+    def read():
+        for event in source.events(blocking=True):
+            estimator.feed(event)
+            if event.kind == SIDESLIP:
+                sideslips.append(event.time)
+    reader = threading.Thread(target=read, daemon=True)
+    try:
+        fake.start()
+        reader.start()
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and len(sideslips) < 20:
+            time.sleep(0.1)
+    finally:
+        source.stop()
+        reader.join(3.0)
+        fake.stop()
+        fake_autopilot.IDS.clear()
+        fake_autopilot.IDS.update(ids)
+    asked = {name: rate for _, name, rate in fake.interval_requests}
+    assert asked.get("AOA_SSA") == pytest.approx(10.0), fake.interval_requests
+    assert len(sideslips) >= 20, (len(sideslips), source.counts.by_type)
+    assert estimator.latest[SIDESLIP].value == pytest.approx(TRUTH[SIDESLIP], rel=1e-6)
+    # Stamped by the autopilot's time: the samples 0.1 s apart on its clock
+    # (to its loop's millisecond), not scattered by their arrival's jitter.
+    late = sideslips[-10:]
+    steps = [b - a for a, b in zip(late, late[1:], strict=False)]
+    assert max(abs(step - 0.1) for step in steps) < 0.004, steps

@@ -30,6 +30,14 @@ def test_every_mavlink_carrier_is_asked_for_and_timed_as_its_record_says(record)
             assert carrier.autopilot_time[0] in fields
 
 
+def test_the_schema_lets_every_mavlink_carrier_be_asked_for():
+    """mavlink.stream_rates takes exactly the table's MAVLink carriers (and
+    "flap"): the schema, a layer below the table, keeps its own list."""
+    from orni_aero.config.schema import STREAM_MESSAGES
+
+    assert set(STREAM_MESSAGES) == {"flap", *mavlink_messages()}
+
+
 def test_the_time_a_message_is_read_at_is_the_field_its_carrier_names():
     """Real pymavlink messages: the autopilot time read is the named field's."""
     mav = mavlink2.MAVLink(None)

@@ -29,7 +29,7 @@ from helpers import (  # noqa: E402
     peer_now,
     stamp,
 )
-from sensor_msgs.msg import BatteryState, FluidPressure, Temperature  # noqa: E402
+from sensor_msgs.msg import BatteryState, FluidPressure, JointState, Temperature  # noqa: E402
 
 from orni_aero.config import load_config  # noqa: E402
 from orni_aero.onboard.inputs import INPUTS  # noqa: E402
@@ -94,16 +94,16 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
 
 #: What each input topic carries here, and the inputs status's "latest"
 #: value it must become (the status's words, from the table's ``kept``).
-GAMMA, ACCEL_X, ACCEL_Z = 0.05, 0.5, 9.0
+GAMMA, ACCEL_X, ACCEL_Z, SIDESLIP_DEG = 0.05, 0.5, 9.0, 12.0
 
 
 @pytest.mark.parametrize("input_thread", ["true", "false"])
 def test_every_input_topic_reaches_the_estimator(domain, input_thread):
     """flap_state, airspeed, velocity, imu (attitude and accelerometer),
-    air_pressure, air_temperature, battery: each value as the estimator
-    holds it (the inputs status), and what each changes: the pitch and the
-    flight path from the imu and the climb rate, the density from the air
-    data."""
+    air_pressure, air_temperature, battery, sideslip: each value as the
+    estimator holds it (the inputs status), and what each changes: the pitch
+    and the flight path from the imu and the climb rate, the density from the
+    air data, the envelope from the sideslip."""
     node = NodeProcess("aero_node", domain, ["-p", f"inputs.input_thread:={input_thread}"])
     peer = RosPeer(domain)
     try:
@@ -112,31 +112,40 @@ def test_every_input_topic_reaches_the_estimator(domain, input_thread):
         pressure = peer.publisher(FluidPressure, "air_pressure")
         temperature = peer.publisher(Temperature, "air_temperature")
         battery = peer.publisher(BatteryState, "battery")
+        vane = peer.publisher(JointState, "sideslip")
         connect(peer, flight, ["/diagnostics"])
         peer.wait_for(lambda: all(p.get_subscription_count() > 0
-                                  for p in (pressure, temperature, battery)), 20, "the inputs")
+                                  for p in (pressure, temperature, battery, vane)), 20,
+                      "the inputs")
 
-        def latest() -> dict[str, str]:
+        def status_of(name: str):
             for _, array in reversed(diagnostics):
                 for status in array.status:
-                    if status.name == "aero_node: inputs":
-                        return {kv.key: kv.value for kv in status.values}
-            return {}
+                    if status.name == f"aero_node: {name}":
+                        return status
+            return None
+
+        def latest() -> dict[str, str]:
+            status = status_of("inputs")
+            return {} if status is None else {kv.key: kv.value for kv in status.values}
 
         end = time.monotonic() + 30.0
         while time.monotonic() < end:
             p, c, b = FluidPressure(), Temperature(), BatteryState()
-            p.header.stamp = c.header.stamp = b.header.stamp = stamp(peer_now(peer))
+            v = JointState(name=["sideslip"], position=[math.radians(SIDESLIP_DEG)])
+            p.header.stamp = c.header.stamp = b.header.stamp = v.header.stamp = stamp(
+                peer_now(peer))
             p.fluid_pressure, c.temperature = PRESSURE_PA, TEMPERATURE_C
             b.voltage, b.current = 12.0, -5.0  # discharging: negative (sensor_msgs)
-            for publisher, msg in ((pressure, p), (temperature, c), (battery, b)):
+            for publisher, msg in ((pressure, p), (temperature, c), (battery, b), (vane, v)):
                 publisher.publish(msg)
             flight.fly(0.1)
-            values = latest()
+            values, envelope = latest(), status_of("flight envelope")
             if all(f"latest {i.kept}" in values for i in INPUTS) \
-                    and values.get("density source") == "air data":
+                    and values.get("density source") == "air data" \
+                    and envelope is not None and "sideslip" in envelope.message:
                 break
-        values = latest()
+        values, envelope = latest(), status_of("flight envelope")
     finally:
         peer.close()
         node.stop()
@@ -153,7 +162,11 @@ def test_every_input_topic_reaches_the_estimator(domain, input_thread):
     assert numbers["static pressure [Pa]"] == pytest.approx([PRESSURE_PA])
     assert numbers["air temperature [degC]"] == pytest.approx([TEMPERATURE_C])
     assert numbers["battery voltage [V], current [A]"] == pytest.approx([12.0, 5.0])
+    assert numbers["sideslip [rad]"] == pytest.approx([math.radians(SIDESLIP_DEG)], rel=1e-5)
     # What they change: the estimator's sources of pitch, flight path, density.
     assert values["body pitch source"] == "imu", values
     assert values["flight path source"] == "climb rate", values
     assert values["density source"] == "air data", values
+    # The sideslip, 12 deg, beyond diagnostics.max_sideslip_deg (10): a WARN.
+    assert "sideslip 12 deg beyond 10 deg" in envelope.message, envelope.message
+    assert envelope.level == b"\x01"

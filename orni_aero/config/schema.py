@@ -98,9 +98,12 @@ def _num(default, help, **bounds) -> Key:
 #: ornithopter. A live airspeed outside is invalid.
 MIN_AIRSPEED, MAX_AIRSPEED = 0.1, 100.0
 #: Messages mavlink_bridge may request of an autopilot ("flap": the flap
-#: source's message), and the rates it may ask for [Hz].
+#: source's message), and the rates it may ask for [Hz]: every MAVLink
+#: carrier of the inputs table (onboard/inputs.py, a layer above this one;
+#: test_inputs_table keeps the two equal).
 STREAM_MESSAGES = ("flap", "ATTITUDE", "VFR_HUD", "SCALED_IMU", "SCALED_IMU2", "HIGHRES_IMU",
-                   "SCALED_PRESSURE", "AIRSPEED", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")
+                   "SCALED_PRESSURE", "AIRSPEED", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
+                   "SYS_STATUS", "BATTERY_STATUS", "AOA_SSA")
 MIN_STREAM_RATE, MAX_STREAM_RATE = 0.1, 1000.0
 #: The most stations of a chord table.
 MAX_TABLE_ITEMS = 64
@@ -436,6 +439,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                       "trusted at", low=0.01, high=100),
         "max_flap_amplitude_deg": _num(60.0, "largest flap amplitude the model is trusted at",
                                        low=0.1, high=90),
+        "max_sideslip_deg": _num(10.0, "largest sideslip (a vane's, on the sideslip input) "
+                                 "the model, which assumes symmetric flight, is trusted at",
+                                 low=0.1, high=90),
         "stall_warn_fraction": _num(0.3, "stalled share of the span that warns", low=0,
                                     high=1),
         "lift_margin_warn": _num(0.0, "warn when L/W - 1 is below this", low=-1, high=10),

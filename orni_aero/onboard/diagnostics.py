@@ -248,6 +248,15 @@ def envelope_status(snapshot: EstimatorSnapshot) -> Status:
     if math.degrees(est.flap.amplitude) > d.max_flap_amplitude_deg:
         level = max(level, WARN)
         problems.append(f"flap amplitude above {d.max_flap_amplitude_deg:g} deg")
+    # The strip theory's wings meet the air symmetrically: a sideslip beyond
+    # the limit is flight the model does not describe (said, not corrected).
+    if snapshot.sideslip is not None:
+        sideslip_deg = math.degrees(snapshot.sideslip)
+        values["sideslip [deg]"] = f"{sideslip_deg:.1f}"
+        if abs(sideslip_deg) > d.max_sideslip_deg:
+            level = max(level, WARN)
+            problems.append(f"sideslip {sideslip_deg:.0f} deg beyond "
+                            f"{d.max_sideslip_deg:g} deg: the model assumes symmetric flight")
     return (name, level,
             "; ".join(problems) if problems else "within the model's envelope", values)
 

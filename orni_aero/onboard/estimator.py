@@ -44,6 +44,7 @@ from orni_aero.onboard.events import (
     CLIMB,
     FLAP,
     PRESSURE,
+    SIDESLIP,
     TEMPERATURE,
     Event,
 )
@@ -245,6 +246,8 @@ class EstimatorSnapshot:
     calibration: CalibrationState
     weight_n: float
     estimating: bool
+    #: The sideslip angle [rad] where a fresh one is known, else None.
+    sideslip: float | None = None
 
     flap = property(lambda self: self.latest[FLAP])
     airspeed = property(lambda self: self.latest[AIRSPEED])
@@ -377,6 +380,23 @@ class AeroEstimator:
         else:
             self.counters.invalid_imu += 1
         return ok
+
+    def sideslip_sample(self, time: float, sideslip: float) -> bool:
+        """The sideslip angle [rad] (a vane's): the strip theory assumes
+        symmetric flight, so a large one puts the estimate outside the
+        model's envelope (the envelope status says so)."""
+        ok = math.isfinite(sideslip) and abs(sideslip) < 0.5 * math.pi and math.isfinite(time)
+        if ok:
+            self.latest[SIDESLIP] = Sample(sideslip, time, True)
+        else:
+            self.counters.invalid_imu += 1
+        return ok
+
+    def sideslip_at(self, now: float) -> float | None:
+        """The sideslip where a fresh one is known (inputs.imu_timeout_s), else
+        None (symmetric flight is the model's assumption, not a measurement)."""
+        sample = self.latest[SIDESLIP]
+        return sample.value if sample.valid and sample.age(now) <= self._imu_timeout else None
 
     def velocity_sample(self, time: float, climb_rate: float) -> bool:
         """The climb rate [m/s, up positive], from a local level frame's
@@ -745,6 +765,7 @@ class AeroEstimator:
             now=now, cfg=self.cfg, latest=dict(self.latest),
             rates={name: meter.rate(now) for name, meter in self.rates.items()},
             imu_fresh=self.attitude_pitch_at(now)[1], air_data_fresh=self.density_at(now)[1],
+            sideslip=self.sideslip_at(now),
             climb_fresh=self.climb_fresh(now),
             imu_heard=heard[ATTITUDE], air_data_heard=heard[PRESSURE] or heard[TEMPERATURE],
             climb_heard=heard[CLIMB],

@@ -23,6 +23,9 @@ FLAP, AIRSPEED, ATTITUDE, PRESSURE, TEMPERATURE = ("flap", "airspeed", "attitude
 CLIMB, ACCEL = "climb", "accel"
 #: The battery: (voltage [V], current drawn [A], positive discharging).
 BATTERY = "battery"
+#: The sideslip angle beta [rad], positive with the relative wind from the
+#: right (the nose left of the airflow), as an air-data vane measures it.
+SIDESLIP = "sideslip"
 
 
 @dataclass(slots=True)

@@ -49,6 +49,7 @@ from orni_aero.onboard.events import (
     CLIMB,
     FLAP,
     PRESSURE,
+    SIDESLIP,
     TEMPERATURE,
 )
 
@@ -59,6 +60,8 @@ FLUID_PRESSURE = "sensor_msgs/msg/FluidPressure"
 TEMPERATURE_MSG = "sensor_msgs/msg/Temperature"
 BATTERY_STATE = "sensor_msgs/msg/BatteryState"
 MILLI_G = 9.80665e-3  # m/s^2 per mG
+#: The joint of the sideslip vane's JointState.
+SIDESLIP_JOINT = b"sideslip"
 #: The frame of the climb rate's TwistStamped: local level ENU, as MAVROS's
 #: velocity_local.
 LEVEL_FRAME = b"map"
@@ -77,7 +80,7 @@ class Names:
 #: ArduPilot files the messages under them.
 MAV_DATA_STREAM_RAW_SENSORS, MAV_DATA_STREAM_EXTENDED_STATUS = 1, 2
 MAV_DATA_STREAM_POSITION = 6
-MAV_DATA_STREAM_EXTRA1, MAV_DATA_STREAM_EXTRA2 = 10, 11
+MAV_DATA_STREAM_EXTRA1, MAV_DATA_STREAM_EXTRA2, MAV_DATA_STREAM_EXTRA3 = 10, 11, 12
 #: A MAVLink message's own time, as (field, seconds per unit, the field's
 #: wrap-around in its units, 0: none): the autopilot's time since boot.
 BOOT_MS = ("time_boot_ms", 1e-3, 0)
@@ -418,10 +421,20 @@ INPUTS = (
           kept="battery voltage [V], current [A]",
           mavlink=(Carrier("SYS_STATUS", _sys_status_battery, 0,
                            MAV_DATA_STREAM_EXTENDED_STATUS),
-                   Carrier("BATTERY_STATUS", _battery_status, 1,
-                           MAV_DATA_STREAM_EXTENDED_STATUS)),
+                   Carrier("BATTERY_STATUS", _battery_status, 1, MAV_DATA_STREAM_EXTRA3)),
           dataflash=(Carrier("BAT", _dataflash_battery),),
           ulog=UlogCarrier("battery_status", _ulog_battery)),
+    # A vane's angle is a joint's position: a JointState of its own topic,
+    # joint "sideslip". ArduPlane's AOA_SSA and AOA record give degrees.
+    Input(SIDESLIP, "sideslip", JOINT_STATE,
+          "the sideslip angle [rad, wind from the right positive]: `position` of joint "
+          "`sideslip` (a vane)", "sideslip",
+          "sideslip_sample", alone, lambda msg, joint: _joint_position(msg, "sideslip"),
+          lambda buffer, joint: joint_position(buffer, SIDESLIP_JOINT).position,
+          lambda names: joint_state_packer(SIDESLIP_JOINT), kept="sideslip [rad]",
+          mavlink=(Carrier("AOA_SSA", lambda m: math.radians(m.SSA), None,
+                           MAV_DATA_STREAM_EXTRA1, BOOT_US),),
+          dataflash=(Carrier("AOA", lambda m: math.radians(float(m.SSA))),)),
 )
 INPUT_OF_KIND = {i.kind: i for i in INPUTS}
 #: The input topics and their types, in the table's order.
