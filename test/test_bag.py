@@ -86,10 +86,11 @@ def test_every_message_deserializes_with_rclpy_and_counts_match_the_csv(demo_bag
         assert counts[topic] == len(ok)
     assert counts["/aero/measured_wrench_mean"] > 0 and counts["/diagnostics"] >= 19
     # Every input and output, but the lift factor (this flight's calibration
-    # is not applied, and an output without a value has no message) and the
-    # battery and the electrical power (the demo has none: no drive configured).
+    # is not applied, and an output without a value has no message), the
+    # battery and the electrical power (the demo has none: no drive
+    # configured) and the sideslip (no vane).
     assert {topic_name(name) for name in INPUTS | OUTPUTS} - set(types) == \
-        {"/aero/lift_factor", "/battery", "/aero/power_electrical_mean"}
+        {"/aero/lift_factor", "/battery", "/aero/power_electrical_mean", "/sideslip"}
     for name, msgtype in (INPUTS | OUTPUTS).items():
         if topic_name(name) in types:
             assert types[topic_name(name)] == msgtype

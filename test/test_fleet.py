@@ -278,8 +278,9 @@ def test_a_lost_scheduler_ends_the_campaign_with_exit_2_and_the_rows_so_far(tmp_
 
 def test_a_scheduler_and_workers_of_their_own_run_the_campaign_sweep_and_optimizer(tmp_path):
     """As on two machines: `dask scheduler` and two `dask worker` processes;
-    a campaign gives the `--jobs 1` rows, a sweep the local sweep's CSV and
-    the optimizer's starts the local answer, to the last bit."""
+    a campaign gives the `--jobs 1` rows, a sweep the local sweep's CSV, the
+    optimizer's starts the local answer and identify the local fit, to the
+    last bit."""
     dask = os.path.join(os.path.dirname(sys.executable), "dask")
     port = _free_tcp_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -304,6 +305,9 @@ def test_a_scheduler_and_workers_of_their_own_run_the_campaign_sweep_and_optimiz
         optimize = ["optimize", "--json", "--set", "optimizer.multistart=4"]
         local_optimum = run_cli(*optimize)
         fleet_optimum = run_cli(*optimize, "--scheduler", address)
+        flown = identify_flights(tmp_path)
+        local_fit = run_cli("identify", *flown, "--json")
+        fleet_fit = run_cli("identify", *flown, "--json", "--scheduler", address)
     finally:
         for p in processes:
             p.kill()
@@ -316,6 +320,26 @@ def test_a_scheduler_and_workers_of_their_own_run_the_campaign_sweep_and_optimiz
     assert local_optimum.returncode == fleet_optimum.returncode == 0, fleet_optimum.stderr
     assert fleet_optimum.stdout == local_optimum.stdout
     assert json.loads(fleet_optimum.stdout)["starts"] == 6  # initial, 4 sampled, the scan
+    # identify's replays on the workers, pooled here: the same fit to the bit.
+    assert local_fit.returncode == fleet_fit.returncode == 0, fleet_fit.stderr
+    assert fleet_fit.stdout == local_fit.stdout
+    assert json.loads(fleet_fit.stdout)["cycles_used"]["aerodynamics"] > 24
+
+
+def identify_flights(folder) -> list[str]:
+    """Two short flights of a truth aircraft at three operating points (what
+    identify can separate), seeds apart."""
+    cfg = load_config(overrides=["synthetic.lift_factor=1.1", "synthetic.drag_area_m2=8e-4",
+                                 "synthetic.drive_efficiency=0.6",
+                                 "synthetic.idle_power_w=1.0"])
+    points = ((4.0, 7.0, 4.0), (6.0, 7.0, 3.0), (4.0, 10.0, 2.0))
+    segments = [Segment(2.0, (f, f), (u, u), body_pitch_deg=pitch) for f, u, pitch in points]
+    logs = []
+    for seed in (1, 2):
+        path = folder / f"fit{seed}.tlog"
+        write_tlog(str(path), cfg, segments, seed=seed)
+        logs.append(str(path))
+    return logs
 
 
 def _free_tcp_port() -> int:

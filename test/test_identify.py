@@ -156,20 +156,111 @@ def test_identify_on_jobs_gives_the_same_answer_to_the_last_bit(campaign):
     assert alone.stdout == pooled.stdout
 
 
-def test_a_truth_of_the_other_variant_is_fitted_with_its_residual_said(tmp_path, campaign):
+@pytest.fixture(scope="module")
+def same(campaign):
+    """identify of the campaign's first flight alone: the truth of the
+    model's own variant and stroke, the reference of the truths below."""
+    _, logs = campaign
+    return json.loads(run_cli("identify", logs[0], "--json").stdout)
+
+
+def test_a_truth_of_the_other_variant_is_fitted_with_its_residual_said(tmp_path, same):
     """The truth aircraft flies DeLaurier's 1993 variant; the fit is of the
     seed variant: the factors still come out, and the residual says the
     model differs (larger than against a truth of the model's own variant)."""
-    _, logs = campaign
     other = tmp_path / "other.tlog"
     write_tlog(str(other), load_config(overrides=[*TRUTH_KEYS, "model.variant=delaurier1993"]),
                CAMPAIGN, seed=1)
-    same = json.loads(run_cli("identify", logs[0], "--json").stdout)
     proc = run_cli("identify", str(other), "--json")
     assert proc.returncode in (0, 1), proc.stderr
     differ = json.loads(proc.stdout)
     assert differ["residuals"][0]["rms_force_residual_n"] > \
         same["residuals"][0]["rms_force_residual_n"]
+
+
+def biased_copy(log: str, out: str, bias_mg: int) -> None:
+    """``log`` with its accelerometer (SCALED_IMU, FRD, mG) biased by
+    ``bias_mg`` on x and z, re-framed by pymavlink with the same sequence
+    numbers and times."""
+    import struct
+
+    from pymavlink import mavutil
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+    reader = mavutil.mavlogfile(log, robust_parsing=True)
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    with open(out, "wb") as f:
+        while (msg := reader.recv_msg()) is not None:
+            if msg.get_type() == "SCALED_IMU":
+                msg.xacc += bias_mg
+                msg.zacc += bias_mg
+            mav.seq = msg.get_seq()
+            f.write(struct.pack(">Q", round(msg._timestamp * 1e6)) + msg.pack(mav))
+
+
+def test_truths_beyond_the_model_are_said_in_the_residual(tmp_path, campaign, same):
+    """Issue 38, item 5's other truths, each against the campaign's first
+    flight (the model's own truth, ``same``):
+
+    * the stroke with a third harmonic of 15 % (a crank-rocker's), flown by
+      the truth and not in the configuration the fit replays with: the
+      tracker follows the stroke, the factors come back (lift within 2 %),
+      and the residual is more than twice the model's own;
+    * an accelerometer biased by 20 mG on x and z: no parameter of the fit,
+      so it shifts the drag area (by more than 10 %) and the residual grows
+      by more than a third: said, not hidden;
+    * gusts (2 m/s for half a second at each operating point, seen by the
+      airspeed sensor): their cycles are set aside as changing flight, and
+      the factors of the steady ones come back (lift within 1 %, drag within
+      5 %)."""
+    from orni_aero.synthetic.tlog import with_stroke
+
+    _, logs = campaign
+    harmonic = load_config(overrides=[*TRUTH_KEYS, "kinematics.flap_harmonics=[[3, 0.15, 0.0]]"])
+    write_tlog(str(tmp_path / "harmonic.tlog"), harmonic, with_stroke(CAMPAIGN, harmonic), seed=1)
+    biased_copy(logs[0], str(tmp_path / "biased.tlog"), 20)
+    gusty = []
+    for frequency, airspeed, pitch in POINTS:
+        steady = (frequency, frequency)
+        gusty += [Segment(1.5, steady, (airspeed, airspeed), body_pitch_deg=pitch),
+                  Segment(0.25, steady, (airspeed, airspeed + 2), body_pitch_deg=pitch),
+                  Segment(0.25, steady, (airspeed + 2, airspeed), body_pitch_deg=pitch),
+                  Segment(2.0, steady, (airspeed, airspeed), body_pitch_deg=pitch)]
+    write_tlog(str(tmp_path / "gusty.tlog"), load_config(overrides=TRUTH_KEYS), gusty, seed=1)
+    found = {}
+    for name in ("harmonic", "biased", "gusty"):
+        proc = run_cli("identify", tmp_path / f"{name}.tlog", "--json")
+        assert proc.returncode == 0, proc.stderr
+        found[name] = json.loads(proc.stdout)
+
+    def residual(fit):
+        return fit["residuals"][0]["rms_force_residual_n"]
+
+    def value(fit, name):
+        return fit[name]["value"]
+
+    assert residual(found["harmonic"]) > 2 * residual(same)
+    assert value(found["harmonic"], "lift_factor") == pytest.approx(TRUTH["lift_factor"],
+                                                                   rel=0.02)
+    assert residual(found["biased"]) > 1.33 * residual(same)
+    assert abs(value(found["biased"], "drag_area_m2") / TRUTH["drag_area_m2"] - 1) > 0.1
+    changing = "changing flight (frequency or airspeed)"
+    assert found["gusty"]["cycles_set_aside"][changing] >= \
+        same["cycles_set_aside"].get(changing, 0) + 6
+    assert value(found["gusty"], "lift_factor") == pytest.approx(TRUTH["lift_factor"], rel=0.01)
+    assert value(found["gusty"], "drag_area_m2") == pytest.approx(TRUTH["drag_area_m2"],
+                                                                  rel=0.05)
+    # The residual per segment: each gust ends one, so two at each point, in
+    # order, each at its operating point, with its force and power residual.
+    segments = found["gusty"]["residuals"][0]["segments"]
+    assert [s["segment"] for s in segments] == list(range(6))
+    for segment, (frequency, airspeed, _) in zip(segments, [p for p in POINTS for _ in "ab"],
+                                                 strict=True):
+        assert segment["frequency_hz"] == pytest.approx(frequency, rel=0.01)
+        assert segment["airspeed_m_s"] == pytest.approx(airspeed, rel=0.01)
+        assert segment["rms_force_residual_n"] < 0.02 and segment["rms_power_residual_w"] < 0.2
+        assert segment["start_time_s"] <= segment["end_time_s"]
+    assert sum(s["cycles"] for s in segments) == found["gusty"]["residuals"][0]["cycles"]
 
 
 def test_a_flight_at_one_operating_point_is_exit_1_naming_what_would_separate(tmp_path):

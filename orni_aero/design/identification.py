@@ -155,27 +155,54 @@ def fit_campaign(cycles_by_log: dict[str, list],
         c.measured_x, c.measured_z, c.thrust, c.lift, c.dynamic_pressure, c.angle_of_attack))]
     if len(finite) < len(rows):
         fit.set_aside["incomplete cycle"] += len(rows) - len(finite)
-    steady = _steady(finite)
+    steady, segments = _steady(finite)
     if len(steady) < len(finite):
         fit.set_aside["changing flight (frequency or airspeed)"] += len(finite) - len(steady)
     finite = steady
-    _fit_aerodynamics(fit, finite)
-    _fit_drive(fit, finite)
+    _fit_aerodynamics(fit, finite, segments)
+    _fit_drive(fit, finite, segments)
     return fit
 
 
-def _steady(rows: list) -> list:
+def _steady(rows: list) -> tuple[list, list[int]]:
     """The cycles of steady flight: frequency and airspeed within
-    CHANGING_SHARE of the log's cycle before."""
-    out, before = [], {}
+    CHANGING_SHARE of the log's cycle before; and the segment of each, its
+    number within its log (a run of steady cycles: a change of operating
+    point, or a gust, ends one)."""
+    out, segments, before, number, steady_before = [], [], {}, {}, {}
     for log, c in rows:
         previous = before.get(log)
         before[log] = c
         if previous is None:
+            number[log], steady_before[log] = 0, False
             continue
         if (abs(c.frequency_hz - previous.frequency_hz) <= CHANGING_SHARE * c.frequency_hz
                 and abs(c.airspeed - previous.airspeed) <= CHANGING_SHARE * c.airspeed):
             out.append((log, c))
+            segments.append(number[log])
+            steady_before[log] = True
+        elif steady_before[log]:
+            number[log] += 1
+            steady_before[log] = False
+    return out, segments
+
+
+def _segment_residuals(rows: list, segments: list[int], residual: np.ndarray, key: str
+                       ) -> dict[tuple[str, int], dict]:
+    """Of each (log, segment): its cycles' times, operating point and the rms
+    of ``residual`` (one per row) as ``key``."""
+    index: dict[tuple[str, int], list[int]] = {}
+    for i, ((log, _), segment) in enumerate(zip(rows, segments, strict=True)):
+        index.setdefault((log, segment), []).append(i)
+    out = {}
+    for (log, segment), rows_of in index.items():
+        cycles = [rows[i][1] for i in rows_of]
+        out[(log, segment)] = {
+            "segment": segment, "cycles": len(cycles), "start_time_s": cycles[0].time,
+            "end_time_s": cycles[-1].time,
+            "airspeed_m_s": float(np.mean([c.airspeed for c in cycles])),
+            "frequency_hz": float(np.mean([c.frequency_hz for c in cycles])),
+            key: float(np.sqrt(np.mean(residual[rows_of] ** 2)))}
     return out
 
 
@@ -196,7 +223,7 @@ def _aero_design(cycles) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     return X, y, axis, np.concatenate([a, a])
 
 
-def _fit_aerodynamics(fit: Fit, rows: list) -> None:
+def _fit_aerodynamics(fit: Fit, rows: list, segments: list[int]) -> None:
     if len(rows) < MIN_CYCLES:
         why = (f"{len(rows)} cycles of accelerometer data with a locked tracker (at least "
                f"{MIN_CYCLES} needed): the logs need the accelerometer (SCALED_IMU, IMU, "
@@ -212,6 +239,7 @@ def _fit_aerodynamics(fit: Fit, rows: list) -> None:
     if not keep.all():
         fit.set_aside["force residual beyond 4 sigma"] += int((~keep).sum())
         rows = [r for r, k in zip(rows, keep, strict=True) if k]
+        segments = [s for s, k in zip(segments, keep, strict=True) if k]
         cycles = [c for _, c in rows]
         X, y, axis, _ = _aero_design(cycles)
     theta, covariance, residual, _ = _weighted_fit(X[:, :2], y, axis)
@@ -238,16 +266,21 @@ def _fit_aerodynamics(fit: Fit, rows: list) -> None:
     by_log: dict[str, list[int]] = {}
     for i, (log, _) in enumerate(rows):
         by_log.setdefault(log, []).append(i)
+    force = np.sqrt(residual[:n] ** 2 + residual[n:] ** 2)
+    by_segment = _segment_residuals(rows, segments, force, "rms_force_residual_n")
     for log, index in by_log.items():
         index = np.array(index)
-        force = np.sqrt(residual[index] ** 2 + residual[index + n] ** 2)
         fit.residuals.append({"log": log, "cycles": int(index.size),
-                              "rms_force_residual_n": float(np.sqrt(np.mean(force**2)))})
+                              "rms_force_residual_n": float(np.sqrt(np.mean(force[index]**2))),
+                              "segments": [entry for (of, _), entry in by_segment.items()
+                                           if of == log]})
 
 
-def _fit_drive(fit: Fit, rows: list) -> None:
-    powered = [(log, c) for log, c in rows if math.isfinite(c.electrical_power)
-               and math.isfinite(c.shaft_power)]
+def _fit_drive(fit: Fit, rows: list, segments: list[int]) -> None:
+    has_power = [math.isfinite(c.electrical_power) and math.isfinite(c.shaft_power)
+                 for _, c in rows]
+    powered = [r for r, ok in zip(rows, has_power, strict=True) if ok]
+    segments = [s for s, ok in zip(segments, has_power, strict=True) if ok]
     if len(powered) < len(rows):
         fit.set_aside["no battery data (drive fit)"] += len(rows) - len(powered)
     if len(powered) < MIN_CYCLES:
@@ -265,6 +298,7 @@ def _fit_drive(fit: Fit, rows: list) -> None:
     if not keep.all():
         fit.set_aside["power residual beyond 4 sigma"] += int((~keep).sum())
         powered = [r for r, k in zip(powered, keep, strict=True) if k]
+        segments = [s for s, k in zip(segments, keep, strict=True) if k]
         X, E = X[keep], E[keep]
         groups = groups[keep]
     theta, covariance, residual, _ = _weighted_fit(X, E, groups)
@@ -272,10 +306,15 @@ def _fit_drive(fit: Fit, rows: list) -> None:
     fit.cycles_used["drive"] = len(E)
     correlation = _correlation(covariance, 0, 1)
     fit.correlations["drive_efficiency,idle_power_w"] = correlation
+    by_segment = _segment_residuals(powered, segments, residual, "rms_power_residual_w")
     for entry in fit.residuals:
         index = [i for i, (log, _) in enumerate(powered) if log == entry["log"]]
         if index:
             entry["rms_power_residual_w"] = float(np.sqrt(np.mean(residual[index] ** 2)))
+        for segment in entry.get("segments", []):
+            power = by_segment.get((entry["log"], segment["segment"]))
+            if power is not None:
+                segment["rms_power_residual_w"] = power["rms_power_residual_w"]
     inverse = _interval(theta[0], covariance[0, 0], dof)
     if abs(correlation) > MAX_CORRELATION or inverse.low <= 0.0:
         shaft = X[:, 0]

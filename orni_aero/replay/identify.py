@@ -138,6 +138,12 @@ def table(fit: Fit) -> str:
         rows.append(f"  {entry['log']}: {entry['cycles']} cycles, force residual "
                     f"{entry['rms_force_residual_n']:.4f} N rms"
                     + (f", power residual {power:.3f} W rms" if power is not None else ""))
+        for segment in entry.get("segments", []):
+            power = segment.get("rms_power_residual_w")
+            rows.append(f"    segment {segment['segment']}: {segment['cycles']} cycles at "
+                        f"{segment['airspeed_m_s']:.1f} m/s, {segment['frequency_hz']:.2f} Hz, "
+                        f"force {segment['rms_force_residual_n']:.4f} N rms"
+                        + (f", power {power:.3f} W rms" if power is not None else ""))
     if fit.correlations:
         rows.append("correlations: " + ", ".join(f"{k} {v:+.3f}"
                                                 for k, v in fit.correlations.items()))
