@@ -348,7 +348,9 @@ def test_sideslip_added_by_one_record_comes_over_a_live_link():
 
     class VaneAutopilot(FakeAutopilot):
         """ArduPlane with an angle-of-attack and sideslip vane: AOA_SSA sent
-        at the rate asked (SET_MESSAGE_INTERVAL), SSA 5 deg."""
+        at the rate asked (SET_MESSAGE_INTERVAL), SSA 5 deg and k/10,000 deg
+        for the k-th message (which message an event is of), each message's
+        time_usec kept."""
 
         def _sample(self, now: float) -> None:
             rate = self.rates.pop("AOA_SSA", None)
@@ -358,8 +360,10 @@ def test_sideslip_added_by_one_record_comes_over_a_live_link():
             self.rates["AOA_SSA"] = rate
             if now >= self._due.get("AOA_SSA", 0.0):
                 self._due["AOA_SSA"] = now + 1.0 / rate
-                self._queue(now, self.mav.aoa_ssa_encode(
-                    int((now - self.boot) * 1e6), 4.0, 5.0))
+                usec = int((now - self.boot) * 1e6)
+                self._queue(now, self.mav.aoa_ssa_encode(usec, 4.0,
+                                                         5.0 + 1e-4 * len(self.sent_usec)))
+                self.sent_usec.append(usec)
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -370,14 +374,16 @@ def test_sideslip_added_by_one_record_comes_over_a_live_link():
     source = open_live(f"udpin:127.0.0.1:{port}", cfg)
     # 20 ms of latency jitter: stamps of arrival would scatter by that much.
     fake = VaneAutopilot(UdpTransport(port), latency_jitter_s=0.02, seed=3)
+    fake.sent_usec = []
     estimator = AeroEstimator(cfg)
-    sideslips = []
+    sideslips = []  # (time, the index of its message)
 
     def read():
         for event in source.events(blocking=True):
             estimator.feed(event)
             if event.kind == SIDESLIP:
-                sideslips.append(event.time)
+                index = round((math.degrees(event.value) - 5.0) / 1e-4)
+                sideslips.append((event.time, index))
     reader = threading.Thread(target=read, daemon=True)
     try:
         fake.start()
@@ -394,9 +400,9 @@ def test_sideslip_added_by_one_record_comes_over_a_live_link():
     asked = {name: rate for _, name, rate in fake.interval_requests}
     assert asked.get("AOA_SSA") == pytest.approx(10.0), fake.interval_requests
     assert len(sideslips) >= 20, (len(sideslips), source.counts.by_type)
-    assert estimator.latest[SIDESLIP].value == pytest.approx(TRUTH[SIDESLIP], rel=1e-6)
-    # Stamped by the autopilot's time: the samples 0.1 s apart on its clock
-    # (to its loop's millisecond), not scattered by their arrival's jitter.
-    late = sideslips[-10:]
-    steps = [b - a for a, b in zip(late, late[1:], strict=False)]
-    assert max(abs(step - 0.1) for step in steps) < 0.004, steps
+    assert estimator.latest[SIDESLIP].value == pytest.approx(TRUTH[SIDESLIP], rel=1e-3)
+    # Stamped by the autopilot's time: each event's time is its message's
+    # time_usec on this clock (one offset, to a millisecond), not its
+    # arrival, which the 20 ms of latency jitter would scatter.
+    offsets = [t - 1e-6 * fake.sent_usec[k] for t, k in sideslips[-10:]]
+    assert max(offsets) - min(offsets) < 0.002, offsets

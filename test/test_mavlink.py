@@ -367,20 +367,36 @@ def test_real_logs_replay_end_to_end(name):
     expected = pymavlink_counts(path)
     bad = expected.pop("BAD_DATA", 0)
     summary = result.summary
-    assert summary["messages"] == sum(expected.values())
+    # A .tlog's records are framed by their length bytes and decoded by
+    # pymavlink's MAVLink.decode (its checksum) until the first fault, where
+    # pymavlink's byte parser reads on: every message pymavlink's parser
+    # returns is read, and each record it reports as BAD_DATA is either a
+    # bad record here too or a whole, checksum-valid message read.
+    gained = summary["messages"] - sum(expected.values())
+    assert all(summary["message_types"].get(t, 0) >= n for t, n in expected.items())
+    assert sum(summary["message_types"].values()) == summary["messages"]
     # A record cut at the log's end (pymavlink drops it without a word) is
     # one bad record more, and said (issue 35): the bytes after the last
     # record pymavlink returns, counted independently here.
     cut = int(tail_bytes(path) > 0)
-    assert summary["bad_records"] == bad + cut
+    assert summary["bad_records"] + gained == bad + cut
     assert any("truncated" in w for w in summary["warnings"]) == bool(cut)
-    assert summary["message_types"] == dict(expected)
-    assert summary["flap_samples"] == expected.get("SERVO_OUTPUT_RAW", expected.get("RCOU"))
+    assert summary["flap_samples"] == summary["message_types"].get(
+        "SERVO_OUTPUT_RAW", summary["message_types"].get("RCOU"))
     assert summary["duration_s"] > 1.0
     if name.startswith("dronekit"):
-        assert bad == 1314 and summary["other_system_messages"] > 0
+        assert bad == 1314 and gained == 0 and summary["other_system_messages"] > 0
     if name.startswith("alfa"):
-        assert bad == 13
+        # pymavlink's byte parser (the MAVLink 1 "all" dialect of
+        # mavlink_connection) reads two bytes past each of 13 MAVLink 1
+        # MISSION_CURRENT frames of 10 bytes and loses the record after it
+        # (8 GPS_RAW_INT, 5 NAV_CONTROLLER_OUTPUT): read here, none bad.
+        assert bad == 13 and gained == 13 and summary["bad_records"] == 0
+        assert {t: summary["message_types"][t] - expected[t] for t in expected
+                if summary["message_types"][t] != expected[t]} == {
+            "GPS_RAW_INT": 8, "NAV_CONTROLLER_OUTPUT": 5}
+    else:
+        assert gained == 0 and summary["message_types"] == dict(expected)
 
 
 def test_every_source_satisfies_the_protocol_and_gives_the_same_flap_events(tmp_path):

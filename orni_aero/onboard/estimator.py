@@ -18,7 +18,7 @@ import dataclasses
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from orni_aero.aero.frames import body_drag_force, body_force, flight_path_angle
 from orni_aero.aero.model import (
@@ -90,12 +90,12 @@ def tracker_settings(cfg: Config) -> TrackerSettings:
     )
 
 
-@dataclass(frozen=True, slots=True)
-class Sample:
+class Sample(NamedTuple):
     """The latest value of an input and when it was taken (a new one for
-    each sample: never changed, so a snapshot shares them)."""
+    each sample: never changed, so a snapshot shares them; a tuple, made
+    for every input sample at a fraction of a frozen dataclass's cost)."""
 
-    value: float = math.nan
+    value: Any = math.nan
     time: float = -math.inf
     valid: bool = False
 

@@ -8,6 +8,7 @@ values in a log (what it sent, logged by a ground station or ArduPilot)."""
 from __future__ import annotations
 
 import os
+import struct
 
 from orni_aero.onboard.outputs import TELEMETRY_NAMES
 from orni_aero.sources.common import SourceError
@@ -102,6 +103,95 @@ def onboard_value(msg, mtype: str, component: int) -> tuple[int, str, float] | N
     return int(boot_ms), name, float(value)
 
 
+#: Bytes a .tlog is read by at a time on the fast path.
+TLOG_CHUNK = 1 << 20
+_TIMESTAMP = struct.Struct(">Q")
+
+
+class TlogRecords:
+    """A .tlog's records (an 8-byte big-endian microsecond stamp, then one
+    MAVLink 1 or 2 frame) framed here and decoded by pymavlink's own
+    ``MAVLink.decode`` (its checksum and unpacking), without its byte-wise
+    parser: the parser's per-byte state machine and its mavfile bookkeeping
+    (loss counts, flight modes, per-system tables) cost a replay more than
+    the decoding, and nothing here reads them. The first record that is not
+    a whole, valid frame (garbage, a cut, an unknown id, a checksum that
+    fails) hands the rest of the file back to pymavlink's mavlogfile
+    (``connection``) at that record, so that every fault is counted as
+    pymavlink counts it."""
+
+    def __init__(self, connection):
+        self.connection = connection
+        self.file = connection.f
+        self._buffer = b""
+        self._at = 0          # the next record's index in the buffer
+        self._buffer_offset = 0  # the file offset of the buffer's first byte
+        self._eof = False
+        self.mav = None
+        self._last = None  # the latest message read here
+
+    def position(self) -> int:
+        return self._buffer_offset + self._at
+
+    def _fill(self) -> bool:
+        """More of the file into the buffer; False at its end."""
+        if self._eof:
+            return False
+        data = self.file.read(TLOG_CHUNK)
+        if not data:
+            self._eof = True
+            return False
+        self._buffer_offset += self._at
+        self._buffer = self._buffer[self._at:] + data
+        self._at = 0
+        return True
+
+    def next(self):
+        """The next message (its ``_timestamp`` the record's stamp), or None
+        where the fast path ends: the connection then reads on from
+        :meth:`position`."""
+        while True:
+            buffer, at = self._buffer, self._at
+            if len(buffer) - at >= 18:
+                magic = buffer[at + 8]
+                length = buffer[at + 9]
+                if magic == 0xFD:
+                    end = at + 8 + 12 + length + (13 if buffer[at + 10] & 1 else 0)
+                elif magic == 0xFE:
+                    end = at + 8 + 8 + length
+                else:
+                    return None
+                if end <= len(buffer):
+                    break
+            if not self._fill():
+                return None
+        if self.mav is None:
+            # As mavlogfile does with the first bytes: MAVLink 2 where the
+            # first frame is one (it may replace connection.mav).
+            if self.connection.first_byte:
+                self.connection.auto_mavlink_version(buffer[at + 8:at + 9])
+            self.mav = self.connection.mav
+        try:
+            msg = self.mav.decode(bytearray(buffer[at + 8:end]))
+        except Exception:  # a checksum or an id it rejects: pymavlink's to count
+            return None
+        if msg.get_type() in ("BAD_DATA",) or msg.get_type().startswith("UNKNOWN_"):
+            return None
+        msg._timestamp = _TIMESTAMP.unpack_from(buffer, at)[0] * 1.0e-6
+        self._at = end
+        self._last = msg
+        return msg
+
+    def hand_back(self) -> None:
+        """The connection reads on from the record the fast path stopped at,
+        knowing the latest message (mavlogfile resynchronizes after a bad
+        record by the timestamps near the latest good one's)."""
+        self.file.seek(self.position())
+        if self._last is not None:
+            self.connection._last_message = self._last
+            self.connection._last_timestamp = self._last._timestamp
+
+
 class LogReader:
     """A MAVLink log's messages one by one, its faults counted in
     ``counts`` (a SourceCounts): records that fail to decode, bytes skipped,
@@ -113,6 +203,9 @@ class LogReader:
         self.dataflash = not url.lower().endswith(".tlog")
         self.size = os.path.getsize(url)
         self.connection = opened(open_log, url)
+        #: A .tlog's fast path, until its first fault (None: pymavlink's
+        #: reader alone).
+        self._records = None if self.dataflash else TlogRecords(self.connection)
         #: Whether the last record was cut (a .tlog's end mid-record), and
         #: where its last whole record ended.
         self.truncated = False
@@ -120,6 +213,8 @@ class LogReader:
         self._garbage_checked = False
 
     def position(self) -> int:
+        if self._records is not None:
+            return self._records.position()
         handle = getattr(self.connection, "filehandle", None) or getattr(
             self.connection, "f", None)
         try:
@@ -129,6 +224,16 @@ class LogReader:
 
     def read(self):
         """The next message, or None at the end of the log."""
+        records = self._records
+        if records is not None:
+            msg = records.next()
+            if msg is not None:
+                self._record_end = records.position()
+                if not self._garbage_checked:
+                    self._check_garbage()
+                return msg
+            records.hand_back()
+            self._records = None
         connection, counts = self.connection, self.counts
         while True:
             before = getattr(connection, "offset", None)
