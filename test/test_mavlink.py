@@ -18,7 +18,7 @@ from orni_aero.aero.model import CycleKinematics
 from orni_aero.aircraft import model_from_config
 from orni_aero.config import load_config
 from orni_aero.link.live import open_live
-from orni_aero.replay.driver import replay
+from orni_aero.replay.driver import COLUMNS, replay
 from orni_aero.sources.common import SourceError
 from orni_aero.synthetic.flight import Segment
 from orni_aero.synthetic.tlog import START_TIME, write_tlog
@@ -112,6 +112,26 @@ def test_corrupt_packets_and_junk_are_counted(clean_log, tmp_path):
     assert result.summary["estimates"] > 500
     offline = offline_cycle(cfg)
     assert late_means(result)[-1][0] == pytest.approx(offline.lift, rel=0.02)
+
+
+def test_a_replays_rows_are_the_same_with_its_instants_batched(clean_log, tmp_path):
+    """Without a bag a replay evaluates its rows' instants in batches
+    (StripModel.instants); with one (whose recorder takes each sample's
+    outputs as they come) one at a time: the rows, their statuses and the
+    counts are the same, the numbers to the rounding of the strips' sums."""
+    cfg, path, _ = clean_log
+    batched = replay(str(path), cfg)
+    alone = replay(str(path), cfg, bag=str(tmp_path / "flight.mcap"))
+    assert batched.rows["status"] == alone.rows["status"]
+    assert batched.rows["status"].count("ok") == batched.summary["estimates"] > 1000
+    for name in COLUMNS:
+        if name in ("status", "tracker"):
+            assert batched.rows[name] == alone.rows[name], name
+        else:
+            np.testing.assert_allclose(batched.column(name), alone.column(name), rtol=1e-12,
+                                       atol=1e-15, err_msg=name)
+    for key in ("estimates", "flap_samples", "no_estimate_reasons", "lift_mean_n", "calibration"):
+        assert batched.summary[key] == alone.summary[key], key
 
 
 def test_truncated_log_replays_what_is_there(clean_log, tmp_path):

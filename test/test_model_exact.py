@@ -290,6 +290,35 @@ def test_blocked_cycle_equals_one_block(strips, steps):
     np.testing.assert_array_equal(blocked.stall_fraction_t, whole.stall_fraction_t)
 
 
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_instants_at_once_equal_each_instant(variant):
+    """StripModel.instants (a replay's batches): each state's own airspeed,
+    body pitch and frequency, attached and stalled strips, gliding (f = 0),
+    equal to one call an instant to the rounding of the sums."""
+    cfg = load_config(overrides=[f"model.variant={variant}",
+                                 "mass.wing_areal_density_kg_m2=0.2"])
+    model = model_from_config(cfg)
+    rng = np.random.default_rng(7)
+    states = [KinematicState(*(rng.uniform(-1, 1, 6) * [0.6, 20, 600, 0.5, 10, 300]),
+                             rng.uniform(2, 15), rng.uniform(-0.3, 0.5),
+                             0.0 if i % 10 == 0 else rng.uniform(0.5, 8))
+              for i in range(300)]
+    alone = [model.instant(s) for s in states]
+    together = model.instants(states)
+    assert 0 < sum(a.stall_fraction > 0 for a in alone) < len(states)  # both flow states
+    for a, b in zip(alone, together, strict=True):
+        for name in ("lift", "thrust", "power_aero", "power_inertial", "power_mech"):
+            assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-12, abs=1e-14)
+        assert b.stall_fraction == a.stall_fraction and b.strips is None
+    assert model.instants([]) == []
+    with pytest.raises(ValueError, match="airspeed"):
+        model.instants([states[0], KinematicState(0, 0, 0, 0, 0, 0, 0.0, 0, 4.0)])
+    # The cache of the scalar path is not disturbed by a batch.
+    again = model.instant(states[5])
+    assert (again.lift, again.thrust, again.power_mech) == (alone[5].lift, alone[5].thrust,
+                                                             alone[5].power_mech)
+
+
 def test_instant_rejects_nonpositive_airspeed():
     model = model_from_config(load_config())
     for bad in (0.0, -1.0, float("nan")):

@@ -258,7 +258,8 @@ class InstantResult:
     power_inertial: float
     power_mech: float
     stall_fraction: float
-    strips: StripLoads
+    #: The per-strip loads of one half-wing (None from :meth:`StripModel.instants`).
+    strips: StripLoads | None
 
 
 @dataclass(frozen=True)
@@ -382,10 +383,14 @@ class StripModel:
         instants come at the flap rate):
         U*rho*c*dy/2 (q = V times it), and 0.5*rho*Cdf*c*dy (dDf = it times
         Vx^2, Eqs. 35-36, Re on the local chord and U)."""
+        p = self.params
+        if isinstance(airspeed, np.ndarray):  # a batch of instants (n, 1): not kept
+            log10_re = np.log10(p.density * airspeed / p.viscosity) + self._log10_chord
+            return (airspeed * self._half_rho_c_dy,
+                    self._half_rho_c_dy * skin_friction_coefficient(log10_re))
         cached = self._airspeed_terms
         if cached is not None and cached[0] == airspeed:
             return cached[1], cached[2]
-        p = self.params
         log10_re = math.log10(p.density * airspeed / p.viscosity) + self._log10_chord
         friction = self._half_rho_c_dy * skin_friction_coefficient(log10_re)
         dynamic = airspeed * self._half_rho_c_dy
@@ -396,15 +401,18 @@ class StripModel:
         """The finite-wing unsteady gains of Eq. 14, AR/(2+AR)*F' and
         AR/(2+AR)*c/(2U)*G'/k per strip, kept for the last (U, f): they depend
         on the reduced frequency k = w*c/(2U) alone (Eq. 9)."""
+        batch = isinstance(airspeed, np.ndarray)  # a batch of instants (n, 1): not kept
         cached = self._unsteady_terms
-        if cached is not None and cached[0] == airspeed and cached[1] == frequency_hz:
+        if not batch and cached is not None and cached[0] == airspeed \
+                and cached[1] == frequency_hz:
             return cached[2], cached[3]
         k_squared = (np.pi * frequency_hz / airspeed) ** 2 * self._c_squared
         f_prime, g_over_k = theodorsen_jones_scherer(k_squared, self._jones_c1,
                                                      self._jones_c2)
         in_phase = self._jones_factor * f_prime
         out_of_phase = (0.5 / airspeed) * self._jones_c * g_over_k
-        self._unsteady_terms = (airspeed, frequency_hz, in_phase, out_of_phase)
+        if not batch:
+            self._unsteady_terms = (airspeed, frequency_hz, in_phase, out_of_phase)
         return in_phase, out_of_phase
 
     # -- the strips at any set of instants ----------------------------------
@@ -416,7 +424,8 @@ class StripModel:
 
         Kinematic inputs are scalars or arrays of shape (n, 1) (n instants);
         the results have shape (n_strips,) or (n, n_strips). Airspeed, body
-        pitch and frequency are scalars.
+        pitch and frequency are scalars, or arrays of shape (n, 1) with the
+        kinematics (a batch of instants of their own, :meth:`instants`).
         """
         p = self.params
         y, c = self._y, self._c
@@ -447,7 +456,7 @@ class StripModel:
             theta = pitch_rel + axis_incidence
             cos_theta, sin_theta = np.cos(theta), np.sin(theta)
         else:  # a grid: the sum formula beats two more transcendental passes
-            cos_a, sin_a = math.cos(axis_incidence), math.sin(axis_incidence)
+            cos_a, sin_a = np.cos(axis_incidence), np.sin(axis_incidence)
             cos_theta = cos_a * cos_rel - sin_a * sin_rel
             sin_theta = sin_a * cos_rel + cos_a * sin_rel
         plunge_normal = hdot * cos_rel      # hdot*cos(theta - theta_a)
@@ -603,6 +612,46 @@ class StripModel:
             stall_fraction=(n_strips - int(np.count_nonzero(strips.attached))) / n_strips,
             strips=strips,
         )
+
+    def instants(self, states: list[KinematicState]) -> list[InstantResult]:
+        """:meth:`instant` of each state, evaluated at once (the strips x
+        instants grid of Eqs. 1-45, each instant with its own airspeed, body
+        pitch and frequency): what a replay gives its rows, at a fraction of
+        the cost of one call an instant. Equal to :meth:`instant` to the
+        rounding of the sums; the results carry no per-strip loads
+        (``strips`` None).
+
+        Raises:
+            ValueError: an airspeed is not > 0.
+        """
+        if not states:
+            return []
+        columns = np.array([(s.flap_angle, s.flap_rate, s.flap_accel, s.twist_gradient,
+                             s.twist_gradient_dot, s.twist_gradient_ddot, s.airspeed,
+                             s.axis_incidence, s.frequency_hz) for s in states],
+                           dtype=float).T[:, :, None]  # (field, n, 1)
+        (flap_angle, flap_rate, flap_accel, twist_gradient, twist_gradient_dot,
+         twist_gradient_ddot, airspeed, axis_incidence, frequency_hz) = columns
+        if not (airspeed > 0.0).all():
+            raise ValueError(f"airspeed must be > 0 m/s, got {airspeed.min()!r}")
+        strips = self.strip_loads(flap_angle, flap_rate, flap_accel, twist_gradient,
+                                  twist_gradient_dot, twist_gradient_ddot, airspeed,
+                                  axis_incidence, frequency_hz)
+        power_aero = 2.0 * strips.power.sum(axis=1)
+        power_inertial = self.inertial_power(flap_rate, flap_accel, twist_gradient_dot,
+                                             twist_gradient_ddot)[:, 0]
+        power_mech = power_aero + power_inertial
+        power_mech = np.where(power_mech < 0.0, self._kurdi_factor * -power_mech, power_mech)
+        lift = 2.0 * self.params.lift_factor * strips.lift.sum(axis=1)
+        thrust = 2.0 * strips.thrust.sum(axis=1)
+        n_strips = strips.attached.shape[1]
+        stall = (n_strips - np.count_nonzero(strips.attached, axis=1)) / n_strips
+        return [InstantResult(lift=li, thrust=th, power_aero=pa, power_inertial=pi,
+                              power_mech=pm, stall_fraction=sf, strips=None)
+                for li, th, pa, pi, pm, sf in zip(
+                    lift.tolist(), thrust.tolist(), power_aero.tolist(),
+                    power_inertial.tolist(), power_mech.tolist(), stall.tolist(),
+                    strict=True)]
 
     #: Cells (time steps x strips) per block of a cycle evaluation: large
     #: enough that numpy's per-call overhead stays small, small enough that the

@@ -64,6 +64,7 @@ REJECTED, NOT_LOCKED = "flap sample rejected", "tracker not locked"
 NO_AIRSPEED, INVALID_AIRSPEED, STALE_AIRSPEED = "no airspeed", "airspeed invalid", \
     "airspeed stale"
 MODEL_FAILURE = "model failure"
+NON_FINITE = "the model gave a non-finite result at the tracked kinematics"
 REFUSAL_KINDS = (REJECTED, NOT_LOCKED, NO_AIRSPEED, INVALID_AIRSPEED, STALE_AIRSPEED,
                  MODEL_FAILURE)
 #: Time constant, in periods, of the average that gives the cycle its
@@ -176,6 +177,10 @@ class Estimate:
     #: The battery's power the cycle needs [W], where a drive is configured
     #: (drive.efficiency, drive.idle_power_w), else None.
     power_electrical: float | None = None
+    #: (model, KinematicState) of an instant not evaluated yet
+    #: (AeroEstimator.defer_instants): ``instant`` and ``instant_forces``
+    #: are None until :func:`complete_instants`.
+    deferred: tuple | None = None
 
     @property
     def lift_to_weight(self) -> float:
@@ -256,8 +261,13 @@ class EstimatorSnapshot:
 class AeroEstimator:
     """Tracks the flapping and runs the model at each flap sample."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, defer_instants: bool = False):
         self.counters = Counters()
+        #: Estimates made without their instant (``instant`` None, its state
+        #: in ``deferred``), for :func:`complete_instants` to evaluate many at
+        #: once: a replay's rows, where no output needs a sample's instant as
+        #: it comes (the node publishes each one, and never defers).
+        self.defer_instants = defer_instants
         #: Every whole cycle of accelerometer data, kept where a caller asks
         #: (a list: ``identify``), across restarts; None: not kept.
         self.cycles: list[CycleRecord] | None = None
@@ -618,11 +628,11 @@ class AeroEstimator:
                                    th0 * sin_w, th0 * omega * cos_w,
                                    -th0 * omega * omega * sin_w, U, incidence,
                                    self._cycle_kinematics_used.frequency_hz)
-        instant = model.instant(state)
-        if not (math.isfinite(instant.lift + instant.thrust + instant.power_mech)
+        instant = None if self.defer_instants else model.instant(state)
+        if not ((instant is None or math.isfinite(instant.lift + instant.thrust
+                                                  + instant.power_mech))
                 and math.isfinite(cycle.lift + cycle.thrust + cycle.power_mech)):
-            return self._refuse(time, [(MODEL_FAILURE, "the model gave a non-finite result "
-                                                       "at the tracked kinematics")])
+            return self._refuse(time, [(MODEL_FAILURE, NON_FINITE)])
         self.counters.estimates += 1
         kinematics = self._cycle_kinematics_used
         calibration = self.calibration.state
@@ -638,7 +648,9 @@ class AeroEstimator:
             density=density, instant=instant, cycle=cycle,
             reduced_frequency=math.pi * kinematics.frequency_hz * self._root_chord / U,
             cycle_kinematics=kinematics,
-            instant_forces=Forces.of(instant.thrust, scale * instant.lift, incidence),
+            instant_forces=(None if instant is None
+                            else Forces.of(instant.thrust, scale * instant.lift, incidence)),
+            deferred=None if instant is not None else (model, state),
             mean_forces=self._mean_forces(cycle, scale, incidence), measured_mean=measured,
             calibration=calibration, lift_scale=scale, weight_n=self.calibration.weight_n,
             lift_factor_applied=applied,
@@ -787,5 +799,33 @@ class AeroEstimator:
 
 #: Each input kind's AeroEstimator method and its value as the method's
 #: arguments after the time (the inputs' table, onboard/inputs.py).
+def complete_instants(estimates: list[Estimate], counters: Counters) -> list[Estimate | Refusal]:
+    """The deferred instants of ``estimates`` evaluated at once (by model:
+    ``StripModel.instants``), each estimate completed as
+    :meth:`AeroEstimator._estimate` would have made it; one whose instant is
+    not finite becomes the Refusal it would have been, ``counters`` amended."""
+    by_model: dict[int, list[int]] = {}
+    for i, estimate in enumerate(estimates):
+        by_model.setdefault(id(estimate.deferred[0]), []).append(i)
+    out: list[Estimate | Refusal] = list(estimates)
+    for index in by_model.values():
+        model = estimates[index[0]].deferred[0]
+        for i, instant in zip(index, model.instants([estimates[i].deferred[1] for i in index]),
+                              strict=True):
+            estimate = estimates[i]
+            estimate.deferred = None
+            if not math.isfinite(instant.lift + instant.thrust + instant.power_mech):
+                counters.estimates -= 1
+                counters.refused += 1
+                counters.refusals[MODEL_FAILURE] += 1
+                out[i] = Refusal(estimate.time, [NON_FINITE], [MODEL_FAILURE])
+                continue
+            estimate.instant = instant
+            estimate.instant_forces = Forces.of(instant.thrust,
+                                                estimate.lift_scale * instant.lift,
+                                                estimate.angle_of_attack)
+    return out
+
+
 _INPUT_METHODS = {i.kind: (getattr(AeroEstimator, i.estimator_method), i.arguments)
                   for i in INPUTS}

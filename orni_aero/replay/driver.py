@@ -26,6 +26,7 @@ from orni_aero.onboard.estimator import (
     NOT_LOCKED,
     AeroEstimator,
     Estimate,
+    complete_instants,
 )
 from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP
 from orni_aero.onboard.inputs import carriers_of
@@ -152,9 +153,8 @@ class Extremes:
                 "lift_to_weight": pair(self.lift_to_weight)}
 
 
-def _row(t: float, result, estimator: AeroEstimator) -> ReplayRow:
-    """The row of a flap sample."""
-    flap = estimator.last_flap_estimate
+def _row(t: float, result, flap) -> ReplayRow:
+    """The row of a flap sample (``flap``: the tracker's estimate then)."""
     if flap is None:
         return ReplayRow(t, "; ".join(result.reasons), "rejected")
     tracked = {"tracker": flap.state.value, "frequency_hz": flap.frequency_hz,
@@ -173,7 +173,7 @@ def _row(t: float, result, estimator: AeroEstimator) -> ReplayRow:
         lift_n=now.lift, thrust_n=now.thrust, power_w=instant.power_mech,
         stall_fraction=instant.stall_fraction, lift_mean_n=mean.lift,
         thrust_mean_n=mean.thrust, power_mean_w=cycle.power_mech,
-        lift_to_weight=mean.lift / estimator.calibration.weight_n,
+        lift_to_weight=mean.lift / result.weight_n,
         efficiency=cycle.efficiency, body_x_n=now.body_x, body_z_n=now.body_z,
         body_x_mean_n=mean.body_x, body_z_mean_n=mean.body_z,
         measured_x_mean_n=measured_x, measured_z_mean_n=measured_z,
@@ -250,10 +250,36 @@ class FlightTimeoutError(InputError):
     """A replay stopped at its deadline (a campaign's --flight-timeout)."""
 
 
+#: Flap samples whose instants a replay evaluates at once: a grid of about
+#: StripModel.BLOCK_CELLS cells at 20 strips, where numpy's per-call cost is
+#: small and the temporaries stay in a core's cache.
+INSTANT_BATCH = 128
+
+
 def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None,
             deadline: float | None = None, cycles: list | None = None):
-    estimator = AeroEstimator(cfg)
+    # Without a bag (whose recorder takes each sample's outputs and the
+    # diagnostics as they come), the rows' instants are evaluated in batches
+    # of INSTANT_BATCH (StripModel.instants): the rows are the same, a
+    # fraction of the cost (issue 38, item 7).
+    batched = recorder is None
+    estimator = AeroEstimator(cfg, defer_instants=batched)
     estimator.cycles = cycles
+    pending: list[tuple[float, object, object]] = []  # (t, result, flap estimate)
+
+    def flush() -> None:
+        deferred = [i for i, (_, result, _) in enumerate(pending)
+                    if isinstance(result, Estimate) and result.deferred is not None]
+        completed = complete_instants([pending[i][1] for i in deferred], estimator.counters)
+        results = [result for _, result, _ in pending]
+        for i, result in zip(deferred, completed, strict=True):
+            results[i] = result
+        for (t, _, flap), result in zip(pending, results, strict=True):
+            row = _row(t, result, flap)
+            for sink in sinks:
+                sink.add(row)
+        pending.clear()
+
     bar = None
     if progress and source.size > 2_000_000:
         from tqdm import tqdm
@@ -278,9 +304,14 @@ def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None,
                 flap_range[0] = value
             if value > flap_range[1]:
                 flap_range[1] = value
-            row = _row(t - start, result, estimator)
-            for sink in sinks:
-                sink.add(row)
+            if batched:
+                pending.append((t - start, result, estimator.last_flap_estimate))
+                if len(pending) >= INSTANT_BATCH:
+                    flush()
+            else:
+                row = _row(t - start, result, estimator.last_flap_estimate)
+                for sink in sinks:
+                    sink.add(row)
             if recorder is not None:
                 recorder.outputs(t, result if isinstance(result, Estimate) else None,
                                  estimator)
@@ -294,6 +325,7 @@ def _replay(source, cfg: Config, progress: bool, recorder, sinks, onboard=None,
                 position = source.position()
                 bar.update(position - last_position)
                 last_position = position
+    flush()
     if bar is not None:
         bar.close()
     return estimator, start, tuple(flap_range)
