@@ -61,3 +61,30 @@ def test_two_carriers_of_one_message_that_disagree_are_refused(monkeypatch):
     monkeypatch.setattr(inputs, "INPUTS", changed)
     with pytest.raises(ValueError, match="SCALED_PRESSURE: its carriers name two streams"):
         mavlink_messages()
+
+
+#: A value of each kind the synthetic log writes (its units: the table's).
+WRITTEN = {"airspeed": 9.5, "climb": 1.25, "attitude": (0.0, 0.1, 0.0),
+           "accel": (0.5, 0.0, 9.0), "pressure": 80000.0, "temperature": 35.0,
+           "battery": (12.0, 5.0)}
+
+
+@pytest.mark.parametrize("kind", sorted(WRITTEN))
+def test_the_synthetic_log_writes_each_input_by_its_carrier_of_the_table(kind):
+    """make-log's messages come from the table: each input's written carrier
+    (its first MAVLink carrier with fields) round-trips a value through real
+    pymavlink bytes, its time field holding the autopilot time."""
+    from orni_aero.onboard.inputs import mavlink_message, written_carrier
+
+    carrier = written_carrier(kind)
+    msg = mavlink_message(mavlink2, carrier.message, 12.345, {kind: WRITTEN[kind]})
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    decoded = mav.decode(bytearray(msg.pack(mav)))
+    assert decoded.get_type() == carrier.message
+    assert carrier.value(decoded) == pytest.approx(WRITTEN[kind], rel=1e-3, abs=2e-3)
+    if carrier.autopilot_time is not None:
+        assert autopilot_time(decoded, carrier.message, None) == pytest.approx(12.345,
+                                                                              abs=1e-3)
+    # Every kind of the table but the flap (the flap source's) and the
+    # sideslip (no vane in a synthetic flight) is written.
+    assert set(WRITTEN) == {i.kind for i in INPUTS if i.mavlink} - {"sideslip"}

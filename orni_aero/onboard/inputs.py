@@ -104,6 +104,10 @@ class Carrier:
     rank: int | None = None
     stream: int | None = None
     autopilot_time: tuple[str, float, int] | None = None
+    #: The message's fields for a value (the inverse of ``value``, in the
+    #: message's units): what the synthetic log writes (None: this carrier
+    #: is not written there; the first carrier of an input with fields is).
+    fields: Callable[[Any], dict] | None = None
 
 
 @dataclass(frozen=True)
@@ -310,6 +314,12 @@ def _frd(scale: float):
     return lambda m: (scale * m.xacc, -scale * m.yacc, -scale * m.zacc)
 
 
+def _frd_fields(scale: float):
+    """The IMU fields [units of ``scale`` m/s^2, FRD] of REP 103's FLU."""
+    return lambda v: {"xacc": int(round(v[0] / scale)), "yacc": int(round(-v[1] / scale)),
+                      "zacc": int(round(-v[2] / scale))}
+
+
 def _field(name: str, scale: float = 1.0):
     """A record's field where it has it (None where not)."""
     def value(m):
@@ -353,7 +363,8 @@ INPUTS = (
           "airspeed_sample", alone,
           lambda msg, joint: float(msg.twist.linear.x), _twist_cdr_value(0), _airspeed_packer,
           kept="airspeed [m/s]",
-          mavlink=(Carrier("VFR_HUD", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2),
+          mavlink=(Carrier("VFR_HUD", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2,
+                           fields=lambda v: {"airspeed": v, "groundspeed": v}),
                    Carrier("AIRSPEED", lambda m: m.airspeed, stream=MAV_DATA_STREAM_EXTRA2)),
           dataflash=(Carrier("ARSP", _field("Airspeed")), Carrier("CTUN", _field("As"))),
           ulog=UlogCarrier("airspeed_validated", _ulog_field("true_airspeed_m_s"),
@@ -363,7 +374,8 @@ INPUTS = (
           "velocity_sample", alone,
           lambda msg, joint: float(msg.twist.linear.z), _twist_cdr_value(2), _climb_packer,
           kept="climb rate [m/s]",
-          mavlink=(Carrier("VFR_HUD", lambda m: float(m.climb), 0, MAV_DATA_STREAM_EXTRA2),
+          mavlink=(Carrier("VFR_HUD", lambda m: float(m.climb), 0, MAV_DATA_STREAM_EXTRA2,
+                           fields=lambda v: {"climb": v}),
                    Carrier("LOCAL_POSITION_NED", lambda m: -float(m.vz), 1,
                            MAV_DATA_STREAM_POSITION, BOOT_MS),
                    Carrier("GLOBAL_POSITION_INT", lambda m: -0.01 * m.vz, 2,
@@ -378,7 +390,8 @@ INPUTS = (
           "pitch_sample", pitch_of, _imu_attitude, _imu_attitude_cdr, _attitude_packer,
           kept="pitch [rad]",
           mavlink=(Carrier("ATTITUDE", lambda m: (m.roll, m.pitch, m.yaw), None,
-                           MAV_DATA_STREAM_EXTRA1, BOOT_MS),),
+                           MAV_DATA_STREAM_EXTRA1, BOOT_MS,
+                           lambda v: {"roll": v[0], "pitch": v[1], "yaw": v[2]}),),
           dataflash=(Carrier("ATT", lambda m: (math.radians(m.Roll), math.radians(m.Pitch),
                                                math.radians(m.Yaw))),),
           ulog=UlogCarrier("vehicle_attitude", _ulog_attitude)),
@@ -387,7 +400,8 @@ INPUTS = (
           "is not -1", "accelerometer",
           "accel_sample", spread, _imu_accel, _imu_accel_cdr, _accel_packer,
           kept="specific force x, y, z [m/s^2]",
-          mavlink=(Carrier("SCALED_IMU", _frd(MILLI_G), 0, MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),
+          mavlink=(Carrier("SCALED_IMU", _frd(MILLI_G), 0, MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS,
+                           _frd_fields(MILLI_G)),
                    Carrier("SCALED_IMU2", _frd(MILLI_G), 1, MAV_DATA_STREAM_RAW_SENSORS,
                            BOOT_MS),
                    Carrier("HIGHRES_IMU", _frd(1.0), 2, MAV_DATA_STREAM_RAW_SENSORS, BOOT_US)),
@@ -400,7 +414,8 @@ INPUTS = (
           lambda msg, joint: float(msg.fluid_pressure), _scalar_cdr, _scalar_packer,
           kept="static pressure [Pa]",
           mavlink=(Carrier("SCALED_PRESSURE", lambda m: 100.0 * m.press_abs, None,
-                           MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),),
+                           MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS,
+                           lambda v: {"press_abs": 0.01 * v}),),
           dataflash=(Carrier("BARO", _field("Press")),),
           ulog=UlogCarrier("vehicle_air_data", _ulog_field("baro_pressure_pa"))),
     Input(TEMPERATURE, "air_temperature", TEMPERATURE_MSG,
@@ -409,7 +424,8 @@ INPUTS = (
           lambda msg, joint: float(msg.temperature), _scalar_cdr, _scalar_packer,
           kept="air temperature [degC]",
           mavlink=(Carrier("SCALED_PRESSURE", lambda m: 0.01 * m.temperature, None,
-                           MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS),),
+                           MAV_DATA_STREAM_RAW_SENSORS, BOOT_MS,
+                           lambda v: {"temperature": int(round(100.0 * v))}),),
           dataflash=(Carrier("BARO", _field("Temp")),),
           # PX4's spelling; a log without it has no temperature, and says nothing.
           ulog=UlogCarrier("vehicle_air_data", _ulog_field("baro_temp_celcius",
@@ -420,7 +436,10 @@ INPUTS = (
           "battery_sample", spread, _battery_message, _battery_from_cdr, _battery_packer,
           kept="battery voltage [V], current [A]",
           mavlink=(Carrier("SYS_STATUS", _sys_status_battery, 0,
-                           MAV_DATA_STREAM_EXTENDED_STATUS),
+                           MAV_DATA_STREAM_EXTENDED_STATUS,
+                           fields=lambda v: {"voltage_battery": int(round(1000.0 * v[0])),
+                                             "current_battery": int(round(100.0 * v[1])),
+                                             "battery_remaining": -1}),
                    Carrier("BATTERY_STATUS", _battery_status, 1, MAV_DATA_STREAM_EXTRA3)),
           dataflash=(Carrier("BAT", _dataflash_battery),),
           ulog=UlogCarrier("battery_status", _ulog_battery)),
@@ -468,6 +487,34 @@ def mavlink_messages() -> dict[str, tuple[int | None, tuple[str, float, int] | N
                 raise ValueError(f"{carrier.message}: its carriers name two streams or "
                                  f"times: {out[carrier.message]} and {said}")
     return out
+
+
+def mavlink_message(mavlink, name: str, t: float, values: dict[str, Any]):
+    """A pymavlink message of ``name`` (``mavlink``: its dialect module) at
+    autopilot time ``t`` [s] carrying ``values`` (kind -> value): the fields
+    of each kind's first carrier in ``name`` that writes, the carrier's time
+    field, and zero for the rest. What the synthetic log writes."""
+    cls = getattr(mavlink, f"MAVLink_{name.lower()}_message")
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))
+    fields = {}
+    for kind, carrier in carriers("mavlink")[name]:
+        if kind in values and carrier.fields is not None:
+            fields.update(carrier.fields(values[kind]))
+            if carrier.autopilot_time is not None:
+                field, scale, _ = carrier.autopilot_time
+                ticks = int(t * (1.0 / scale))
+                fields[field] = ticks & 0xFFFFFFFF if types[field] == "uint32_t" else ticks
+
+    def zero(field_type: str, length: int):
+        return "" if field_type == "char" else [0] * length if length else 0
+    return cls(*(fields.get(f, zero(field_type, n)) for f, field_type, n in zip(
+        cls.fieldnames, cls.fieldtypes, cls.array_lengths, strict=True)))
+
+
+def written_carrier(kind: str) -> Carrier:
+    """The MAVLink carrier the synthetic log writes an input of ``kind`` in:
+    its first with ``fields``."""
+    return next(c for c in INPUT_OF_KIND[kind].mavlink if c.fields is not None)
 
 
 def ulog_carriers() -> dict[str, list[tuple[str, UlogCarrier]]]:

@@ -22,7 +22,16 @@ from orni_aero.aircraft import kinematics_from_config, model_from_config
 from orni_aero.config import Config, harmonic_triples, parse_flap_source
 from orni_aero.flap_angles import flap_encoder
 from orni_aero.flap_sources import FLAP_SOURCES
-from orni_aero.onboard.inputs import MILLI_G
+from orni_aero.onboard.events import (
+    ACCEL,
+    AIRSPEED,
+    ATTITUDE,
+    BATTERY,
+    CLIMB,
+    PRESSURE,
+    TEMPERATURE,
+)
+from orni_aero.onboard.inputs import mavlink_message, written_carrier
 from orni_aero.report import atomic_open
 from orni_aero.synthetic.flight import (
     Segment,
@@ -161,7 +170,6 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
         records.append((t, msg))
 
     duration = float(flight.time[-1])
-    boot_ms = lambda t: int(t * 1000) & 0xFFFFFFFF  # noqa: E731
 
     def truth(t: float, values: np.ndarray) -> float:
         return float(np.interp(t, flight.time, values))
@@ -170,14 +178,17 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
         add(t, mav.heartbeat_encode(mavlink2.MAV_TYPE_FLAPPING_WING,
                                     mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0,
                                     mavlink2.MAV_STATE_ACTIVE))
-    for t in np.arange(0.0, duration, 0.02):
-        add(t, mav.attitude_encode(boot_ms(t), 0.0, truth(t, flight.attitude_pitch), 0.0,
-                                   0.0, 0.0, 0.0))
-    for t in np.arange(0.0, duration, 0.1):
-        speed = truth(t, flight.airspeed)
-        add(t, mav.vfr_hud_encode(speed, speed, 0, 50, 100.0, truth(t, flight.climb_rate)))
-        add(t, mav.scaled_pressure_encode(boot_ms(t), SEA_LEVEL_HPA, 0.0,
-                                          int(SEA_LEVEL_C * 100)))
+    # What the flight gives of each input, at the times its message is sent;
+    # the messages and their fields are the inputs table's (each input's
+    # first MAVLink carrier that writes: inputs.written_carrier).
+    samples: dict[str, list[tuple[float, object]]] = {
+        ATTITUDE: [(t, (0.0, truth(t, flight.attitude_pitch), 0.0))
+                   for t in np.arange(0.0, duration, 0.02)]}
+    air_times = np.arange(0.0, duration, 0.1)
+    samples[AIRSPEED] = [(t, truth(t, flight.airspeed)) for t in air_times]
+    samples[CLIMB] = [(t, truth(t, flight.climb_rate)) for t in air_times]
+    samples[PRESSURE] = [(t, 100.0 * SEA_LEVEL_HPA) for t in air_times]
+    samples[TEMPERATURE] = [(t, SEA_LEVEL_C) for t in air_times]
     every = max(1, int(round(flap_rate_hz / IMU_RATE_HZ)))
     configured = kinematics_from_config(cfg)
     times, xs, zs = specific_force(
@@ -187,14 +198,17 @@ def write_tlog(path: str, cfg: Config, segments=None, flap_source: str = "servo:
     rng = np.random.default_rng(seed + 1)
     xs = xs + IMU_NOISE * rng.standard_normal(xs.size)
     zs = zs + IMU_NOISE * rng.standard_normal(zs.size)
-    for t, x, z in zip(times, xs, zs, strict=True):
-        # FRD in mG: x forward as REP 103's, z down.
-        add(t, mav.scaled_imu_encode(boot_ms(t), int(round(x / MILLI_G)), 0,
-                                     int(round(-z / MILLI_G)), 0, 0, 0, 0, 0, 0))
+    samples[ACCEL] = [(t, (x, 0.0, z)) for t, x, z in zip(times, xs, zs, strict=True)]
     if cfg.synthetic.drive_efficiency > 0:
-        for t, voltage, current in battery(flight, cfg, configured, rng):
-            add(t, mav.sys_status_encode(0, 0, 0, 500, int(round(1000 * voltage)),
-                                         int(round(100 * current)), -1, 0, 0, 0, 0, 0, 0))
+        samples[BATTERY] = [(t, (voltage, current))
+                            for t, voltage, current in battery(flight, cfg, configured, rng)]
+    messages: dict[tuple[str, float], dict] = {}  # (message, time) -> {kind: value}
+    for input_kind, values in samples.items():
+        message = written_carrier(input_kind).message
+        for t, value in values:
+            messages.setdefault((message, float(t)), {})[input_kind] = value
+    for (message, t), values in messages.items():
+        add(t, mavlink_message(mavlink2, message, t, values))
     source = FLAP_SOURCES[kind]
     raw_value = flap_encoder(cfg, source)
     for t, angle, frequency in zip(flight.time, flight.flap_angle, flight.frequency_hz,
