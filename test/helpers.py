@@ -121,6 +121,15 @@ class RosPeer:
             depth=10, reliability=ReliabilityPolicy.RELIABLE)
         return self.node.create_publisher(msg_type, topic, qos)
 
+    @staticmethod
+    def sensor_data_kept():
+        """The QoS of a subscriber to a sensor-data topic (best effort, as its
+        publisher) that keeps every message it gets: sensor data's depth of
+        5 drops samples while a busy machine's executor lags."""
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                          reliability=ReliabilityPolicy.BEST_EFFORT)
+
     def collect(self, msg_type, topic: str) -> list:
         """Keep (receive time, message) of every message of a reliable output
         topic."""

@@ -203,7 +203,10 @@ def test_no_worker_or_a_worker_that_cannot_run_the_package_is_exit_2(tmp_path, p
     assert not list((tmp_path / "out").glob("*.csv"))  # refused before the first flight
 
 
-@pytest.mark.parametrize("command", [["sweep", "kinematics.frequency_hz", "1", "6", "1000"],
+# A sweep of 1,000 points at 1,000 time steps a cycle: 10 s or more of a
+# worker's time, so that the scheduler is lost mid-sweep on a fast machine.
+@pytest.mark.parametrize("command", [["sweep", "kinematics.frequency_hz", "1", "6", "1000",
+                                      "--set", "model.n_time_steps=1000"],
                                      ["optimize", "--set", "optimizer.multistart=60"]])
 def test_a_lost_scheduler_mid_sweep_or_optimize_is_exit_2_without_tracebacks(
         command, tmp_path, processes):

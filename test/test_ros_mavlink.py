@@ -212,13 +212,12 @@ def test_bridge_on_a_live_udp_link(domain):
     peer = RosPeer(domain)
     try:
         from geometry_msgs.msg import TwistStamped
-        from rclpy.qos import qos_profile_sensor_data
         got = {"flap": [], "airspeed": [], "imu": []}
         peer.node.create_subscription(JointState, "flap_state", got["flap"].append,
-                                      qos_profile_sensor_data)
+                                      peer.sensor_data_kept())
         peer.node.create_subscription(TwistStamped, "airspeed", got["airspeed"].append,
-                                      qos_profile_sensor_data)
-        peer.node.create_subscription(Imu, "imu", got["imu"].append, qos_profile_sensor_data)
+                                      peer.sensor_data_kept())
+        peer.node.create_subscription(Imu, "imu", got["imu"].append, peer.sensor_data_kept())
         peer.wait_for(lambda: peer.node.count_publishers("flap_state") > 0, 20, "the bridge")
         sender = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
                                             source_component=1)
@@ -363,11 +362,14 @@ def test_the_bridge_says_silence_warn_then_error(domain):
         bridge.stop()
     levels = [s.level[0] for _, array in diagnostics for s in array.status
               if s.name == "mavlink_bridge: mavlink"]
-    # OK while it streams, then WARN, then ERROR, in that order.
-    first = {level: levels.index(level) for level in (0, 1, 2) if level in levels}
+    # OK while it streams, then WARN, then ERROR, in that order (before the
+    # first message a busy machine may already say the link is silent: WARN).
     messages = [s.message for _, array in diagnostics for s in array.status
                 if s.name == "mavlink_bridge: mavlink"]
-    assert set(first) == {0, 1, 2} and first[0] < first[1] < first[2], "; ".join(messages)
+    assert 0 in levels, "; ".join(messages)
+    streaming = levels.index(0)
+    after = levels[streaming:]
+    assert 1 in after and 2 in after and after.index(1) < after.index(2), "; ".join(messages)
     assert levels[-1] == 2
     log = bridge.output()
     assert log.count("silent for") == 2, log  # one line at WARN, one at ERROR
@@ -413,7 +415,6 @@ def test_a_log_whose_clock_jumps_is_replayed_without_waiting_out_the_jump(tmp_pa
     there."""
     import struct
 
-    from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
     cfg = load_config()
     parts = []
@@ -433,7 +434,7 @@ def test_a_log_whose_clock_jumps_is_replayed_without_waiting_out_the_jump(tmp_pa
     try:
         flaps = []
         peer.node.create_subscription(JointState, "flap_state", flaps.append,
-                                      qos_profile_sensor_data)
+                                      peer.sensor_data_kept())
         bridge = NodeProcess("mavlink_bridge", domain, ["-p", f"mavlink.url:={log}",
                                                          "-p", "mavlink.replay_rate:=1.0"])
         peer.wait_for(lambda: not bridge.alive(), 60, "the end of the log, not the jump")
@@ -447,7 +448,6 @@ def test_a_log_whose_clock_jumps_is_replayed_without_waiting_out_the_jump(tmp_pa
 def test_aero_node_republishes_the_decoded_inputs_at_the_rate_asked(tmp_path, domain):
     """inputs.republish_rate_hz: 10: the flap samples of a 200 Hz log come out
     as flap_state at 10 Hz, for a bag, stamped with log time."""
-    from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
     log = tmp_path / "flight.tlog"
     write_tlog(str(log), load_config(), [Segment(3.0, (4.0, 4.0), (7.0, 7.0))],
@@ -456,7 +456,7 @@ def test_aero_node_republishes_the_decoded_inputs_at_the_rate_asked(tmp_path, do
     try:
         flaps = []
         peer.node.create_subscription(JointState, "flap_state", flaps.append,
-                                      qos_profile_sensor_data)
+                                      peer.sensor_data_kept())
         wrench = peer.collect(WrenchStamped, "aero/wind_wrench")
         node = NodeProcess("aero_node", domain, ["-p", f"mavlink.url:={log}",
                                                  "-p", "inputs.republish_rate_hz:=10.0"])

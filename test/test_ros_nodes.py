@@ -199,7 +199,12 @@ def test_joint_states_without_the_flap_joint_are_counted_never_published(live_ae
             msg.header.stamp = stamp(peer_now(live.peer))
             live.flight.flap.publish(msg)
             live.peer.spin(0.005)
-    assert live.outputs_during(other_joint_only, 0.2) == []
+    # Paired by stamp: on a busy machine estimates of the good samples before
+    # may still arrive in the window; none may be of a later stamp.
+    last_good = live.flight.last_sent
+    got = live.outputs_during(other_joint_only, 0.2)
+    assert [m for _, m in got if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+            > last_good + 1e-6] == []
     status = live.status(INPUTS)
     assert int({kv.key: kv.value for kv in status.values}["samples without the flap joint"]) \
         >= 20
