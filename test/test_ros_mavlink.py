@@ -278,7 +278,12 @@ def test_a_fake_autopilot_drives_bridge_and_node_through_a_reboot(domain):
     bridge_status = [s for _, array in diagnostics for s in array.status
                      if s.name == "mavlink_bridge: mavlink"]
     values = {kv.key: kv.value for kv in bridge_status[-1].values}
-    assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(200.0, rel=0.15)
+    # The rate the node measured is the rate the fake sent at (200 Hz asked;
+    # on a busy machine the fake's own thread sends fewer), over the last 2 s.
+    sent = [t for t, _ in fake.flap_samples]
+    sent_rate = sum(t > sent[-1] - 2.0 for t in sent) / 2.0
+    assert sent_rate > 100.0
+    assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(sent_rate, rel=0.15)
     assert values["request SERVO_OUTPUT_RAW 200 Hz"] == "accepted"
     # The reboot seen (its time went back): the streams asked for again,
     # after it (a 1 s silence alone asks nothing again).
@@ -325,7 +330,12 @@ def test_a_fake_autopilot_drives_aero_node_alone_through_a_reboot(domain):
     assert ("SERVO_OUTPUT_RAW", 200.0) in [(n, r) for _, n, r in fake.interval_requests]
     link = [s for _, array in diagnostics for s in array.status if s.name == "aero_node: mavlink"]
     values = {kv.key: kv.value for kv in link[-1].values}
-    assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(200.0, rel=0.15)
+    # The rate the node measured is the rate the fake sent at (200 Hz asked;
+    # on a busy machine the fake's own thread sends fewer), over the last 2 s.
+    sent = [t for t, _ in fake.flap_samples]
+    sent_rate = sum(t > sent[-1] - 2.0 for t in sent) / 2.0
+    assert sent_rate > 100.0
+    assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(sent_rate, rel=0.15)
     assert values["time stamps"].startswith("autopilot time"), values
     reboot = fake.t0 + 5.0
     assert "SERVO_OUTPUT_RAW" in [n for t, n, _ in fake.interval_requests if t > reboot]

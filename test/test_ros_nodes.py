@@ -65,6 +65,10 @@ def test_estimates_match_the_offline_model(domain):
         diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
         connect(peer, flight, ["aero/wrench", "aero/wind_wrench", "/diagnostics"])
         flight.fly(5.0)
+        # Longer where a busy machine let the node (or this peer) fall behind.
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and min(len(wrench), len(wind)) < 700:
+            flight.fly(0.5)
         peer.spin(0.3)
     finally:
         peer.close()
@@ -219,8 +223,13 @@ def test_invalid_airspeed_stops_estimates_with_an_error(live_aero_node, airspeed
     live = live_aero_node
     live.fly_until_estimating()
     lines_before = len(live.node.output().splitlines())
+    last_good = live.flight.last_sent
     got = live.outputs_during(live.flight.fly, 0.4, airspeed=airspeed)
-    assert len(got) <= 2  # at most what was in flight when it turned bad
+    # Paired by stamp: estimates of the good samples before may still arrive
+    # on a busy machine; of the bad ones, at most what was in flight when it
+    # turned bad.
+    assert len([m for _, m in got if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                > last_good + 1e-6]) <= 2
     # Hundreds of bad samples, and not a log line for each.
     assert len(live.node.output().splitlines()) - lines_before <= 2
     inputs = live.status(INPUTS)
