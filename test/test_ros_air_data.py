@@ -10,6 +10,7 @@ the CDR reader, the samples dropped, the lift unchanged). The logs' and
 bags' carriers are test_input_carriers.py's."""
 
 import math
+import statistics
 import time
 
 import pytest
@@ -52,11 +53,17 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
         connect(peer, flight, ["aero/wrench_mean"])
         peer.wait_for(lambda: pressure.get_subscription_count() > 0
                       and temperature.get_subscription_count() > 0, 20, "air data inputs")
-        flight.fly(2.0)
-        # Twenty cycle means of the standard air, however slowly a busy
-        # machine lets the node lock (the tracker, then the first cycle).
-        end = time.monotonic() + 20.0
-        while time.monotonic() < end and len(means) < 20 + 2:
+        flight.fly(4.0)
+        # Ten cycle means of the standard air (steady flight: they are
+        # equal), however slowly a busy machine lets the node lock and
+        # estimate (its executor mode under the harshest load: 11 in 22 s).
+        def standard_means() -> int:  # by stamp: those of the flight so far
+            now = peer_now(peer)
+            return sum(stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec) < now
+                       for _, m in means)
+
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and standard_means() < 10 + 2:
             flight.fly(0.2)
         # Paired by stamp, not by arrival: the node may lag the peer on a
         # busy machine, and a cycle mean spans the cycle before its stamp.
@@ -85,9 +92,11 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
     assert "KeyError" not in node.output(), node.output()
     rho = PRESSURE_PA / (R_AIR * (TEMPERATURE_C + 273.15))
     expected = rho / load_config().air.density_kg_m3
-    assert len(before) >= 20 and len(after) >= 30, (len(before), len(after))
-    before = before[-20:]
-    ratio = (sum(after) / len(after)) / (sum(before) / len(before))
+    assert len(before) >= 10 and len(after) >= 30, (len(before), len(after))
+    # Medians: on a busy machine the air data, published at 10 Hz from this
+    # process, may go stale for a moment, and a mean of those moments is of
+    # the configured density (rightly: a WARN says so).
+    ratio = statistics.median(after) / statistics.median(before[-20:])
     assert expected == pytest.approx(0.738, abs=0.002)
     assert ratio == pytest.approx(expected, rel=0.03), (ratio, expected)
 

@@ -122,7 +122,13 @@ def test_estimates_match_the_offline_model(domain):
         np.mean([true.stall_fraction for true in instants]), abs=0.03)
     # The last two seconds of strip markers (about 5 % of the span stalls
     # over a cycle here, so some of them show separated strips).
-    red = [check_strip_markers(array, model, flight, wrench) for _, array in strips[-20:]]
+    # The markers of the last 20 instants whose wrench came (a busy machine
+    # may end the flight before the last ones' wrench arrived).
+    stamped = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in wrench}
+    shown = [array for _, array in strips if (array.markers[0].header.stamp.sec,
+                                              array.markers[0].header.stamp.nanosec) in stamped]
+    assert len(shown) >= 20, (len(shown), len(strips))
+    red = [check_strip_markers(array, model, flight, wrench) for array in shown[-20:]]
     assert max(red) > 0
     # Diagnostics: tracker locked at the true frequency, inputs OK.
     # The last diagnostics of the flight (one published after it says the
