@@ -152,10 +152,15 @@ def body_axes(result: CycleResult, angle_of_attack: float) -> dict[str, float]:
 def electrical_power(cfg: Config, shaft_power_w: float) -> float | None:
     """The battery's power for ``shaft_power_w`` where a drive is configured
     (drive.efficiency > 0): shaft / efficiency + idle [W]; else None."""
-    drive = cfg.drive
-    if drive.efficiency <= 0.0:
+    return drive_power(cfg.drive.efficiency, cfg.drive.idle_power_w, shaft_power_w)
+
+
+def drive_power(efficiency: float, idle_power_w: float, shaft_power_w: float) -> float | None:
+    """:func:`electrical_power` of a drive's two numbers (the estimator keeps
+    them, not the Config, for its per-sample path)."""
+    if efficiency <= 0.0:
         return None
-    return shaft_power_w / drive.efficiency + drive.idle_power_w
+    return shaft_power_w / efficiency + idle_power_w
 
 
 def with_electrical_power(cfg: Config, summary: dict) -> dict:

@@ -383,18 +383,17 @@ class StripModel:
         instants come at the flap rate):
         U*rho*c*dy/2 (q = V times it), and 0.5*rho*Cdf*c*dy (dDf = it times
         Vx^2, Eqs. 35-36, Re on the local chord and U)."""
-        p = self.params
-        if isinstance(airspeed, np.ndarray):  # a batch of instants (n, 1): not kept
-            log10_re = np.log10(p.density * airspeed / p.viscosity) + self._log10_chord
-            return (airspeed * self._half_rho_c_dy,
-                    self._half_rho_c_dy * skin_friction_coefficient(log10_re))
+        batch = isinstance(airspeed, np.ndarray)  # a batch of instants (n, 1): not kept
         cached = self._airspeed_terms
-        if cached is not None and cached[0] == airspeed:
+        if not batch and cached is not None and cached[0] == airspeed:
             return cached[1], cached[2]
-        log10_re = math.log10(p.density * airspeed / p.viscosity) + self._log10_chord
+        p = self.params
+        log10 = np.log10 if batch else math.log10
+        log10_re = log10(p.density * airspeed / p.viscosity) + self._log10_chord
         friction = self._half_rho_c_dy * skin_friction_coefficient(log10_re)
         dynamic = airspeed * self._half_rho_c_dy
-        self._airspeed_terms = (airspeed, dynamic, friction)
+        if not batch:
+            self._airspeed_terms = (airspeed, dynamic, friction)
         return dynamic, friction
 
     def _terms_of_frequency(self, airspeed: float, frequency_hz: float):

@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 from orni_aero.flap_sources import flap_messages
 from orni_aero.onboard.inputs import mavlink_messages
 from orni_aero.sources.autopilot_clock import AutopilotClock
+from orni_aero.sources.vehicle import MAV_AUTOPILOT_INVALID
 
 # MAVLink constants (common.xml), as pymavlink's dialects define them.
 MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_RESULT = {0: "accepted", 1: "temporarily rejected", 2: "denied", 3: "unsupported",

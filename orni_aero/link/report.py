@@ -41,10 +41,10 @@ def problems(link, now: float) -> list[tuple[int, str]]:
     an autopilot that answers none of the node's commands. ``now``:
     wall-clock seconds."""
     autopilot, rates = link.autopilot, link.rates
-    problems = []
+    found = []
     bad = link.bad_rate.rate(now)
     if bad > PROBLEM_RATE_HZ:
-        problems.append((1, f"the link carries garbage: {bad:.0f} bad records a second "
+        found.append((1, f"the link carries garbage: {bad:.0f} bad records a second "
                             "(another sender on the port, a wrong baud rate, radio noise)"))
     echoes = link.echo_rate.rate(now)
     if echoes > PROBLEM_RATE_HZ:
@@ -52,23 +52,23 @@ def problems(link, now: float) -> list[tuple[int, str]]:
         slow = [f"{r.message} at {rates[r.message].rate(now):.0f} of {r.rate_hz:g} Hz"
                 for r in autopilot.streams.requests if r.message in rates
                 and rates[r.message].rate(now) < COLLAPSED_SHARE * r.rate_hz]
-        problems.append((2, f"{echoes:.0f} messages a second that the node sent come "
+        found.append((2, f"{echoes:.0f} messages a second that the node sent come "
                             f"back (mavlink.forward_url {link.forward_url} loops to the "
                             "link?): dropped" + (f"; {', '.join(slow)}" if slow else "")))
     forward = link.forward
     if forward is not None and forward.exposed and forward.to_autopilot:
-        problems.append((1, exposed_forward(forward.url)))
+        found.append((1, exposed_forward(forward.url)))
     mismatch = link.signing.problem() if link.signing is not None else None
     if mismatch is not None:
-        problems.append(mismatch)
+        found.append(mismatch)
     heard_for = now - autopilot.target_since
     if mismatch is None and autopilot.request_streams and heard_for > ANSWER_WITHIN_S \
             and not autopilot.acks and not autopilot.timesync_answers:
-        problems.append((1, f"the autopilot answered none of the node's commands in "
+        found.append((1, f"the autopilot answered none of the node's commands in "
                             f"{heard_for:.0f} s (no stream request acknowledged, no "
                             "TIMESYNC answered): does it reject them, e.g. enforcing "
                             "MAVLink 2 signing?"))
-    return problems
+    return found
 
 
 def status(link, now: float) -> tuple[int, str, dict[str, str]]:

@@ -29,6 +29,7 @@ from orni_aero.aero.model import (
     KinematicState,
 )
 from orni_aero.aircraft import (
+    drive_power,
     kinematics_from_config,
     model_from_config,
     weight_n,
@@ -654,8 +655,7 @@ class AeroEstimator:
             mean_forces=self._mean_forces(cycle, scale, incidence), measured_mean=measured,
             calibration=calibration, lift_scale=scale, weight_n=self.calibration.weight_n,
             lift_factor_applied=applied,
-            power_electrical=(cycle.power_mech / self._drive[0] + self._drive[1]
-                              if self._drive[0] > 0.0 else None))
+            power_electrical=drive_power(*self._drive, cycle.power_mech))
         self.last_refusal = None
         return self.last_estimate
 
@@ -797,8 +797,6 @@ class AeroEstimator:
                 and now - self.flap.time <= self._flap_error_timeout)
 
 
-#: Each input kind's AeroEstimator method and its value as the method's
-#: arguments after the time (the inputs' table, onboard/inputs.py).
 def complete_instants(estimates: list[Estimate], counters: Counters) -> list[Estimate | Refusal]:
     """The deferred instants of ``estimates`` evaluated at once (by model:
     ``StripModel.instants``), each estimate completed as
@@ -827,5 +825,7 @@ def complete_instants(estimates: list[Estimate], counters: Counters) -> list[Est
     return out
 
 
+#: Each input kind's AeroEstimator method and its value as the method's
+#: arguments after the time (the inputs' table, onboard/inputs.py).
 _INPUT_METHODS = {i.kind: (getattr(AeroEstimator, i.estimator_method), i.arguments)
                   for i in INPUTS}

@@ -175,7 +175,8 @@ class TlogRecords:
             msg = self.mav.decode(bytearray(buffer[at + 8:end]))
         except Exception:  # a checksum or an id it rejects: pymavlink's to count
             return None
-        if msg.get_type() in ("BAD_DATA",) or msg.get_type().startswith("UNKNOWN_"):
+        mtype = msg.get_type()
+        if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN_"):
             return None
         msg._timestamp = _TIMESTAMP.unpack_from(buffer, at)[0] * 1.0e-6
         self._at = end
