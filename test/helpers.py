@@ -249,9 +249,12 @@ class Flight:
             self.velocity.publish(climb)
 
     def fly(self, seconds: float, rate: float = 200.0, clock=None, air_every: int = 1,
-            **kwargs) -> None:
+            until=None, **kwargs) -> None:
         """Publish in real time, stamped with the peer's clock (or ``clock``);
-        airspeed and imu with every ``air_every``-th flap sample."""
+        airspeed and imu with every ``air_every``-th flap sample; at most
+        ``seconds``, and where ``until()`` (asked every 50 samples) holds
+        sooner, no longer: one flight, without the collector's pass that a
+        second call would let in between."""
         now = clock or (lambda: peer_now(self.peer))
         if self.t0 is None:
             self.t0 = now()
@@ -266,6 +269,8 @@ class Flight:
         gc.disable()
         try:
             while time.monotonic() < end:
+                if until is not None and count % 50 == 0 and until():
+                    break
                 self.last_sent = now()
                 self.send(self.last_sent, air_data=count % air_every == 0, **kwargs)
                 count += 1

@@ -62,9 +62,7 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
             return sum(stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec) < now
                        for _, m in means)
 
-        end = time.monotonic() + 30.0
-        while time.monotonic() < end and standard_means() < 10 + 2:
-            flight.fly(0.2)
+        flight.fly(30.0, until=lambda: standard_means() >= 10 + 2)
         # Paired by stamp, not by arrival: the node may lag the peer on a
         # busy machine, and a cycle mean spans the cycle before its stamp.
         first_air = peer_now(peer)

@@ -64,11 +64,10 @@ def test_estimates_match_the_offline_model(domain):
         strips = peer.collect(MarkerArray, "aero/strips")
         diagnostics = peer.collect(DiagnosticArray, "/diagnostics")
         connect(peer, flight, ["aero/wrench", "aero/wind_wrench", "/diagnostics"])
-        flight.fly(5.0)
-        # Longer where a busy machine let the node (or this peer) fall behind.
-        end = time.monotonic() + 10.0
-        while time.monotonic() < end and min(len(wrench), len(wind)) < 700:
-            flight.fly(0.5)
+        # 5 s, longer (one flight) where a busy machine let the node fall behind.
+        start = time.monotonic()
+        flight.fly(15.0, until=lambda: time.monotonic() - start >= 5.0
+                   and min(len(wrench), len(wind)) >= 700)
         peer.spin(0.3)
     finally:
         peer.close()
