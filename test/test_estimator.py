@@ -242,6 +242,35 @@ def test_a_configured_value_standing_in_for_a_stale_input_is_a_warn_naming_it():
     assert "air data stale: density from air.density_kg_m3" in message
 
 
+def test_each_input_counts_its_own_invalid_samples():
+    """A refused sample is counted under its input, in the inputs status and
+    the replay summary's kinds (an invalid sideslip was once counted as an
+    invalid imu sample)."""
+    from orni_aero.onboard.diagnostics import inputs_status
+
+    estimator = AeroEstimator(load_config())
+    bad = {"sideslip": [(estimator.sideslip_sample, (math.nan,)),
+                        (estimator.sideslip_sample, (math.radians(95.0),))],
+           "attitude": [(estimator.pitch_sample, (math.inf,))],
+           "accel": [(estimator.accel_sample, (0.0, 0.0, 1e4))],
+           "climb": [(estimator.velocity_sample, (math.nan,))],
+           "airspeed": [(estimator.airspeed_sample, (-3.0,))],
+           "battery": [(estimator.battery_sample, (-1.0, 2.0))],
+           "pressure": [(estimator.air_data_sample, (500.0, 20.0))],
+           "temperature": [(estimator.air_data_sample, (None, 120.0)),
+                           (estimator.air_data_sample, (None, math.nan))]}
+    for calls in bad.values():
+        for method, arguments in calls:
+            assert method(1.0, *arguments) is False
+    assert estimator.sideslip_sample(1.0, math.radians(3.0))  # a good one is not counted
+    values = inputs_status(estimator.snapshot(1.0))[3]
+    for kind, calls in bad.items():
+        assert values[f"invalid {kind} samples"] == str(len(calls)), kind
+    assert "invalid imu samples" not in values
+    # The good temperature of the bad pressure's sample was kept.
+    assert estimator.latest["temperature"].value == 20.0
+
+
 def test_density_from_pressure_and_temperature():
     assert density_from_air_data(101325.0, 15.0) == pytest.approx(1.225, rel=1e-3)
     cfg = load_config()

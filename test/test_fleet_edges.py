@@ -315,11 +315,25 @@ def test_an_existing_file_as_out_is_said_to_be_a_file(tmp_path):
     assert taken.read_text() == "a file\n"
 
 
-@pytest.mark.parametrize("delay", [1.0, 2.0])
-def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(delay):
-    """Item 17's first: Ctrl-C in `local:N`'s startup."""
+@pytest.mark.parametrize(("moment", "delay"), [("importing", 0.3), ("cluster", 0.0),
+                                              ("cluster", 0.3), ("cluster", 1.0)])
+def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(moment, delay):
+    """Item 17's first: Ctrl-C in `local:N`'s startup, while the command
+    imports, and ``delay`` after the cluster's first process starts (its
+    workers still starting: Dask's atexit hook printed an AssertionError
+    there; timed from the process, not the clock, the test finds that
+    window on a fast machine as on a slow one)."""
+    import psutil
+
     proc = subprocess.Popen([*ORNI_AERO, "optimize", "--scheduler", "local:2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    started = []
+    if moment == "cluster":
+        end = time.monotonic() + 60
+        while not started and proc.poll() is None and time.monotonic() < end:
+            started = children_of(proc.pid)
+            time.sleep(0.01)
+        assert started, "no cluster process started"
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -327,6 +341,9 @@ def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(delay):
     # handler in place: a shell says 130 of both.
     assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, err)
     assert "Traceback" not in err, err
+    time.sleep(1.0)
+    assert not [pid for pid in started if psutil.pid_exists(pid)
+                and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]  # none outlives it
 
 
 def test_a_flight_queued_on_a_dying_worker_is_no_culprit(tmp_path):

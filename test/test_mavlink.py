@@ -275,16 +275,17 @@ def test_make_log_and_replay_commands_fly_the_configured_stroke(tmp_path):
         assert abs(float(r["thrust_mean_n"]) - expected.thrust) / scale < 0.05
 
 
-def rewrite_flap_samples(path, change) -> None:
+def rewrite_flap_samples(path, change, message_ids=(36, 251)) -> None:
     """Re-encode the flap messages of a .tlog with pymavlink: ``change(n,
-    msg)`` may alter the n-th (servo outputs or named value) in place."""
+    msg)`` may alter the n-th (servo outputs or named value, or the messages
+    of ``message_ids``) in place."""
     from pymavlink.dialects.v20 import ardupilotmega as mavlink2
     parser = mavlink2.MAVLink(None)
     parser.robust_parsing = True
     encoder = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
     out, n = [], 0
     for stamp, packet in split_records(path.read_bytes()):
-        if message_id(packet) in (36, 251):  # SERVO_OUTPUT_RAW, NAMED_VALUE_FLOAT
+        if message_id(packet) in message_ids:  # SERVO_OUTPUT_RAW, NAMED_VALUE_FLOAT
             msg = parser.parse_char(packet)
             change(n, msg)
             n += 1
@@ -307,8 +308,15 @@ def test_spikes_in_a_log_never_become_estimates(tmp_path):
         if n in bad:
             msg.value = bad[n]
     rewrite_flap_samples(path, spike)
+
+    def bad_attitude(n, msg):  # counted as the attitude's, no other input's
+        if n in (10, 20, 30):
+            msg.pitch = math.nan
+    rewrite_flap_samples(path, bad_attitude, message_ids=(30,))  # ATTITUDE
     result = replay(str(path), cfg, "named:FLAP")
     assert result.summary["rejected_flap_samples"] == len(bad)
+    invalid = result.summary["invalid_samples"]
+    assert invalid["attitude"] == 3 and sum(invalid.values()) == 3, invalid
     assert result.summary["tracker_restarts"] == 0
     rows = result.rows
     ok = [i for i, status in enumerate(rows["status"]) if status == "ok"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.inputs import INPUTS as INPUT_TABLE
 from orni_aero.onboard.tracker import TrackerState, samples_a_cycle
 
@@ -77,9 +78,8 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
     c = snapshot.counters
     values.update({"rejected flap samples": str(c.rejected_flap),
                    "flap samples missing (gaps in their stamps)": str(c.missing_flap),
-                   "invalid airspeed samples": str(c.invalid_airspeed),
-                   "invalid imu samples": str(c.invalid_imu),
-                   "invalid velocity samples": str(c.invalid_velocity),
+                   **{f"invalid {i.kind} samples": str(c.invalid[i.kind])
+                      for i in INPUT_TABLE if i.kind != FLAP},
                    "model failures": str(c.model_failures),
                    "tracker restarts": str(snapshot.tracker_restarts)})
     # A configured value standing in for an input that came and went stale

@@ -194,11 +194,9 @@ class Estimate:
 class Counters:
     flap_samples: int = 0
     rejected_flap: int = 0
-    invalid_airspeed: int = 0
-    invalid_imu: int = 0
-    invalid_velocity: int = 0
-    invalid_air_data: int = 0
-    invalid_battery: int = 0
+    #: Samples refused as invalid (non-finite, out of range), by input kind
+    #: (events.AIRSPEED ...; the flap angle's are rejected_flap).
+    invalid: Counter = field(default_factory=Counter)
     cycle_evaluations: int = 0
     estimates: int = 0
     refused: int = 0
@@ -380,7 +378,7 @@ class AeroEstimator:
             self.rates["airspeed"].note(time)
         self.latest[AIRSPEED] = Sample(airspeed, time, ok)
         if not ok:
-            self.counters.invalid_airspeed += 1
+            self.counters.invalid[AIRSPEED] += 1
         return ok
 
     def pitch_sample(self, time: float, pitch: float) -> bool:
@@ -389,7 +387,7 @@ class AeroEstimator:
             self.rates["imu"].note(time)
             self.latest[ATTITUDE] = Sample(pitch, time, True)
         else:
-            self.counters.invalid_imu += 1
+            self.counters.invalid[ATTITUDE] += 1
         return ok
 
     def sideslip_sample(self, time: float, sideslip: float) -> bool:
@@ -400,7 +398,7 @@ class AeroEstimator:
         if ok:
             self.latest[SIDESLIP] = Sample(sideslip, time, True)
         else:
-            self.counters.invalid_imu += 1
+            self.counters.invalid[SIDESLIP] += 1
         return ok
 
     def sideslip_at(self, now: float) -> float | None:
@@ -416,7 +414,7 @@ class AeroEstimator:
         if ok:
             self.latest[CLIMB] = Sample(climb_rate, time, True)
         else:
-            self.counters.invalid_velocity += 1
+            self.counters.invalid[CLIMB] += 1
         return ok
 
     def accel_sample(self, time: float, x: float, y: float, z: float) -> bool:
@@ -428,7 +426,7 @@ class AeroEstimator:
         ok = (math.isfinite(x + y + z) and math.isfinite(time)
               and max(abs(x), abs(y), abs(z)) < 50 * STANDARD_GRAVITY)
         if not ok:
-            self.counters.invalid_imu += 1
+            self.counters.invalid[ACCEL] += 1
             return False
         self.latest[ACCEL] = Sample((x, y, z), time, True)
         estimate = self.last_estimate
@@ -466,7 +464,7 @@ class AeroEstimator:
         ok = (math.isfinite(voltage) and math.isfinite(current) and math.isfinite(time)
               and 0.0 < voltage < 1000.0 and abs(current) < 1000.0)
         if not ok:
-            self.counters.invalid_battery += 1
+            self.counters.invalid[BATTERY] += 1
             return False
         self.latest[BATTERY] = Sample((voltage, current), time, True)
         self._electrical.add(time, (voltage * current,))
@@ -478,18 +476,16 @@ class AeroEstimator:
     def air_data_sample(self, time: float, pressure_pa: float | None = None,
                         temperature_c: float | None = None) -> bool:
         ok = True
-        if pressure_pa is not None:
-            good = math.isfinite(pressure_pa) and 1e3 < pressure_pa < 2e5
-            ok &= good
-            if good:
-                self.latest[PRESSURE] = Sample(pressure_pa, time, True)
-        if temperature_c is not None:
-            good = math.isfinite(temperature_c) and -90.0 < temperature_c < 90.0
-            ok &= good
-            if good:
-                self.latest[TEMPERATURE] = Sample(temperature_c, time, True)
-        if not ok:
-            self.counters.invalid_air_data += 1
+        for kind, value, good in (
+                (PRESSURE, pressure_pa, lambda p: 1e3 < p < 2e5),
+                (TEMPERATURE, temperature_c, lambda c: -90.0 < c < 90.0)):
+            if value is None:
+                continue
+            if math.isfinite(value) and good(value):
+                self.latest[kind] = Sample(value, time, True)
+            else:
+                ok = False
+                self.counters.invalid[kind] += 1
         return ok
 
     # -- what the other inputs say now ---------------------------------------
@@ -781,7 +777,9 @@ class AeroEstimator:
             climb_fresh=self.climb_fresh(now),
             imu_heard=heard[ATTITUDE], air_data_heard=heard[PRESSURE] or heard[TEMPERATURE],
             climb_heard=heard[CLIMB],
-            counters=dataclasses.replace(self.counters),
+            # The counts as of now (their Counters copied: the estimator goes on).
+            counters=dataclasses.replace(self.counters, invalid=Counter(self.counters.invalid),
+                                         refusals=Counter(self.counters.refusals)),
             tracker_restarts=self.tracker.restarts,
             last_flap_estimate=self.last_flap_estimate, last_estimate=estimate,
             last_refusal=self.last_refusal,

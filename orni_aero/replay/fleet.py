@@ -178,12 +178,21 @@ class Fleet:
             # queued flight with it.
             dask.config.set({"distributed.scheduler.allowed-failures": RETRIES,
                              "distributed.scheduler.worker-saturation": 1.0})
+            from distributed.deploy.spec import SpecCluster
+            started = set(SpecCluster._instances)
             try:
                 self.cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1,
                                             processes=True, dashboard_address=":0",
                                             silence_logs=logging.CRITICAL + 1)
             except BaseException:
-                self._close_cluster()
+                # Interrupted in its start (Ctrl-C), the cluster is no
+                # attribute of ours yet, but Dask's atexit hook would close it
+                # and print the AssertionError of a worker still starting:
+                # closed here, quietly, and taken off that hook's list.
+                for cluster in set(SpecCluster._instances) - started:
+                    with contextlib.suppress(Exception):
+                        cluster.close(timeout=10)
+                    SpecCluster._instances.discard(cluster)
                 raise
             address = self.cluster.scheduler_address
         else:
