@@ -104,8 +104,10 @@ def test_bridge_and_node_agree_with_the_offline_replay(tmp_path, domain):
     write_tlog(str(log), cfg, [Segment(5.0, (4.0, 4.0), (7.0, 7.0)),
                                Segment(3.0, (4.0, 5.0), (7.0, 8.0))],
                flap_source="named:FLAP", flap_rate_hz=200.0, seed=5)
-    wrench, mean, _ = replay_through_bridge(domain, log, "-p", "mavlink.flap_source:=named:FLAP",
-                                            "-p", "mavlink.replay_rate:=2.0")
+    # At real time, as a flight comes: at twice it, under the harshest load
+    # (tools/ros_load.py), aero_node's input thread took the time its
+    # sim-time timer needed, and 10 cycle means came of 80.
+    wrench, mean, _ = replay_through_bridge(domain, log, "-p", "mavlink.flap_source:=named:FLAP")
     assert_close_to_the_offline_replay(wrench, mean, replay(str(log), cfg, "named:FLAP"),
                                        steady_until=5.0)
 
