@@ -87,3 +87,38 @@ def test_an_airspeed_without_a_trim_is_refused_with_the_reason():
     with pytest.raises(InputError, match=r"does not trim at 7 m/s.*thrust >= body drag.*"
                        r"--airspeed"):
         demo_trim(load_config(overrides=CONFIG), 7.0)
+
+
+@pytest.mark.parametrize("said", ["unknown", "0.000"])  # this node's; an older one's
+def test_an_acquiring_tracker_before_the_first_estimate_is_no_glide_in_the_rows(said):
+    """The demo's rows from what came over ROS: a diagnostics array stamped
+    before the first estimate, of a tracker still acquiring (as a busy
+    machine orders them), gives no frequency, not a glide's 0 (seen once
+    under the harshest load); the means' tracked frequency decides."""
+    pytest.importorskip("rclpy")
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import WrenchStamped
+    from std_msgs.msg import Float64
+
+    from orni_aero.nodes.demo import _as_result
+
+    def stamped(message, t):
+        message.header.stamp = Time(sec=100 + int(t), nanosec=int(round(t % 1 * 1e9)))
+        return message
+
+    acquiring = DiagnosticStatus(name="aero_node: flap tracker", values=[
+        KeyValue(key="state", value="acquiring"), KeyValue(key="frequency [Hz]",
+                                                           value=said)])
+    data = {topic: [] for topic in ("aero/wind_wrench_mean", "aero/wrench_mean",
+                                    "aero/measured_wrench_mean", "aero/power",
+                                    "aero/stall_fraction", "aero/power_mean",
+                                    "aero/lift_to_weight")}
+    data["/diagnostics"] = [stamped(DiagnosticArray(status=[acquiring]), 0.5)]
+    data["aero/wind_wrench"] = [stamped(WrenchStamped(), 1.0 + 0.01 * i) for i in range(20)]
+    data["aero/wind_wrench_mean"] = [stamped(WrenchStamped(), 1.1)]
+    data["aero/flap_frequency"] = [Float64(data=4.0)]
+    rows = _as_result(data).rows
+    assert all(math.isnan(f) for f in rows["frequency_hz"][:10])  # before the first mean
+    assert rows["frequency_hz"][10:] == [4.0] * 10
+    assert "gliding" not in rows["tracker"]

@@ -242,6 +242,29 @@ def test_a_configured_value_standing_in_for_a_stale_input_is_a_warn_naming_it():
     assert "air data stale: density from air.density_kg_m3" in message
 
 
+def test_the_tracker_status_says_no_frequency_while_acquiring():
+    """Before a stroke is found the frequency is unknown, not 0 (a glide's):
+    the demo once took an acquiring tracker's 0.000 for a glide."""
+    from orni_aero.onboard.diagnostics import tracker_status
+
+    estimator = AeroEstimator(load_config())
+    flight = synthesize([Segment(4.0, (4.0, 4.0))], seed=2)
+    now = None
+    for t, angle, speed in zip(flight.time, flight.flap_angle, flight.airspeed, strict=True):
+        estimator.airspeed_sample(t, speed)
+        estimator.flap_sample(t, angle)
+        now = float(t)
+        if now > 0.1:
+            break
+    name, level, message, values = tracker_status(estimator.snapshot(now))
+    assert values["state"] == "acquiring" and level == 1, message
+    assert values["frequency [Hz]"] == "unknown" and values["amplitude [deg]"] == "unknown"
+    feed_flight(estimator, flight)
+    values = tracker_status(estimator.snapshot(float(flight.time[-1])))[3]
+    assert values["state"] == "locked" and float(values["frequency [Hz]"]) == \
+        pytest.approx(4.0, rel=0.01)
+
+
 def test_each_input_counts_its_own_invalid_samples():
     """A refused sample is counted under its input, in the inputs status and
     the replay summary's kinds (an invalid sideslip was once counted as an

@@ -208,7 +208,13 @@ def _tracker(diagnostics) -> tuple[str, float] | None:
     values = _status_values(diagnostics, "aero_node: flap tracker")
     if values is None:
         return None
-    return values.get("state", "?"), float(values.get("frequency [Hz]", "nan"))
+    state = values.get("state", "?")
+    try:
+        frequency = float(values.get("frequency [Hz]", "nan"))
+    except ValueError:  # "unknown"
+        frequency = math.nan
+    # Acquiring, no stroke is found yet: its frequency is none, not a glide's 0.
+    return state, math.nan if state == "acquiring" else frequency
 
 
 def _lift_factor(diagnostics) -> float | None:

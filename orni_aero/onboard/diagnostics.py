@@ -217,6 +217,12 @@ def tracker_status(snapshot: EstimatorSnapshot) -> Status:
               "amplitude [deg]": f"{math.degrees(flap.amplitude):.2f}",
               "mean [deg]": f"{math.degrees(flap.mean_angle):.2f}",
               "phase [deg]": f"{math.degrees(flap.phase):.1f}"}
+    if flap.state is TrackerState.ACQUIRING:
+        # No stroke found yet: its frequency is no zero (that is a glide's),
+        # nor its amplitude, mean and phase anything measured.
+        values.update({key: "unknown" for key in ("frequency [Hz]", "frequency 1-sigma [Hz]",
+                                                  "amplitude [deg]", "mean [deg]",
+                                                  "phase [deg]")})
     if flap.state is TrackerState.LOCKED:
         return (name, OK, "locked", values)
     if flap.state is TrackerState.GLIDING:
