@@ -179,10 +179,10 @@ def test_a_ground_stations_tlog_replayed_agrees_with_what_was_computed_onboard(d
     # Each name compared (at 2 Hz over 7 s: 14 values, but a busy machine
     # may let the node estimate less of the flight), six values in all.
     assert sum(c["compared"] for c in onboard.values()) >= 6, onboard
-    for name, c in onboard.items():
-        assert c["compared"] >= 1, (name, c)
-        assert c["unmatched"] <= 2, (name, c)  # the first, before the replay's lock
-        assert c["largest_relative"] < 1e-6, (name, c)
+    for name, c in onboard.items():  # every name's comparison said on a failure
+        assert c["compared"] >= 1, (name, onboard)
+        assert c["unmatched"] <= 2, (name, onboard)  # the first, before the replay's lock
+        assert c["largest_relative"] < 1e-6, (name, onboard)
     # The CSV carries each onboard value beside the replay's: a row each.
     import csv
     with open(beside) as f:
