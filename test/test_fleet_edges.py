@@ -315,17 +315,25 @@ def test_an_existing_file_as_out_is_said_to_be_a_file(tmp_path):
     assert taken.read_text() == "a file\n"
 
 
-@pytest.mark.parametrize(("moment", "delay"), [("importing", 0.3), ("cluster", 0.0),
-                                              ("cluster", 0.3), ("cluster", 1.0)])
-def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(moment, delay):
+@pytest.mark.parametrize(("moment", "delay", "stop"), [
+    ("importing", 0.3, signal.SIGINT), ("cluster", 0.0, signal.SIGINT),
+    ("cluster", 0.3, signal.SIGINT), ("cluster", 1.0, signal.SIGINT),
+    ("cluster", 0.0, signal.SIGTERM)])
+def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(moment, delay, stop,
+                                                                        tmp_path):
     """Item 17's first: Ctrl-C in `local:N`'s startup, while the command
     imports, and ``delay`` after the cluster's first process starts (its
     workers still starting: Dask's atexit hook printed an AssertionError
-    there; timed from the process, not the clock, the test finds that
-    window on a fast machine as on a slow one)."""
+    there, a spawned worker whose semaphore was gone a FileNotFoundError;
+    timed from the process, not the clock, the test finds that window on a
+    fast machine as on a slow one). SIGTERM the same, to a campaign: 143
+    and its summary."""
     import psutil
 
-    proc = subprocess.Popen([*ORNI_AERO, "optimize", "--scheduler", "local:2"],
+    summary = tmp_path / "flights.csv"
+    command = (["optimize"] if stop == signal.SIGINT else
+               ["replay", *long_flights(tmp_path, 1, seconds=2.0), "--summary", str(summary)])
+    proc = subprocess.Popen([*ORNI_AERO, *command, "--scheduler", "local:2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     started = []
     if moment == "cluster":
@@ -335,12 +343,14 @@ def test_ctrl_c_while_a_local_cluster_starts_is_130_without_a_traceback(moment, 
             time.sleep(0.01)
         assert started, "no cluster process started"
     time.sleep(delay)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    proc.send_signal(stop)
+    out, err = proc.communicate(timeout=60)
     # 130, or the signal's own death where Dask's startup had the default
     # handler in place: a shell says 130 of both.
-    assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, err)
+    assert proc.returncode in (128 + stop, -stop), (proc.returncode, err)
     assert "Traceback" not in err, err
+    if stop == signal.SIGTERM:
+        assert "interrupted (SIGTERM)" in out and summary.exists(), out + err
     time.sleep(1.0)
     assert not [pid for pid in started if psutil.pid_exists(pid)
                 and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]  # none outlives it

@@ -476,12 +476,11 @@ class AeroEstimator:
     def air_data_sample(self, time: float, pressure_pa: float | None = None,
                         temperature_c: float | None = None) -> bool:
         ok = True
-        for kind, value, good in (
-                (PRESSURE, pressure_pa, lambda p: 1e3 < p < 2e5),
-                (TEMPERATURE, temperature_c, lambda c: -90.0 < c < 90.0)):
+        for kind, value, low, high in ((PRESSURE, pressure_pa, 1e3, 2e5),
+                                       (TEMPERATURE, temperature_c, -90.0, 90.0)):
             if value is None:
                 continue
-            if math.isfinite(value) and good(value):
+            if math.isfinite(value) and low < value < high:
                 self.latest[kind] = Sample(value, time, True)
             else:
                 ok = False

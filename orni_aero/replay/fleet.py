@@ -75,8 +75,9 @@ def parse_scheduler(text: str) -> tuple[str, int]:
 def _quiet_dask_logs() -> None:
     """Dask's own log lines (a lost connection's tracebacks, reconnection
     attempts) are not this command's output: what went wrong is said once,
-    by the command."""
-    families = ("distributed", "tornado", "bokeh")
+    by the command. Its event loop's too (asyncio: a task's exception never
+    retrieved, as a LocalCluster interrupted in its start is torn down)."""
+    families = ("distributed", "tornado", "bokeh", "asyncio")
     # Dask's configuration gives some of its loggers levels of their own
     # (distributed.client: warning): each one set, not the family's only.
     for name in [*families, *logging.root.manager.loggerDict]:
@@ -151,6 +152,60 @@ def _flat_schema(schema, prefix: str = ""):
             yield f"{prefix}{name}", value
 
 
+HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """Within the block, SIGINT, SIGTERM and SIGHUP are held: the list it
+    gives gets the first, and the caller gives it to the handlers from
+    before once the block is done (a second one is taken at once). A
+    LocalCluster interrupted in its start leaves processes half started,
+    which print tracebacks of their own (a spawned worker whose semaphore its
+    parent unlinked, a nanny that failed to start): started whole, it closes
+    cleanly. Outside the main thread (no signal handlers there) nothing is
+    held."""
+    held: list[int] = []
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield held
+        return
+    previous = {s: signal.getsignal(s) for s in HELD_SIGNALS}
+
+    def hold(signum, frame):
+        if held:  # a second one: taken now, by the handler from before
+            for s, before in previous.items():
+                signal.signal(s, before)
+            signal.raise_signal(signum)
+            return
+        held.append(signum)
+    for s in HELD_SIGNALS:
+        signal.signal(s, hold)
+    try:
+        yield held
+    finally:
+        for s, before in previous.items():
+            signal.signal(s, before)
+
+
+def _start_local_cluster(local_cluster, workers: int):
+    """A LocalCluster of ``workers`` processes. Interrupted in its start (a
+    second Ctrl-C), the cluster is no attribute of anyone's yet, but Dask's
+    atexit hook would close it and print the AssertionError of a worker still
+    starting: it is closed here, quietly, and taken off that hook's list."""
+    from distributed.deploy.spec import SpecCluster
+    before = set(SpecCluster._instances)
+    try:
+        return local_cluster(n_workers=workers, threads_per_worker=1, processes=True,
+                             dashboard_address=":0", silence_logs=logging.CRITICAL + 1)
+    except BaseException:
+        for cluster in set(SpecCluster._instances) - before:
+            SpecCluster._instances.discard(cluster)  # first: a further Ctrl-C
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=10)
+        raise
+
+
 class Fleet:
     """A Dask client on ``scheduler`` (an address, or ``local:N``), used as a
     context: the LocalCluster it started, if any, is closed after. Before it
@@ -178,22 +233,11 @@ class Fleet:
             # queued flight with it.
             dask.config.set({"distributed.scheduler.allowed-failures": RETRIES,
                              "distributed.scheduler.worker-saturation": 1.0})
-            from distributed.deploy.spec import SpecCluster
-            started = set(SpecCluster._instances)
-            try:
-                self.cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1,
-                                            processes=True, dashboard_address=":0",
-                                            silence_logs=logging.CRITICAL + 1)
-            except BaseException:
-                # Interrupted in its start (Ctrl-C), the cluster is no
-                # attribute of ours yet, but Dask's atexit hook would close it
-                # and print the AssertionError of a worker still starting:
-                # closed here, quietly, and taken off that hook's list.
-                for cluster in set(SpecCluster._instances) - started:
-                    with contextlib.suppress(Exception):
-                        cluster.close(timeout=10)
-                    SpecCluster._instances.discard(cluster)
-                raise
+            with _signals_held() as held:
+                self.cluster = _start_local_cluster(LocalCluster, local_workers)
+            if held:  # Ctrl-C (or SIGTERM, SIGHUP) while it started: now taken
+                self._close_cluster()
+                signal.raise_signal(held[0])
             address = self.cluster.scheduler_address
         else:
             probe_scheduler(address, connect_timeout)
