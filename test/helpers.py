@@ -205,6 +205,7 @@ class Flight:
         self.accelerometer = accelerometer
         self.t0 = None
         self.last_sent = None  # the time of the latest sample sent
+        self.sent = 0  # flap samples sent
 
     def true_angle(self, t: float) -> float:
         return A * math.sin(OMEGA * (t - self.t0) + 0.4)
@@ -274,6 +275,7 @@ class Flight:
                 self.last_sent = now()
                 self.send(self.last_sent, air_data=count % air_every == 0, **kwargs)
                 count += 1
+                self.sent += 1
                 next_send += 1.0 / rate
                 while time.monotonic() < next_send:
                     self.peer.spin_once()
@@ -308,14 +310,20 @@ class LiveAeroNode:
         connect(self.peer, self.flight, ["aero/wrench", "/diagnostics"])
 
     def fly_until_estimating(self, timeout: float = 8.0) -> None:
-        """Good samples until the last half second of them gave estimates
-        (after a restart the tracker needs a cycle or two to lock again)."""
+        """Good samples until most of the last half second's gave estimates
+        (after a restart the tracker needs a cycle or two to lock again). Of
+        the samples sent, not of a rate: under the harshest load this
+        process sends fewer than 200 a second."""
         end = time.monotonic() + timeout
+        windows = []
         while time.monotonic() < end:
+            sent = self.flight.sent
             got = self.outputs_during(self.flight.fly, 0.5)
-            if len(got) > 80:
+            windows.append((self.flight.sent - sent, len(got)))
+            if len(got) > 0.6 * windows[-1][0] > 0:
                 return
-        raise AssertionError("aero_node gave no estimates again:\n" + self.node.output())
+        raise AssertionError(f"aero_node gave no estimates again (sent, estimated each "
+                             f"half second: {windows}):\n" + self.node.output())
 
     def outputs_during(self, action, seconds: float, **kwargs) -> list:
         """The instantaneous wrenches that came of ``action(seconds, ...)``."""

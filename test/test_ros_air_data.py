@@ -39,6 +39,8 @@ from orni_aero.timing import stamp_seconds  # noqa: E402
 PRESSURE_PA, TEMPERATURE_C = 80_000.0, 35.0
 #: The gas constant of dry air [J/(kg K)], as the estimator's density law.
 R_AIR = 287.05
+#: The flap rate the density test flies at [Hz].
+RATE_HZ = 100.0
 
 
 @pytest.mark.parametrize("input_thread", ["true", "false"])
@@ -53,7 +55,12 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
         connect(peer, flight, ["aero/wrench_mean"])
         peer.wait_for(lambda: pressure.get_subscription_count() > 0
                       and temperature.get_subscription_count() > 0, 20, "air data inputs")
-        flight.fly(4.0)
+        # Flap samples at 100 Hz (25 a cycle, the tracker's needs twice over):
+        # at 200 Hz, under the harshest load, the executor mode's one thread
+        # fell behind the flap, airspeed and imu topics (600 messages a
+        # second) and its tracker locked only once the air data's pauses
+        # came. What is tested is the density, not the node's throughput.
+        flight.fly(4.0, rate=RATE_HZ)
         # Ten cycle means of the standard air (steady flight: they are
         # equal), however slowly a busy machine lets the node lock and
         # estimate (its executor mode under the harshest load: 11 in 22 s).
@@ -62,7 +69,7 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
             return sum(stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec) < now
                        for _, m in means)
 
-        flight.fly(30.0, until=lambda: standard_means() >= 10 + 2)
+        flight.fly(30.0, rate=RATE_HZ, until=lambda: standard_means() >= 10 + 2)
         # Paired by stamp, not by arrival: the node may lag the peer on a
         # busy machine, and a cycle mean spans the cycle before its stamp.
         first_air = peer_now(peer)
@@ -80,7 +87,7 @@ def test_air_data_on_its_topics_changes_the_density_and_the_lift(domain, input_t
             p.fluid_pressure, c.temperature = PRESSURE_PA, TEMPERATURE_C
             pressure.publish(p)
             temperature.publish(c)
-            flight.fly(0.1)
+            flight.fly(0.1, rate=RATE_HZ)
         before = [m.wrench.force.z for t, m in means
                   if stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec) < first_air]
         after = means_after()

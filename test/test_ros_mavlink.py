@@ -18,7 +18,7 @@ from orni_aero.synthetic.tlog import write_tlog
 pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from helpers import NodeProcess, RosPeer, installed  # noqa: E402
+from helpers import NodeProcess, RosPeer, installed, seconds_of  # noqa: E402
 
 
 def replay_through_bridge(domain, log, *bridge_args):
@@ -330,12 +330,16 @@ def test_a_fake_autopilot_drives_aero_node_alone_through_a_reboot(domain):
         peer.close()
         node.stop()
     assert ("SERVO_OUTPUT_RAW", 200.0) in [(n, r) for _, n, r in fake.interval_requests]
-    link = [s for _, array in diagnostics for s in array.status if s.name == "aero_node: mavlink"]
-    values = {kv.key: kv.value for kv in link[-1].values}
+    link = [(array.header, s) for _, array in diagnostics for s in array.status
+            if s.name == "aero_node: mavlink"]
+    header, status = link[-1]
+    values = {kv.key: kv.value for kv in status.values}
     # The rate the node measured is the rate the fake sent at (200 Hz asked;
-    # on a busy machine the fake's own thread sends fewer), over the last 2 s.
-    sent = [t for t, _ in fake.flap_samples]
-    sent_rate = sum(t > sent[-1] - 2.0 for t in sent) / 2.0
+    # on a busy machine the fake's own thread sends fewer, and in bursts),
+    # over the 2 s before that status (the node's RateMeter window; both on
+    # the wall clock).
+    said_at = seconds_of(header)
+    sent_rate = sum(said_at - 2.0 < t <= said_at for t, _ in fake.flap_samples) / 2.0
     assert sent_rate > 100.0
     assert float(values["rate SERVO_OUTPUT_RAW [Hz]"]) == pytest.approx(sent_rate, rel=0.15)
     assert values["time stamps"].startswith("autopilot time"), values
