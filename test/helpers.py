@@ -206,6 +206,7 @@ class Flight:
         self.t0 = None
         self.last_sent = None  # the time of the latest sample sent
         self.sent = 0  # flap samples sent
+        self.sent_stamps: list[tuple[int, int]] = []  # their stamps, in order
 
     def true_angle(self, t: float) -> float:
         return A * math.sin(OMEGA * (t - self.t0) + 0.4)
@@ -222,6 +223,7 @@ class Flight:
              stamp_time: float | None = None, air_data: bool = True) -> None:
         """One flap sample, and (when ``air_data``) airspeed and imu samples."""
         s = stamp(t if stamp_time is None else stamp_time)
+        self.sent_stamps.append((s.sec, s.nanosec))
         msg = JointState(name=["flap"],
                          position=[self.true_angle(t) if angle is None else angle])
         msg.header.stamp = s
@@ -332,6 +334,16 @@ class LiveAeroNode:
         action(seconds, **kwargs)
         self.peer.spin(0.05)
         return self.wrench[before:]
+
+    def estimates_of(self, action, seconds: float, **kwargs) -> list:
+        """The instantaneous wrenches of the samples ``action(seconds, ...)``
+        sent, paired by stamp: on a busy machine estimates of earlier samples
+        still arrive meanwhile, and are none of them."""
+        earlier = set(self.flight.sent_stamps)
+        first = len(self.flight.sent_stamps)
+        got = self.outputs_during(action, seconds, **kwargs)
+        sent = set(self.flight.sent_stamps[first:]) - earlier
+        return [(t, m) for t, m in got if (m.header.stamp.sec, m.header.stamp.nanosec) in sent]
 
     def status(self, name: str):
         """The named status of the next diagnostics array."""

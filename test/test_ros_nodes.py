@@ -191,8 +191,8 @@ def test_nan_and_infinite_flap_angles_are_rejected_never_published(live_aero_nod
     live = live_aero_node
     live.fly_until_estimating()
     rejected_before = int(live.values(INPUTS)["rejected flap samples"])
-    got = live.outputs_during(live.flight.fly, 0.3, angle=math.nan)
-    got += live.outputs_during(live.flight.fly, 0.2, angle=math.inf)
+    got = live.estimates_of(live.flight.fly, 0.3, angle=math.nan)
+    got += live.estimates_of(live.flight.fly, 0.2, angle=math.inf)
     assert got == []
     assert int(live.values(INPUTS)["rejected flap samples"]) >= rejected_before + 80
 
@@ -257,7 +257,7 @@ def test_stamps_going_backwards_are_rejected(live_aero_node):
     live = live_aero_node
     live.fly_until_estimating()
     rejected_before = int(live.values(INPUTS)["rejected flap samples"])
-    got = live.outputs_during(live.flight.fly, 0.2, stamp_time=peer_now(live.peer) - 0.1)
+    got = live.estimates_of(live.flight.fly, 0.2, stamp_time=peer_now(live.peer) - 0.1)
     assert got == []
     assert int(live.values(INPUTS)["rejected flap samples"]) > rejected_before + 20
 
@@ -268,7 +268,7 @@ def test_a_jump_of_the_time_base_restarts_the_tracker(live_aero_node):
     live = live_aero_node
     live.fly_until_estimating()
     restarts_before = int(live.values(INPUTS)["tracker restarts"])
-    got = live.outputs_during(live.flight.fly, 0.2, clock=lambda: time.time() + 0.4)
+    got = live.estimates_of(live.flight.fly, 0.2, clock=lambda: time.time() + 0.4)
     assert got == []
     assert live.status(TRACKER).level == b"\x01"
     assert int(live.values(INPUTS)["tracker restarts"]) > restarts_before
@@ -279,7 +279,7 @@ def test_stamps_from_the_future_are_rejected_and_counted(live_aero_node):
     counted, and said; none keeps an input fresh."""
     live = live_aero_node
     live.fly_until_estimating()
-    got = live.outputs_during(live.flight.fly, 0.5, clock=lambda: time.time() + 3600.0)
+    got = live.estimates_of(live.flight.fly, 0.5, clock=lambda: time.time() + 3600.0)
     assert got == []
     values = live.values(INPUTS)
     assert int(values["stamps from the future"]) > 50
