@@ -228,13 +228,17 @@ def test_invalid_airspeed_stops_estimates_with_an_error(live_aero_node, airspeed
     live = live_aero_node
     live.fly_until_estimating()
     lines_before = len(live.node.output().splitlines())
-    last_good = live.flight.last_sent
-    got = live.outputs_during(live.flight.fly, 0.4, airspeed=airspeed)
-    # Paired by stamp: estimates of the good samples before may still arrive
-    # on a busy machine; of the bad ones, at most what was in flight when it
-    # turned bad.
-    assert len([m for _, m in got if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-                > last_good + 1e-6]) <= 2
+    first = len(live.flight.sent_stamps)
+    got = live.estimates_of(live.flight.fly, 0.4, airspeed=airspeed)
+    bad = live.flight.sent_stamps[first:]
+    # Paired by stamp. A flap sample the node takes before the airspeed of
+    # its stamp meets the last good airspeed (one topic's messages are taken
+    # before another's; a busy machine delivers them in bursts), so the
+    # first few bad samples may have estimates; once the bad airspeed is
+    # taken, none: the estimated ones are the first of them, without a gap.
+    estimated = sorted((m.header.stamp.sec, m.header.stamp.nanosec) for _, m in got)
+    assert estimated == bad[:len(estimated)] and len(estimated) < len(bad) // 2, \
+        (len(estimated), len(bad))
     # Hundreds of bad samples, and not a log line for each.
     assert len(live.node.output().splitlines()) - lines_before <= 2
     inputs = live.status(INPUTS)
