@@ -410,6 +410,10 @@ def run_campaign_on(fleet: Fleet, logs: list[str], config: str | None, overrides
         try:
             for future in as_completed(futures):
                 take(future, futures[future], last_try=False)
+                # Its row is here: released, so that a worker dying later
+                # does not compute it again (beside a suspect, taking its
+                # deaths).
+                future.release()
             for log in suspects:  # alone, one at a time: the culprit ends its worker again
                 take(submit(log, 1), log, last_try=True)
         except Exception as exc:  # noqa: BLE001 - the scheduler went
