@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from orni_aero.onboard.events import FLAP
 from orni_aero.onboard.inputs import INPUTS as INPUT_TABLE
 from orni_aero.onboard.tracker import TrackerState, samples_a_cycle
 
@@ -78,8 +77,8 @@ def inputs_status(snapshot: EstimatorSnapshot) -> Status:
     c = snapshot.counters
     values.update({"rejected flap samples": str(c.rejected_flap),
                    "flap samples missing (gaps in their stamps)": str(c.missing_flap),
-                   **{f"invalid {i.kind} samples": str(c.invalid[i.kind])
-                      for i in INPUT_TABLE if i.kind != FLAP},
+                   **{f"invalid {kind} samples": str(n)
+                      for kind, n in c.invalid_by_input().items()},
                    "model failures": str(c.model_failures),
                    "tracker restarts": str(snapshot.tracker_restarts)})
     # A configured value standing in for an input that came and went stale

@@ -207,6 +207,10 @@ class Counters:
     #: two: no lock and no airspeed).
     refusals: Counter = field(default_factory=Counter)
 
+    def invalid_by_input(self) -> dict[str, int]:
+        """Every input's refused samples, by kind (the flap angle's apart)."""
+        return {i.kind: self.invalid[i.kind] for i in INPUTS if i.kind != FLAP}
+
 
 @dataclass
 class Refusal:

@@ -29,7 +29,7 @@ from orni_aero.onboard.estimator import (
     complete_instants,
 )
 from orni_aero.onboard.events import ACCEL, AIRSPEED, ATTITUDE, CLIMB, FLAP
-from orni_aero.onboard.inputs import INPUTS, carriers_of
+from orni_aero.onboard.inputs import carriers_of
 from orni_aero.onboard.tracker import samples_a_cycle
 from orni_aero.replay.bag_recorder import BagRecorder
 from orni_aero.replay.onboard import ONBOARD_COLUMNS, OnboardComparison
@@ -416,7 +416,7 @@ def _summarize(out: ReplayResult, source, estimator: AeroEstimator, path: str,
         "tracker_restarts": estimator.tracker.restarts,
         "invalid_airspeed_samples": e.invalid[AIRSPEED],
         # Every input's refused samples, by kind (the diagnostics' counts).
-        "invalid_samples": {i.kind: e.invalid[i.kind] for i in INPUTS if i.kind != FLAP},
+        "invalid_samples": e.invalid_by_input(),
         "calibration": {"lift_factor": calibration.lift_factor if calibration.cycles else None,
                         "drag_area_m2": calibration.drag_area_m2 if calibration.cycles
                         else None, "cycles": calibration.cycles,
