@@ -28,6 +28,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from orni_aero.errors import InputError
@@ -152,9 +153,6 @@ def _flat_schema(schema, prefix: str = ""):
             yield f"{prefix}{name}", value
 
 
-HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
 @contextlib.contextmanager
 def _signals_held():
     """Within the block, SIGINT, SIGTERM and SIGHUP are held: the list it
@@ -165,12 +163,12 @@ def _signals_held():
     parent unlinked, a nanny that failed to start): started whole, it closes
     cleanly. Outside the main thread (no signal handlers there) nothing is
     held."""
+    from orni_aero.replay.campaign import STOP_SIGNALS  # a campaign's, the same three
     held: list[int] = []
-    import threading
     if threading.current_thread() is not threading.main_thread():
         yield held
         return
-    previous = {s: signal.getsignal(s) for s in HELD_SIGNALS}
+    previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
 
     def hold(signum, frame):
         if held:  # a second one: taken now, by the handler from before
@@ -179,7 +177,7 @@ def _signals_held():
             signal.raise_signal(signum)
             return
         held.append(signum)
-    for s in HELD_SIGNALS:
+    for s in STOP_SIGNALS:
         signal.signal(s, hold)
     try:
         yield held
